@@ -1,0 +1,226 @@
+"""Weighted-sum QP whole-body controller (TBRC, paper eq. 1 to 3) on ``placo.DynamicsSolver``.
+
+One call per control tick maps the measured state and the references of the active hand tasks to
+joint torques. The QP (placo) has as decision variables the accelerations, the contact wrenches of
+both feet and, implicitly through the equation of motion, the torques; it enforces joint and
+torque limits and unilateral, friction-coned, rectangular foot contacts.
+
+Tasks, all soft (weighted) except the feet:
+- hand position tasks on the palm frames, weight 1.0 each, PD tracking of the DMP references
+  with position, velocity and acceleration fed forward: ``xdd* = xdd_ref + kp e + kd de``;
+- the standing task, in three parts with the same weights in every scenario: waist
+  (``root_link``) height, CoM x-y over the middle of the feet, pelvis orientation;
+- a low-weight joint-space regularisation (footnote 3 of the paper; not part of the cost);
+- both feet: hard frame tasks holding the initial contact poses, each carrying a planar contact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .robot import CONTACT_FRAMES, HAND_FRAMES, RobotAssets, build_placo_robot
+
+__all__ = ["REGULARISATIONS", "ControllerConfig", "WholeBodyController"]
+
+#: Valid joint-space regularisations; see :class:`ControllerConfig`.
+REGULARISATIONS = ("damping", "posture", "torque")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Gains and weights of the QP; the same for every scenario (SPEC section 3).
+
+    Attributes:
+        hand_kp: hand task stiffness [1/s^2]; kd = 2 sqrt(kp) unless ``hand_kd`` is given.
+        hand_kd: hand task damping [1/s], or None for critical damping.
+        hand_weight: weight of each hand task (1.0: the point of the method).
+        waist_weight: weight of the waist-height part of the standing task.
+        com_weight: weight of the CoM x-y part of the standing task.
+        pelvis_weight: weight of the pelvis-orientation part (0 disables it).
+        standing_kp: stiffness of the standing parts [1/s^2] (kd critical).
+        regularisation: "damping" (joint task, kp 0: damps joint velocities, no attractor),
+            "posture" (joint task pulling back to the initial posture with ``posture_kp``) or
+            "torque" (placo's torque cost only).
+        regularisation_weight: weight of the joint task.
+        posture_kp: stiffness of the "posture" attractor [1/s^2].
+        joint_kd: damping of the joint task [1/s].
+        torque_cost: weight of placo's squared-torque regularisation.
+        friction: friction coefficient of the foot contacts in the QP.
+        deactivation_ramp: time over which a deactivated hand task's weight ramps to 0 [s].
+    """
+
+    hand_kp: float = 200.0
+    hand_kd: float | None = None
+    hand_weight: float = 1.0
+    waist_weight: float = 1.0
+    com_weight: float = 1.0
+    pelvis_weight: float = 1.0
+    standing_kp: float = 100.0
+    regularisation: str = "damping"
+    regularisation_weight: float = 1e-3
+    posture_kp: float = 50.0
+    joint_kd: float = 10.0
+    torque_cost: float = 1e-3
+    friction: float = 0.9
+    deactivation_ramp: float = 0.3
+
+    def __post_init__(self) -> None:
+        if self.regularisation not in REGULARISATIONS:
+            raise ValueError(
+                f"regularisation={self.regularisation!r} is not valid; expected one of "
+                f"{list(REGULARISATIONS)}"
+            )
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not np.isfinite(value):
+                raise ValueError(f"{f.name}={value!r} must be finite")
+            if isinstance(value, float) and value < 0:
+                raise ValueError(f"{f.name}={value!r} must be >= 0")
+
+    @classmethod
+    def from_dict(cls, values: dict) -> ControllerConfig:
+        """Build from a mapping, rejecting unknown keys (the message lists the valid ones)."""
+        valid = [f.name for f in fields(cls)]
+        unknown = sorted(set(values) - set(valid))
+        if unknown:
+            raise ValueError(f"unknown controller option(s) {unknown}; valid options: {valid}")
+        return cls(**{k: float(v) if isinstance(v, int) else v for k, v in values.items()})
+
+
+class WholeBodyController:
+    """The weighted-sum QP for one robot and one set of hand tasks, built once and reused.
+
+    Args:
+        robot: assets from :func:`mtof_gym.robot.assets`.
+        config: gains and weights.
+        hands: sides ("left", "right") that get a hand position task, in a fixed order.
+        dt: control period [s] (used by placo's joint-limit constraints).
+    """
+
+    def __init__(
+        self, robot: RobotAssets, config: ControllerConfig, hands: tuple[str, ...], dt: float
+    ) -> None:
+        import placo
+
+        for side in hands:
+            if side not in HAND_FRAMES:
+                raise ValueError(f"unknown hand {side!r}; expected one of {sorted(HAND_FRAMES)}")
+        self.config = config
+        self.hands = tuple(hands)
+        self.robot = build_placo_robot(robot.urdf)
+        self.robot.state.q = robot.q0
+        self.robot.update_kinematics()
+        solver = placo.DynamicsSolver(self.robot)
+        solver.dt = dt
+        solver.enable_joint_limits(True)
+        solver.enable_torque_limits(True)
+        solver.torque_cost = config.torque_cost
+        self.solver = solver
+
+        self._feet = {}
+        for side, contact in robot.contacts.items():
+            frame = CONTACT_FRAMES[side]
+            task = solver.add_frame_task(frame, self.robot.get_T_world_frame(frame))
+            task.configure(f"{side}_foot", "hard", 1.0, 1.0)
+            patch = solver.add_planar_contact(task)
+            patch.length, patch.width, patch.mu = contact.length, contact.width, config.friction
+            self._feet[side] = (task, patch)
+
+        self._waist = solver.add_position_task("root_link", np.zeros(3))
+        self._waist.mask.set_axises("z")
+        self._waist.configure("waist_height", "soft", config.waist_weight)
+        self._waist.kp = config.standing_kp
+        self._com = solver.add_com_task(np.zeros(3))
+        self._com.mask.set_axises("xy")
+        self._com.configure("com_xy", "soft", config.com_weight)
+        self._com.kp = config.standing_kp
+        self._pelvis = None
+        if config.pelvis_weight > 0:
+            self._pelvis = solver.add_orientation_task("root_link", np.eye(3))
+            self._pelvis.configure("pelvis_orientation", "soft", config.pelvis_weight)
+            self._pelvis.kp = config.standing_kp
+
+        self._joints = None
+        if config.regularisation in ("damping", "posture"):
+            self._joints = solver.add_joints_task()
+            self._joints.configure("regularisation", "soft", config.regularisation_weight)
+            self._joints.kp = config.posture_kp if config.regularisation == "posture" else 0.0
+            self._joints.kd = config.joint_kd
+        self._q0 = np.array(robot.q0)
+        self._joint_names = robot.joint_names
+
+        self._hand_tasks = {}
+        for side in self.hands:
+            task = solver.add_position_task(HAND_FRAMES[side], np.zeros(3))
+            task.configure(f"{side}_hand", "soft", config.hand_weight)
+            task.kp = config.hand_kp
+            if config.hand_kd is not None:
+                task.kd = config.hand_kd
+            self._hand_tasks[side] = task
+        self._weights = dict.fromkeys(self.hands, config.hand_weight)
+
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Set the initial state and freeze the standing targets at their initial values.
+
+        The waist height and pelvis orientation are held where they start; the CoM x-y target is
+        the midpoint of the two foot contact frames; the feet are held in place.
+        """
+        self._set_state(q, v)
+        robot = self.robot
+        for side, (task, _) in self._feet.items():
+            task.T_world_frame = robot.get_T_world_frame(CONTACT_FRAMES[side])
+        self._waist.target_world = robot.get_T_world_frame("root_link")[:3, 3]
+        feet = [robot.get_T_world_frame(CONTACT_FRAMES[s])[:3, 3] for s in self._feet]
+        com_target = robot.com_world()
+        com_target[:2] = np.mean(feet, axis=0)[:2]
+        self._com.target_world = com_target
+        if self._pelvis is not None:
+            self._pelvis.R_world_frame = robot.get_T_world_frame("root_link")[:3, :3]
+        if self._joints is not None:
+            self._joints.set_joints(
+                {name: float(q[7 + i]) for i, name in enumerate(self._joint_names)}
+            )
+        for side in self.hands:
+            self.set_hand_weight(side, self.config.hand_weight)
+
+    def set_hand_reference(
+        self, side: str, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray
+    ) -> None:
+        """Set a hand task's reference: position [m], velocity [m/s], acceleration [m/s^2], (3,)."""
+        task = self._hand_tasks[side]
+        task.target_world = position
+        task.dtarget_world = velocity
+        task.ddtarget_world = acceleration
+
+    def set_hand_weight(self, side: str, weight: float) -> None:
+        """Change a hand task's QP weight (used to ramp a deactivated task out)."""
+        if weight != self._weights[side]:
+            self._hand_tasks[side].configure(f"{side}_hand", "soft", float(weight))
+            self._weights[side] = weight
+
+    def _set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        self.robot.state.q = q
+        self.robot.state.qd = v
+        self.robot.update_kinematics()
+
+    def solve(self, q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
+        """Torques for the measured state.
+
+        Args:
+            q: pinocchio configuration (nq,).
+            v: pinocchio velocity (nv,).
+
+        Returns:
+            Joint torques (n_joints,) [N m] in pinocchio joint order, or None if the QP failed.
+        """
+        self._set_state(q, v)
+        result = self.solver.solve(False)
+        if not result.success:
+            return None
+        return np.asarray(result.tau)[6:]
+
+    def hand_position(self, side: str) -> np.ndarray:
+        """Palm position (3,) [m] in the controller's model at the last state set."""
+        return self.robot.get_T_world_frame(HAND_FRAMES[side])[:3, 3]
