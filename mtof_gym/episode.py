@@ -1,0 +1,191 @@
+"""One scenario's episodes: DMPs fitted to the straight-line reaches, references, rollout, cost.
+
+:class:`EpisodeRunner` is what the Gymnasium env, the benchmarks and the goal search share: it
+builds the simulator once, fits one DMP per hand task by LWR to a minimum-jerk demonstration, and
+turns a set of DMPs into a scored episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .controller import ControllerConfig
+from .cost import FAILURE_PENALTY, CostBreakdown, compatibility_cost
+from .dmp import DMP, minimum_jerk
+from .robot import assets
+from .scenario import Scenario
+from .simulation import Recording, SimulationConfig, Simulator
+
+__all__ = ["REACHED", "EpisodeResult", "EpisodeRunner"]
+
+#: A goal is reached when the palm is within this distance of it [m] (SPEC section 7).
+REACHED = 0.02
+_DEMO_DT = 1e-3  # demonstration sampling for the LWR fit [s]
+
+
+@dataclass
+class EpisodeResult:
+    """A scored episode.
+
+    Attributes:
+        cost: eq. 10 and its parts (all tasks of the runner count).
+        recording: the per-tick recording.
+        final_errors: task -> palm-to-goal distance at the end of the episode, or at the
+            deactivation tick for a deactivated task [m].
+        errors_at_end_time: task -> palm-to-goal distance at t = the task's duration [m].
+        goals_reached: task -> final error < :data:`REACHED`.
+        mean_tracking_errors: task -> mean distance to the reference over its active ticks [m].
+        deactivated: task -> motion time of its deactivation [s], or None.
+    """
+
+    cost: CostBreakdown
+    recording: Recording
+    final_errors: dict[str, float]
+    errors_at_end_time: dict[str, float]
+    goals_reached: dict[str, bool]
+    mean_tracking_errors: dict[str, float]
+    deactivated: dict[str, float | None]
+
+    @property
+    def fell(self) -> bool:
+        return self.recording.fell
+
+    def metrics(self) -> dict:
+        """Flat summary: peak torso roll/yaw, waist height error, foot slip, per-task errors."""
+        rec = self.recording
+        motion = rec.t >= 0
+        feet0 = rec.feet[:, :1, :2]
+        return {
+            "cost": self.cost.total,
+            "trajectory_cost": self.cost.trajectory,
+            "goal_cost": self.cost.goal,
+            "fell": rec.fell,
+            "termination_reason": rec.termination_reason,
+            "qp_failures": rec.qp_failures,
+            "waist_height_error": float(np.abs(rec.waist[:, 2] - rec.waist[0, 2]).max()),
+            "foot_slip": float(np.linalg.norm(rec.feet[:, :, :2] - feet0, axis=2).max()),
+            "peak_torso_pitch": float(np.abs(rec.torso[motion, 0]).max(initial=0.0)),
+            "peak_torso_roll": float(np.abs(rec.torso[motion, 1]).max(initial=0.0)),
+            "peak_torso_yaw": float(np.abs(rec.torso[motion, 2]).max(initial=0.0)),
+            "final_errors": self.final_errors,
+            "errors_at_end_time": self.errors_at_end_time,
+            "goals_reached": self.goals_reached,
+            "mean_tracking_errors": self.mean_tracking_errors,
+            "deactivated": self.deactivated,
+            "wall_time": rec.wall_time,
+        }
+
+
+class EpisodeRunner:
+    """Builds the simulator of a scenario once and scores sets of DMPs on it.
+
+    Args:
+        scenario: tasks and options.
+        controller: QP gains and weights (the same for every scenario).
+        simulation: timing and termination settings.
+        n_basis: kernels per DMP dimension.
+        goal_weight: w of eq. 10.
+        failure_penalty: cost added to an episode that ends early.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        controller: ControllerConfig | None = None,
+        simulation: SimulationConfig | None = None,
+        n_basis: int = 5,
+        goal_weight: float = 10.0,
+        failure_penalty: float = FAILURE_PENALTY,
+    ) -> None:
+        self.scenario = scenario
+        self.goal_weight = goal_weight
+        self.failure_penalty = failure_penalty
+        self.n_basis = n_basis
+        self.simulator = Simulator(
+            assets(scenario.robot),
+            tuple(t.hand for t in scenario.tasks),
+            controller=controller,
+            config=simulation,
+        )
+        self.ticks = self.simulator.tick_times(scenario.duration)  # (n_ticks,) motion time [s]
+        self._motion = self.ticks >= 0.0
+        self.set_scenario(scenario)
+
+    def set_scenario(self, scenario: Scenario) -> None:
+        """Switch to a scenario with the same tasks but other goals/starts and refit the DMPs."""
+        if tuple(t.hand for t in scenario.tasks) != self.simulator.hands:
+            raise ValueError("set_scenario needs the same hand tasks, in the same order")
+        if scenario.duration != self.scenario.duration:
+            raise ValueError("set_scenario needs the same episode duration")
+        self.scenario = scenario
+        self.starts = np.array(
+            [
+                self.simulator.hand_start[i] if t.start is None else np.asarray(t.start)
+                for i, t in enumerate(scenario.tasks)
+            ]
+        ).reshape(len(scenario.tasks), 3)
+        self.goals = np.array([t.goal for t in scenario.tasks], dtype=float).reshape(-1, 3)
+        self.dmps = tuple(self._fit(i, t) for i, t in enumerate(scenario.tasks))
+
+    def _fit(self, i: int, task) -> DMP:
+        ts = np.arange(round(task.duration / _DEMO_DT) + 1) * _DEMO_DT
+        pos, vel, acc = minimum_jerk(self.starts[i], self.goals[i], task.duration, ts)
+        return DMP.fit(ts, pos, n_basis=self.n_basis, yds=vel, ydds=acc)
+
+    def references(self, dmps: tuple[DMP, ...] | list[DMP]) -> np.ndarray:
+        """Reference position, velocity, acceleration per hand and tick, (n_hands, n, 3, 3).
+
+        During the settle period (motion time < 0) each reference rests at its DMP's start.
+        """
+        n = len(self.ticks)
+        refs = np.zeros((len(dmps), n, 3, 3))
+        ts = self.ticks[self._motion]
+        for i, dmp in enumerate(dmps):
+            pos, vel, acc = dmp.rollout(ts)
+            refs[i, ~self._motion, 0, :] = dmp.y0
+            refs[i, self._motion, 0, :] = pos
+            refs[i, self._motion, 1, :] = vel
+            refs[i, self._motion, 2, :] = acc
+        return refs
+
+    def run(self, dmps: tuple[DMP, ...] | list[DMP] | None = None) -> EpisodeResult:
+        """Simulate one episode with these DMPs (default: the fitted straight-line reaches)."""
+        dmps = self.dmps if dmps is None else tuple(dmps)
+        if len(dmps) != len(self.scenario.tasks):
+            raise ValueError(f"got {len(dmps)} DMPs, expected {len(self.scenario.tasks)}")
+        refs = self.references(dmps)
+        sc = self.scenario
+        deactivation = (
+            {
+                t.hand: (t.duration, sc.deactivation_margin, self.goals[i])
+                for i, t in enumerate(sc.tasks)
+            }
+            if sc.deactivation
+            else None
+        )
+        rec = self.simulator.rollout(refs, deactivation=deactivation)
+        names = {t.hand: t.name for t in sc.tasks}
+        cost = compatibility_cost(
+            rec, names, goal_weight=self.goal_weight, penalty=self.failure_penalty
+        )
+        return self._score(rec, cost)
+
+    def _score(self, rec: Recording, cost: CostBreakdown) -> EpisodeResult:
+        final, at_end, reached, tracking, deact = {}, {}, {}, {}, {}
+        for i, task in enumerate(self.scenario.tasks):
+            k_deact = rec.deactivated_at[task.hand]
+            k_last = k_deact if k_deact is not None else rec.n_ticks - 1
+            dist = np.linalg.norm(rec.position[i] - self.goals[i], axis=1)  # (n,)
+            final[task.name] = float(dist[k_last]) if rec.n_ticks else float("inf")
+            k_end = int(np.searchsorted(rec.t, task.duration - 1e-9))
+            at_end[task.name] = float(dist[min(k_end, rec.n_ticks - 1)]) if rec.n_ticks else 0.0
+            ok = rec.termination_reason is None or k_deact is not None
+            reached[task.name] = bool(ok and final[task.name] < REACHED)
+            mask = rec.active[i] & (rec.t >= 0)
+            err = np.linalg.norm(rec.position[i, mask] - rec.reference[i, mask], axis=1)
+            tracking[task.name] = float(err.mean()) if err.size else 0.0
+            deact[task.name] = float(rec.t[k_deact]) if k_deact is not None else None
+        return EpisodeResult(cost, rec, final, at_end, reached, tracking, deact)

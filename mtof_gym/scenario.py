@@ -1,0 +1,258 @@
+"""Scenarios as data: a TOML file per scenario, loaded into frozen, validated dataclasses.
+
+A scenario declares its robot, its hand tasks (frame, start, goal, duration, optimised or not) and
+its options. Every scenario also has the standing task (waist height, CoM x-y, pelvis orientation);
+it is never optimised and is the same everywhere, so it is not declared per file. Coordinates are
+in the world frame: +x forward, +y left, +z up, the midpoint of the feet at the origin.
+
+Example (``mtof_gym/envs/configuration.toml``)::
+
+    id = "MTOF-Configuration-v0"
+    description = "Test case 1: configuration interferences"
+    robot = "iCubGazeboV2_5"
+    hold = 1.0
+    deactivation = false
+
+    [[tasks]]
+    name = "left_hand"
+    frame = "l_hand"
+    goal = [0.45, 0.0, 0.81]
+    duration = 4.0
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "FRAMES",
+    "Scenario",
+    "ScenarioError",
+    "TaskSpec",
+    "load_scenario",
+    "scenario_files",
+]
+
+#: Task frames a scenario may name, and the hand side each belongs to.
+FRAMES = {"l_hand": "left", "r_hand": "right"}
+
+
+class ScenarioError(ValueError):
+    """A scenario file or value is invalid; the message names the key and the valid choices."""
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One hand task: a straight-line minimum-jerk reach, learnt by a DMP.
+
+    Attributes:
+        name: task name used in results (e.g. "left_hand").
+        frame: palm frame, one of :data:`FRAMES`.
+        goal: goal position [m], (3,).
+        duration: movement duration [s] (the DMP's tau).
+        start: start position [m], (3,), or None for the palm's position in the standing pose.
+        optimised: whether the optimiser changes this task's DMP.
+    """
+
+    name: str
+    frame: str
+    goal: tuple[float, float, float]
+    duration: float
+    start: tuple[float, float, float] | None = None
+    optimised: bool = True
+
+    @property
+    def hand(self) -> str:
+        """The hand side ("left" or "right")."""
+        return FRAMES[self.frame]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A set of simultaneous tasks and the options of their execution.
+
+    Attributes:
+        id: Gymnasium id (e.g. "MTOF-Configuration-v0").
+        description: one line for humans.
+        tasks: the hand tasks, in optimiser-vector order.
+        robot: ``icub-models`` robot name.
+        hold: time after the longest task before the episode ends [s].
+        deactivation: remove a hand task from the QP once its duration is over and its palm is
+            within ``deactivation_margin`` of the goal (test case 2, second variant).
+        deactivation_margin: see ``deactivation`` [m].
+        source: the file it was loaded from, if any.
+    """
+
+    id: str
+    description: str
+    tasks: tuple[TaskSpec, ...]
+    robot: str = "iCubGazeboV2_5"
+    hold: float = 1.0
+    deactivation: bool = False
+    deactivation_margin: float = 0.02
+    source: str | None = None
+
+    @property
+    def duration(self) -> float:
+        """Motion time of an episode: the longest task plus the hold [s]."""
+        return max(t.duration for t in self.tasks) + self.hold
+
+    @property
+    def optimised_tasks(self) -> tuple[TaskSpec, ...]:
+        return tuple(t for t in self.tasks if t.optimised)
+
+    def task(self, name: str) -> TaskSpec:
+        for t in self.tasks:
+            if t.name == name:
+                return t
+        raise ScenarioError(f"no task {name!r}; tasks: {[t.name for t in self.tasks]}")
+
+    def with_tasks(self, names: list[str] | tuple[str, ...]) -> Scenario:
+        """The same scenario restricted to some tasks (e.g. one hand alone with the standing)."""
+        chosen = tuple(self.task(n) for n in names)
+        return Scenario(**{**_asdict(self), "tasks": chosen})
+
+    def with_goals(self, goals: dict[str, np.ndarray]) -> Scenario:
+        """The same scenario with some tasks' goals replaced (task name -> (3,) [m])."""
+        tasks = tuple(
+            TaskSpec(**{**_asdict(t), "goal": _vec3(goals[t.name], f"{t.name}.goal")})
+            if t.name in goals
+            else t
+            for t in self.tasks
+        )
+        return Scenario(**{**_asdict(self), "tasks": tasks})
+
+
+def _asdict(obj) -> dict:
+    return {f.name: getattr(obj, f.name) for f in fields(obj)}
+
+
+def _vec3(value, key: str) -> tuple[float, float, float]:
+    arr = np.asarray(value, dtype=float) if not isinstance(value, str) else np.array([])
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{key} = {value!r}: expected 3 finite numbers [m] (x, y, z)")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _check_keys(table: dict, required: set[str], optional: set[str], where: str) -> None:
+    valid = sorted(required | optional)
+    unknown = sorted(set(table) - required - optional)
+    if unknown:
+        raise ScenarioError(f"{where}: unknown key(s) {unknown}; valid keys: {valid}")
+    missing = sorted(required - set(table))
+    if missing:
+        raise ScenarioError(f"{where}: missing key(s) {missing}; required keys: {sorted(required)}")
+
+
+def _positive(value, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{key} = {value!r}: expected a number")
+    if not (np.isfinite(value) and value > 0):
+        raise ScenarioError(f"{key} = {value!r}: expected a positive finite number")
+    return float(value)
+
+
+def parse_scenario(data: dict, source: str | None = None) -> Scenario:
+    """Validate a scenario mapping (as read from TOML) and build the :class:`Scenario`."""
+    where = source or "scenario"
+    _check_keys(
+        data,
+        {"id", "tasks"},
+        {"description", "robot", "hold", "deactivation", "deactivation_margin"},
+        where,
+    )
+    raw_tasks = data["tasks"]
+    if not isinstance(raw_tasks, list) or not raw_tasks:
+        raise ScenarioError(f"{where}: 'tasks' must be a non-empty list of [[tasks]] tables")
+    tasks = []
+    for i, raw in enumerate(raw_tasks):
+        key = f"{where}: tasks[{i}]"
+        if not isinstance(raw, dict):
+            raise ScenarioError(f"{key} must be a table")
+        _check_keys(raw, {"name", "frame", "goal", "duration"}, {"start", "optimised"}, key)
+        if raw["frame"] not in FRAMES:
+            raise ScenarioError(
+                f"{key}.frame = {raw['frame']!r}: unknown frame; valid frames: {sorted(FRAMES)}"
+            )
+        start = raw.get("start", "initial")
+        if start != "initial":
+            start = _vec3(start, f"{key}.start")
+        tasks.append(
+            TaskSpec(
+                name=str(raw["name"]),
+                frame=raw["frame"],
+                goal=_vec3(raw["goal"], f"{key}.goal"),
+                duration=_positive(raw["duration"], f"{key}.duration"),
+                start=None if start == "initial" else start,
+                optimised=bool(raw.get("optimised", True)),
+            )
+        )
+    names = [t.name for t in tasks]
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"{where}: task names must be unique, got {names}")
+    frames = [t.frame for t in tasks]
+    if len(set(frames)) != len(frames):
+        raise ScenarioError(f"{where}: one task per frame, got frames {frames}")
+    hold = data.get("hold", 1.0)
+    if isinstance(hold, bool) or not isinstance(hold, (int, float)) or not hold >= 0:
+        raise ScenarioError(f"{where}: hold = {hold!r}: expected a number >= 0 [s]")
+    deactivation = data.get("deactivation", False)
+    if not isinstance(deactivation, bool):
+        raise ScenarioError(f"{where}: deactivation = {deactivation!r}: expected true or false")
+    return Scenario(
+        id=str(data["id"]),
+        description=str(data.get("description", "")),
+        tasks=tuple(tasks),
+        robot=str(data.get("robot", "iCubGazeboV2_5")),
+        hold=float(hold),
+        deactivation=deactivation,
+        deactivation_margin=_positive(
+            data.get("deactivation_margin", 0.02), f"{where}: deactivation_margin"
+        ),
+        source=source,
+    )
+
+
+def scenario_files() -> dict[str, Path]:
+    """The scenario files shipped with the package, keyed by their id."""
+    out = {}
+    for entry in resources.files("mtof_gym").joinpath("envs").iterdir():
+        if entry.name.endswith(".toml"):
+            with entry.open("rb") as fh:
+                out[tomllib.load(fh)["id"]] = Path(str(entry))
+    return dict(sorted(out.items()))
+
+
+def load_scenario(path_or_id: str | Path) -> Scenario:
+    """Load a scenario from a TOML file, or by the id of a shipped scenario.
+
+    Raises:
+        ScenarioError: unknown id (the message lists the shipped ids), unreadable file, invalid
+            content.
+    """
+    shipped = scenario_files()
+    key = str(path_or_id)
+    if key in shipped:
+        path = shipped[key]
+    else:
+        path = Path(path_or_id)
+        if not path.is_file():
+            raise ScenarioError(
+                f"scenario {key!r} is neither a shipped id ({sorted(shipped)}) nor a file"
+            )
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    return parse_scenario(data, source=str(path))

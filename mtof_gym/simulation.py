@@ -1,0 +1,331 @@
+"""The per-tick rollout: MuJoCo physics driven by the placo QP, recorded for the cost.
+
+Timeline of an episode (SPEC section 4): a settle period (hands hold their start, not part of the
+cost), then the motion, where motion time t = 0 is the start of every task, then a hold period
+after the longest task. Physics runs every ``physics_dt``; the QP runs every ``control_period``
+(zero-order hold of torques in between); the state is recorded at every control tick, at the
+instant the controller measures it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .controller import ControllerConfig, WholeBodyController
+from .robot import CONTACT_FRAMES, HAND_FRAMES, RobotAssets, build_mujoco_model, state_map
+
+__all__ = ["Recording", "SimulationConfig", "Simulator"]
+
+_TORSO = ("torso_pitch", "torso_roll", "torso_yaw")
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Timing and termination settings.
+
+    Attributes:
+        physics_dt: MuJoCo time step [s].
+        control_period: QP period [s], a multiple of ``physics_dt``.
+        settle: initial settle time before the motion [s] (not part of the cost).
+        fall_height: a waist (``root_link``) height below this ends the episode as a fall [m].
+        fall_tilt: a waist tilt from vertical beyond this ends the episode as a fall [rad].
+        friction: foot-floor friction coefficient in MuJoCo.
+    """
+
+    physics_dt: float = 1e-3
+    control_period: float = 2e-3
+    settle: float = 0.5
+    fall_height: float = 0.45
+    fall_tilt: float = 0.7
+    friction: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("physics_dt", "control_period"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name}={value!r} must be a positive finite time [s]")
+        ratio = self.control_period / self.physics_dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(
+                f"control_period={self.control_period!r} must be a positive multiple of "
+                f"physics_dt={self.physics_dt!r}"
+            )
+        if not (np.isfinite(self.settle) and self.settle >= 0):
+            raise ValueError(f"settle={self.settle!r} must be a finite time >= 0 [s]")
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick."""
+        return round(self.control_period / self.physics_dt)
+
+
+@dataclass
+class Recording:
+    """What one rollout recorded, one row per control tick (arrays cut at the last tick run).
+
+    Attributes:
+        t: motion time of each tick [s], (n,); negative during the settle period.
+        hands: hand sides in array order.
+        position: recorded palm positions [m], (n_hands, n, 3).
+        reference: reference palm positions [m], (n_hands, n, 3).
+        active: whether each hand task was in the QP (and the cost) at each tick, (n_hands, n).
+        deactivated_at: per hand, the tick index of its deactivation, or None.
+        torso: torso pitch, roll, yaw [rad], (n, 3).
+        com: centre of mass [m], (n, 3).
+        waist: waist (``root_link``) position [m], (n, 3).
+        feet: foot contact frame positions [m], (2, n, 3) (left, right).
+        contact_force: total normal contact force per foot [N], (n, 2).
+        fell: the robot fell (waist too low or too tilted).
+        qp_failures: number of failed QP solves (a failure ends the episode).
+        termination_reason: None for a complete episode, else "fall", "qp_failure" or "non_finite".
+        wall_time: wall-clock time of the rollout [s].
+        timing: seconds spent in the QP, the physics and everything else.
+    """
+
+    t: np.ndarray
+    hands: tuple[str, ...]
+    position: np.ndarray
+    reference: np.ndarray
+    active: np.ndarray
+    deactivated_at: dict[str, int | None]
+    torso: np.ndarray
+    com: np.ndarray
+    waist: np.ndarray
+    feet: np.ndarray
+    contact_force: np.ndarray
+    fell: bool = False
+    qp_failures: int = 0
+    termination_reason: str | None = None
+    wall_time: float = 0.0
+    timing: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def n_ticks(self) -> int:
+        return len(self.t)
+
+    def to_dataframe(self):
+        """One row per tick, one column per recorded scalar (e.g. ``left_x``, ``left_ref_x``)."""
+        import pandas as pd
+
+        columns: dict[str, np.ndarray] = {"t": self.t}
+        for i, side in enumerate(self.hands):
+            for j, axis in enumerate("xyz"):
+                columns[f"{side}_{axis}"] = self.position[i, :, j]
+                columns[f"{side}_ref_{axis}"] = self.reference[i, :, j]
+            columns[f"{side}_active"] = self.active[i]
+        for j, name in enumerate(_TORSO):
+            columns[name] = self.torso[:, j]
+        for j, axis in enumerate("xyz"):
+            columns[f"com_{axis}"] = self.com[:, j]
+            columns[f"waist_{axis}"] = self.waist[:, j]
+        for i, side in enumerate(("left", "right")):
+            for j, axis in enumerate("xyz"):
+                columns[f"{side}_foot_{axis}"] = self.feet[i, :, j]
+            columns[f"{side}_foot_force"] = self.contact_force[:, i]
+        return pd.DataFrame(columns)
+
+
+class Simulator:
+    """A MuJoCo iCub and its QP controller, built once; :meth:`rollout` runs one episode.
+
+    Args:
+        robot: assets from :func:`mtof_gym.robot.assets`.
+        hands: sides with a hand task ("left", "right"), in array order.
+        controller: QP gains and weights.
+        config: timing and termination settings.
+    """
+
+    def __init__(
+        self,
+        robot: RobotAssets,
+        hands: tuple[str, ...],
+        controller: ControllerConfig | None = None,
+        config: SimulationConfig | None = None,
+    ) -> None:
+        self.robot = robot
+        self.hands = tuple(hands)
+        self.config = config or SimulationConfig()
+        self.controller_config = controller or ControllerConfig()
+        self.model = build_mujoco_model(
+            robot.urdf, timestep=self.config.physics_dt, friction=self.config.friction
+        )
+        self.data = mujoco.MjData(self.model)
+        self.smap = state_map(self.model, robot.joint_names)
+        self.controller = WholeBodyController(
+            robot, self.controller_config, self.hands, self.config.control_period
+        )
+        m = self.model
+        self._hand_sites = np.array([m.site(HAND_FRAMES[s]).id for s in self.hands], dtype=int)
+        self._foot_sites = np.array([m.site(CONTACT_FRAMES[s]).id for s in ("left", "right")])
+        self._waist_site = m.site("root_link").id
+        self._torso_qpos = np.array([m.joint(n).qposadr[0] for n in _TORSO])
+        foot_bodies = [m.site_bodyid[i] for i in self._foot_sites]
+        self._foot_geoms = [
+            {g for g in range(m.ngeom) if m.geom_bodyid[g] == b} for b in foot_bodies
+        ]
+        self._floor = m.geom("floor").id
+        self._q = np.zeros(m.nq)
+        self._v = np.zeros(m.nv)
+        self._force = np.zeros(6)
+        self.reset()
+        self.hand_start = self.data.site_xpos[self._hand_sites].copy()  # (n_hands, 3)
+
+    def reset(self) -> None:
+        """Put the robot back in its standing pose at rest (no model is rebuilt)."""
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        self.smap.to_mujoco(self.robot.q0, np.zeros(self.model.nv), d.qpos, d.qvel)
+        mujoco.mj_forward(self.model, d)
+        self.smap.to_pinocchio(d.qpos, d.qvel, self._q, self._v)
+        self.controller.reset(self._q, self._v)
+
+    def n_ticks(self, duration: float) -> int:
+        """Control ticks in an episode whose motion lasts ``duration`` [s] after the settle."""
+        return round((self.config.settle + duration) / self.config.control_period)
+
+    def tick_times(self, duration: float) -> np.ndarray:
+        """Motion time [s] of each control tick, (n_ticks,); negative during the settle."""
+        n = self.n_ticks(duration)
+        return np.arange(n) * self.config.control_period - self.config.settle
+
+    def _contact_forces(self, out: np.ndarray) -> None:
+        m, d = self.model, self.data
+        out[:] = 0.0
+        for i in range(d.ncon):
+            con = d.contact[i]
+            for k, geoms in enumerate(self._foot_geoms):
+                if con.geom1 in geoms or con.geom2 in geoms:
+                    mujoco.mj_contactForce(m, d, i, self._force)
+                    out[k] += self._force[0]
+
+    def rollout(
+        self,
+        references: np.ndarray,
+        *,
+        deactivation: dict[str, tuple[float, float, np.ndarray]] | None = None,
+    ) -> Recording:
+        """Run one episode from the standing pose.
+
+        Args:
+            references: per hand, per tick, position, velocity and acceleration [m, m/s, m/s^2],
+                shape (n_hands, n_ticks, 3, 3) (last axis: x, y, z; third axis: p, v, a).
+            deactivation: per hand side, ``(end_time, margin, goal)``: once motion time >=
+                end_time [s] and the palm is within margin [m] of goal (3,) [m], the task ramps
+                out of the QP and stops counting in the cost.
+
+        Returns:
+            The recording (cut at the last tick run if the episode ended early).
+
+        Raises:
+            ValueError: wrong shape or non-finite references (before anything is simulated).
+        """
+        refs = np.asarray(references, dtype=float)
+        n_hands = len(self.hands)
+        if refs.ndim != 4 or refs.shape[0] != n_hands or refs.shape[2:] != (3, 3):
+            raise ValueError(
+                f"references have shape {refs.shape}, expected (n_hands={n_hands}, n_ticks, 3, 3)"
+            )
+        if not np.all(np.isfinite(refs)):
+            bad = np.argwhere(~np.isfinite(refs))[0]
+            raise ValueError(f"references contain a non-finite value at index {tuple(bad)}")
+        deactivation = deactivation or {}
+        unknown = sorted(set(deactivation) - set(self.hands))
+        if unknown:
+            raise ValueError(f"deactivation for unknown hand(s) {unknown}; hands: {self.hands}")
+
+        cfg = self.config
+        n = refs.shape[1]
+        t = np.arange(n) * cfg.control_period - cfg.settle
+        rec = Recording(
+            t=t,
+            hands=self.hands,
+            position=np.zeros((n_hands, n, 3)),
+            reference=refs[:, :, 0, :].copy(),
+            active=np.ones((n_hands, n), dtype=bool),
+            deactivated_at=dict.fromkeys(self.hands),
+            torso=np.zeros((n, 3)),
+            com=np.zeros((n, 3)),
+            waist=np.zeros((n, 3)),
+            feet=np.zeros((2, n, 3)),
+            contact_force=np.zeros((n, 2)),
+        )
+        self.reset()
+        m, d, smap, ctrl = self.model, self.data, self.smap, self.controller
+        q, v = self._q, self._v
+        deact = [deactivation.get(s) for s in self.hands]
+        ramp_start = [None] * n_hands
+        ramp = max(self.controller_config.deactivation_ramp, 1e-9)
+        weight = self.controller_config.hand_weight
+        substeps = cfg.substeps
+        cos_tilt = np.cos(cfg.fall_tilt)
+        t_qp = t_phys = 0.0
+        start = time.perf_counter()
+        last = n
+        for k in range(n):
+            smap.to_pinocchio(d.qpos, d.qvel, q, v)
+            hand_pos = d.site_xpos[self._hand_sites]
+            rec.position[:, k] = hand_pos
+            rec.torso[k] = d.qpos[self._torso_qpos]
+            rec.com[k] = d.subtree_com[1]
+            rec.waist[k] = d.site_xpos[self._waist_site]
+            rec.feet[:, k] = d.site_xpos[self._foot_sites]
+            self._contact_forces(rec.contact_force[k])
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                rec.termination_reason = "non_finite"
+                last = k
+                break
+            waist_z = rec.waist[k, 2]
+            if waist_z < cfg.fall_height or d.site_xmat[self._waist_site][8] < cos_tilt:
+                rec.fell = True
+                rec.termination_reason = "fall"
+                last = k
+                break
+            for i, side in enumerate(self.hands):
+                if ramp_start[i] is not None:
+                    # Ramping out: the task no longer counts in the cost from its deactivation tick.
+                    rec.active[i, k] = False
+                    frac = min((t[k] - ramp_start[i]) / ramp, 1.0)
+                    ctrl.set_hand_weight(side, weight * (1.0 - frac))
+                    continue
+                if deact[i] is not None:
+                    end_time, margin, goal = deact[i]
+                    if t[k] >= end_time and np.linalg.norm(hand_pos[i] - goal) < margin:
+                        ramp_start[i] = t[k]
+                        rec.deactivated_at[side] = k
+                        rec.active[i, k] = True  # the deactivation tick is the task's last tick
+                ctrl.set_hand_reference(side, refs[i, k, 0], refs[i, k, 1], refs[i, k, 2])
+            t0 = time.perf_counter()
+            tau = ctrl.solve(q, v)
+            t1 = time.perf_counter()
+            t_qp += t1 - t0
+            if tau is None:
+                rec.qp_failures += 1
+                rec.termination_reason = "qp_failure"
+                last = k + 1
+                break
+            d.ctrl[smap.mj_ctrl] = tau
+            for _ in range(substeps):
+                mujoco.mj_step(m, d)
+            t_phys += time.perf_counter() - t1
+        wall = time.perf_counter() - start
+        if last < n:
+            _truncate(rec, last)
+        rec.wall_time = wall
+        rec.timing = {"qp": t_qp, "physics": t_phys, "glue": wall - t_qp - t_phys}
+        return rec
+
+
+def _truncate(rec: Recording, n: int) -> None:
+    rec.t = rec.t[:n]
+    rec.position = rec.position[:, :n]
+    rec.reference = rec.reference[:, :n]
+    rec.active = rec.active[:, :n]
+    rec.torso = rec.torso[:n]
+    rec.com = rec.com[:n]
+    rec.waist = rec.waist[:n]
+    rec.feet = rec.feet[:, :n]
+    rec.contact_force = rec.contact_force[:n]
