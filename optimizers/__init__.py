@@ -1,0 +1,52 @@
+"""Black-box optimisers with one ask/tell protocol: PI^BB, CMA-ES (via pycma), random search.
+
+The package depends on numpy and pandas (and imports ``cma`` only when a :class:`CMAES` is built);
+it never imports the simulation stack (mujoco, placo, gymnasium, mtof_gym), so it works for any
+objective.
+
+Example:
+    >>> import numpy as np, optimizers
+    >>> opt = optimizers.make("pibb", mean=np.full(5, 3.0), sigma=1.0, seed=0)
+    >>> history = optimizers.minimize(lambda x: float(x @ x), opt, updates=50)
+    >>> bool(history["cost_at_mean"].iloc[-1] < 1.0)
+    True
+"""
+
+from optimizers.base import Best, Optimizer, Seed, from_state_dict, register
+from optimizers.cmaes import CMAES
+from optimizers.errors import (
+    InvalidTellError,
+    NonFiniteCostError,
+    OptimizerError,
+    UnknownOptimizerError,
+    UnknownOptionError,
+)
+from optimizers.minimize import HISTORY_COLUMNS, minimize
+from optimizers.pibb import COVARIANCE_UPDATES, PIBB, floor_covariance, pibb_update, pibb_weights
+from optimizers.random_search import RandomSearch
+from optimizers.registry import make, names, options
+
+__all__ = [
+    "CMAES",
+    "COVARIANCE_UPDATES",
+    "HISTORY_COLUMNS",
+    "PIBB",
+    "Best",
+    "InvalidTellError",
+    "NonFiniteCostError",
+    "Optimizer",
+    "OptimizerError",
+    "RandomSearch",
+    "Seed",
+    "UnknownOptimizerError",
+    "UnknownOptionError",
+    "floor_covariance",
+    "from_state_dict",
+    "make",
+    "minimize",
+    "names",
+    "options",
+    "pibb_update",
+    "pibb_weights",
+    "register",
+]

@@ -1,0 +1,40 @@
+"""Exceptions raised by the optimisers.
+
+Every error is an :class:`OptimizerError`, itself a :class:`ValueError`, so callers can catch the
+whole family at once or one kind precisely. Messages name the offending value and list the valid
+choices where there is a finite set of them.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "InvalidTellError",
+    "NonFiniteCostError",
+    "OptimizerError",
+    "UnknownOptimizerError",
+    "UnknownOptionError",
+]
+
+
+class OptimizerError(ValueError):
+    """Base class of every error raised by :mod:`optimizers`."""
+
+
+class UnknownOptimizerError(OptimizerError):
+    """An optimiser name that is not registered (the message lists the registered names)."""
+
+
+class UnknownOptionError(OptimizerError):
+    """A keyword option an optimiser does not take (the message lists the ones it takes)."""
+
+
+class InvalidTellError(OptimizerError):
+    """``tell()`` got samples or costs that do not match the population of the last ``ask()``."""
+
+
+class NonFiniteCostError(InvalidTellError):
+    """A cost is NaN or infinite.
+
+    The mtof-gym envs return a finite, large penalty for failed rollouts (falls, simulation errors),
+    so a non-finite cost always means a bug in the cost function rather than a bad sample.
+    """
