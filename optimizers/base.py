@@ -140,7 +140,7 @@ def positive_vector(name: str, value: ArrayLike, dim: int, *, allow_zero: bool =
         what = "non-negative" if allow_zero else "positive"
         raise OptimizerError(
             f"{name} must be finite and {what}, one number or one per parameter (shape ({dim},)); "
-            f"{name}[{i}] = {arr[i]!r}"
+            f"{name}[{i}] = {float(arr[i])!r}"
         )
     return arr
 
@@ -238,7 +238,7 @@ class Optimizer(ABC):
             )
         if not np.all(np.isfinite(mean_arr)):
             i = int(np.flatnonzero(~np.isfinite(mean_arr))[0])
-            raise OptimizerError(f"mean must be finite; mean[{i}] = {mean_arr[i]!r}")
+            raise OptimizerError(f"mean must be finite; mean[{i}] = {float(mean_arr[i])!r}")
         self._dim = int(mean_arr.size)
         self._initial_mean = mean_arr
         self._initial_sigma = positive_vector("sigma", sigma, self._dim)
@@ -289,12 +289,15 @@ class Optimizer(ABC):
                 raise OptimizerError(f"{label} bound contains NaN: {arr.tolist()}")
         if (lower > upper).any():
             i = int(np.flatnonzero(lower > upper)[0])
-            raise OptimizerError(f"lower bound > upper bound at index {i}: {lower[i]} > {upper[i]}")
+            raise OptimizerError(
+                f"lower bound > upper bound at index {i}: {float(lower[i])} > {float(upper[i])}"
+            )
         outside = (mean < lower) | (mean > upper)
         if outside.any():
             i = int(np.flatnonzero(outside)[0])
             raise OptimizerError(
-                f"initial mean[{i}] = {mean[i]} lies outside bounds [{lower[i]}, {upper[i]}]"
+                f"initial mean[{i}] = {float(mean[i])} lies outside bounds "
+                f"[{float(lower[i])}, {float(upper[i])}]"
             )
         return lower, upper
 
@@ -564,7 +567,7 @@ def check_finite_costs(costs: NDArray[np.float64]) -> None:
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise NonFiniteCostError(
-            f"costs[{i}] = {costs[i]!r} is not finite. The envs return a finite large penalty for "
-            "failed rollouts (falls, simulation errors), so a non-finite cost is a bug in the "
-            "cost function."
+            f"costs[{i}] = {float(costs[i])!r} is not finite. The envs return a finite large "
+            "penalty for failed rollouts (falls, simulation errors), so a non-finite cost is a bug "
+            "in the cost function."
         )

@@ -77,8 +77,8 @@ class CMAES(Optimizer):
             if equal.any():
                 i = int(np.flatnonzero(equal)[0])
                 raise OptimizerError(
-                    f"CMAES needs lower < upper; both bounds are {self._lower[i]} at index {i} "
-                    "(leave a fixed parameter out of the search instead)"
+                    f"CMAES needs lower < upper; both bounds are {float(self._lower[i])} at index "
+                    f"{i} (leave a fixed parameter out of the search instead)"
                 )
         self._initial_rng = _rng_state(self._rng)
         self._told_costs: list[list[float]] = []
@@ -172,7 +172,19 @@ class CMAES(Optimizer):
         return self._es
 
     def _algorithm_state(self) -> dict[str, Any]:
-        return {"initial_rng": self._initial_rng, "costs": [list(c) for c in self._told_costs]}
+        return {
+            "initial_rng": self._initial_rng,
+            "costs": [list(c) for c in self._told_costs],
+            # Not needed to restore; checked after the replay to catch an edited state or a pycma
+            # version that computes differently.
+            "check": self._fingerprint(),
+        }
+
+    def _fingerprint(self) -> dict[str, Any]:
+        return {
+            "mean": np.asarray(self._es.mean, dtype=float).tolist(),
+            "sigma": float(self._es.sigma),
+        }
 
     def _load_algorithm_state(self, state: dict[str, Any]) -> None:
         expected_rng = _rng_state(self._rng)
@@ -183,8 +195,8 @@ class CMAES(Optimizer):
         for costs in state["costs"]:
             self._sample()
             self._update(np.empty((0, self.dim)), np.asarray(costs, dtype=float))
-        if _rng_state(self._rng) != expected_rng:
+        if _rng_state(self._rng) != expected_rng or self._fingerprint() != state["check"]:
             raise OptimizerError(
                 "CMAES state dict is inconsistent: replaying its told costs did not reproduce its "
-                "RNG state (was it edited, or saved by a different pycma version?)"
+                "RNG state, mean and step size (was it edited, or saved with another pycma?)"
             )

@@ -94,13 +94,15 @@ def pibb_update(
     *,
     covariance: CovarianceUpdate = "decay",
     decay: float = 0.95,
+    learning_rate: float = 1.0,
     min_sigma: ArrayLike | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """One PI^BB distribution update (eq. 9).
 
     ``mean <- sum_k p_k theta_k``. Covariance ``"decay"``: ``Sigma <- decay^2 Sigma``;
     ``"adapt"``: ``Sigma <- sum_k p_k (theta_k - mean_old)(theta_k - mean_old)^T`` (around the
-    *old* mean, as in PI^2-CMA / DmpBbo's covariance adaptation). Then, if ``min_sigma`` is given,
+    *old* mean, as in PI^2-CMA / DmpBbo's covariance adaptation), low-pass filtered as
+    ``(1 - learning_rate) Sigma_old + learning_rate Sigma_new``. Then, if ``min_sigma`` is given,
     the floor of :func:`floor_covariance`.
 
     Args:
@@ -110,6 +112,7 @@ def pibb_update(
         cov: the covariance they were drawn with  # (dim, dim)
         covariance: ``"decay"`` or ``"adapt"``.
         decay: the factor lambda in (0, 1] of ``"decay"`` (standard deviations shrink by it).
+        learning_rate: in (0, 1], the weight of the new covariance in ``"adapt"`` (1: no filter).
         min_sigma: None for no floor, else a floor on the standard deviations  # () or (dim,)
 
     Returns:
@@ -133,6 +136,8 @@ def pibb_update(
         deviations = samples_arr - mean_arr
         new_cov = (weights_arr[:, None] * deviations).T @ deviations
         new_cov = (new_cov + new_cov.T) / 2
+        if learning_rate != 1.0:
+            new_cov = (1.0 - learning_rate) * cov_arr + learning_rate * new_cov
     else:
         raise OptimizerError(
             f"covariance must be one of {', '.join(COVARIANCE_UPDATES)}; got {covariance!r}"
@@ -171,6 +176,10 @@ class PIBB(Optimizer):
         covariance: ``"decay"`` (``Sigma <- decay^2 Sigma``) or ``"adapt"`` (reward-weighted
             covariance around the old mean).
         decay: lambda in (0, 1] for ``"decay"`` (default 0.95; DmpBbo's default is 0.8).
+        learning_rate: in (0, 1], for ``"adapt"`` only: ``Sigma <- (1 - lr) Sigma + lr Sigma_rw``.
+            The default 1 is the plain rule; with h = 10 it shrinks Sigma to the floor within a few
+            updates (the weighted covariance of one or two elite samples), so on a 10-D sphere from
+            3 * ones the median cost after 100 updates is ~40 at lr = 1 against ~0.003 at lr = 0.2.
         min_sigma: floor on the standard deviations, in both modes (see
             :func:`floor_covariance`); one number or one per parameter, >= 0 (0: no floor). None
             (default) means ``1e-3 * sigma``, which never binds within 100 updates of ``"decay"``
@@ -188,6 +197,7 @@ class PIBB(Optimizer):
         eliteness: float = 10.0,
         covariance: CovarianceUpdate = "decay",
         decay: float = 0.95,
+        learning_rate: float = 1.0,
         min_sigma: ArrayLike | None = None,
         seed: Seed = None,
         bounds: tuple[ArrayLike, ArrayLike] | None = None,
@@ -201,6 +211,14 @@ class PIBB(Optimizer):
             raise OptimizerError(f"eliteness must be a finite number > 0, got {eliteness!r}")
         if not (_is_number(decay) and 0 < decay <= 1):
             raise OptimizerError(f"decay must be a number in (0, 1], got {decay!r}")
+        if not (_is_number(learning_rate) and 0 < learning_rate <= 1):
+            raise OptimizerError(f"learning_rate must be a number in (0, 1], got {learning_rate!r}")
+        if covariance == "decay" and learning_rate != 1:
+            raise OptimizerError(
+                f"learning_rate={learning_rate!r} has no effect with covariance='decay'; "
+                "use covariance='adapt' or leave learning_rate at 1"
+            )
+        self._learning_rate = float(learning_rate)
         self._eliteness = float(eliteness)
         self._covariance: CovarianceUpdate = covariance
         self._decay = float(decay)
@@ -238,6 +256,7 @@ class PIBB(Optimizer):
             self._cov,
             covariance=self._covariance,
             decay=self._decay,
+            learning_rate=self._learning_rate,
             min_sigma=floor,
         )
         self._cov_sqrt = _cov_sqrt(self._cov)
@@ -253,6 +272,7 @@ class PIBB(Optimizer):
             "eliteness": self._eliteness,
             "covariance": self._covariance,
             "decay": self._decay,
+            "learning_rate": self._learning_rate,
             "min_sigma": self._min_sigma_option,
         }
 
