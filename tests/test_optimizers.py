@@ -1,0 +1,399 @@
+"""Tests of the optimiser package common to every registered optimiser.
+
+PI^BB's update rules are in test_optimizers_pibb.py, the CMA-ES adapter's RNG handling in
+test_optimizers_cmaes.py.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import optimizers
+from optimizers import (
+    HISTORY_COLUMNS,
+    InvalidTellError,
+    NonFiniteCostError,
+    Optimizer,
+    OptimizerError,
+    UnknownOptimizerError,
+    UnknownOptionError,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+NAMES = optimizers.names()
+
+
+def sphere(x: np.ndarray) -> float:
+    return float(x @ x)
+
+
+def sphere_with_parts(x: np.ndarray) -> tuple[float, dict[str, float]]:
+    head, tail = float(x[:2] @ x[:2]), float(x[2:] @ x[2:])
+    return head + tail, {"head": head, "tail": tail}
+
+
+def build(name: str, dim: int = 10, seed: int | None = 0, **kwargs) -> Optimizer:
+    return optimizers.make(name, mean=np.full(dim, 3.0), sigma=1.0, seed=seed, **kwargs)
+
+
+def run(opt: Optimizer, updates: int, f=sphere) -> list[np.ndarray]:
+    """Plain ask/tell loop; returns the asked populations."""
+    asked = []
+    for _ in range(updates):
+        samples = opt.ask()
+        asked.append(samples)
+        opt.tell(samples, [f(x) for x in samples])
+    return asked
+
+
+# --- package ----------------------------------------------------------------------------------
+
+
+def test_import_leaves_out_the_simulation_stack() -> None:
+    code = (
+        "import sys, optimizers\n"
+        "heavy = ['mujoco', 'placo', 'gymnasium', 'mtof_gym', 'cma']\n"
+        "print([m for m in sys.modules if m.split('.')[0] in heavy])\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO,
+        env={"PYTHONPATH": str(REPO), "PATH": ""},
+    )
+    # cma is imported lazily, when a CMAES is built.
+    assert out.stdout.strip() == "[]"
+
+
+def test_registry_and_all() -> None:
+    assert NAMES == ("cmaes", "pibb", "random")
+    assert set(optimizers.__all__) <= set(dir(optimizers))
+    assert isinstance(build("pibb"), optimizers.PIBB)
+    assert isinstance(build("cmaes"), optimizers.CMAES)
+    assert isinstance(build("random"), optimizers.RandomSearch)
+    assert list(optimizers.options("pibb"))[:2] == ["mean", "sigma"]
+
+
+def test_unknown_name_lists_valid_names() -> None:
+    with pytest.raises(UnknownOptimizerError, match=r"'pibbb'.*valid names: cmaes, pibb, random"):
+        optimizers.make("pibbb", mean=[0.0], sigma=1.0)
+    assert issubclass(UnknownOptimizerError, OptimizerError)
+    assert issubclass(OptimizerError, ValueError)
+
+
+def test_unknown_option_lists_valid_options() -> None:
+    with pytest.raises(UnknownOptionError, match=r"'elitness'.*'pibb'.*valid options: mean, sigma"):
+        optimizers.make("pibb", mean=[0.0], sigma=1.0, elitness=5)
+    with pytest.raises(UnknownOptionError, match=r"'decay'.*'cmaes'.*popsize, seed, bounds"):
+        optimizers.make("cmaes", mean=[0.0, 0.0], sigma=1.0, decay=0.9)
+    with pytest.raises(OptimizerError, match=r"missing required option.*'sigma'"):
+        optimizers.make("random", mean=[0.0])
+
+
+# --- argument validation ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_sigma_validation_names_value_and_shape(name: str) -> None:
+    with pytest.raises(OptimizerError, match=r"sigma must be finite and positive.*\(3,\).*-1\.0"):
+        optimizers.make(name, mean=np.zeros(3), sigma=[1.0, -1.0, 1.0])
+    with pytest.raises(OptimizerError, match=r"sigma\[0\] = nan"):
+        optimizers.make(name, mean=np.zeros(3), sigma=float("nan"))
+    with pytest.raises(OptimizerError, match=r"shape \(3,\), got shape \(2,\)"):
+        optimizers.make(name, mean=np.zeros(3), sigma=[1.0, 2.0])
+    with pytest.raises(OptimizerError, match="1-D"):
+        optimizers.make(name, mean=np.zeros((2, 2)), sigma=1.0)
+    with pytest.raises(OptimizerError, match="popsize"):
+        optimizers.make(name, mean=np.zeros(3), sigma=1.0, popsize=0)
+    opt = optimizers.make(name, mean=np.zeros(3), sigma=[1.0, 2.0, 3.0], seed=0)
+    np.testing.assert_allclose(opt.sigma, [1.0, 2.0, 3.0], rtol=1e-3)  # pycma: nearly exact
+
+
+def test_bounds_validation() -> None:
+    with pytest.raises(OptimizerError, match=r"mean\[1\] = 5.0 lies outside bounds \[0.0, 4.0\]"):
+        optimizers.PIBB([1.0, 5.0], 1.0, bounds=(0.0, 4.0))
+    with pytest.raises(OptimizerError, match="lower bound > upper bound at index 0"):
+        optimizers.PIBB([1.0, 1.0], 1.0, bounds=([2.0, 0.0], [1.0, 4.0]))
+    with pytest.raises(OptimizerError, match=r"bounds\[1\] \(upper\).*shape \(2,\)"):
+        optimizers.PIBB([1.0, 1.0], 1.0, bounds=(0.0, [1.0, 2.0, 3.0]))
+    with pytest.raises(OptimizerError, match="lower < upper"):
+        optimizers.CMAES([1.0, 1.0], 1.0, bounds=([0.0, 1.0], [2.0, 1.0]))
+
+
+# --- ask/tell protocol ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_protocol_and_counters(name: str) -> None:
+    opt = build(name, dim=4, popsize=6)
+    assert (opt.dim, opt.popsize, opt.n_updates, opt.n_evaluations) == (4, 6, 0, 0)
+    assert opt.best is None
+    np.testing.assert_array_equal(opt.mean, np.full(4, 3.0))
+    samples = opt.ask()
+    assert samples.shape == (6, 4)
+    # Asking again before telling returns the same population.
+    np.testing.assert_array_equal(opt.ask(), samples)
+    costs = np.array([sphere(x) for x in samples])
+    opt.tell(samples, costs)
+    assert (opt.n_updates, opt.n_evaluations) == (1, 6)
+    assert opt.best.cost == costs.min()
+    np.testing.assert_array_equal(opt.best.x, samples[np.argmin(costs)])
+    assert opt.mean.shape == (4,) and opt.sigma.shape == (4,)
+    assert not np.array_equal(opt.ask(), samples)
+    assert opt.stop() is False
+    assert repr(opt).startswith(f"{type(opt).__name__}(dim=4, popsize=6")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_tell_errors(name: str) -> None:
+    opt = build(name, dim=3, popsize=4)
+    with pytest.raises(InvalidTellError, match="without a pending ask"):
+        opt.tell(np.zeros((4, 3)), np.zeros(4))
+    samples = opt.ask()
+    costs = np.arange(4.0)
+    with pytest.raises(InvalidTellError, match=r"shape \(3, 3\), expected \(4, 3\)"):
+        opt.tell(samples[:3], costs)
+    changed = samples.copy()
+    changed[2, 1] += 1e-12
+    with pytest.raises(InvalidTellError, match=r"differ from the population.*row 2"):
+        opt.tell(changed, costs)
+    with pytest.raises(InvalidTellError, match="differ"):
+        opt.tell(samples[::-1], costs)
+    with pytest.raises(InvalidTellError, match=r"costs has shape \(3,\), expected \(4,\)"):
+        opt.tell(samples, costs[:3])
+    with pytest.raises(InvalidTellError, match=r"costs has shape \(4, 1\)"):
+        opt.tell(samples, costs[:, None])
+    for bad in (float("nan"), float("inf"), -float("inf")):
+        with_bad = costs.copy()
+        with_bad[1] = bad
+        with pytest.raises(
+            NonFiniteCostError, match=rf"costs\[1\] = {bad!r}.*finite large penalty"
+        ):
+            opt.tell(samples, with_bad)
+    # Nothing was updated by the rejected calls; the right tell still works.
+    assert opt.n_updates == 0
+    opt.tell(samples, costs)
+    assert opt.n_updates == 1
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_improves_10d_sphere(name: str) -> None:
+    opt = build(name, dim=10, seed=1)
+    start = sphere(opt.mean)  # 90
+    history = optimizers.minimize(sphere, opt, updates=100)
+    assert sphere(opt.mean) < start
+    assert history["cost_at_mean"].iloc[-1] == sphere(opt.mean)
+    if name != "random":  # random search only keeps its best sample
+        assert sphere(opt.mean) < 1e-2 * start
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_bounds_keep_samples_and_mean_inside(name: str) -> None:
+    lower, upper = np.array([0.0, 2.5, -np.inf, 1.0]), np.array([np.inf, 3.5, 0.5, 4.0])
+    opt = optimizers.make(
+        name, mean=[3.0, 3.0, 0.0, 3.0], sigma=2.0, seed=0, bounds=(lower, upper), popsize=8
+    )
+    for _ in range(20):
+        samples = opt.ask()
+        assert np.all(samples >= lower) and np.all(samples <= upper)
+        opt.tell(samples, [sphere(x) for x in samples])
+        assert np.all(opt.mean >= lower) and np.all(opt.mean <= upper)
+    # The bounded optimum is (0, 2.5, 0, 1): the lower bounds of the first two coordinates bind.
+    if name != "random":
+        assert opt.mean[1] == pytest.approx(2.5, abs=0.05)
+
+
+# --- seeding and checkpoints ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_same_seed_same_history(name: str) -> None:
+    first = optimizers.minimize(sphere, build(name, seed=7), updates=20)
+    second = optimizers.minimize(sphere, build(name, seed=7), updates=20)
+    pd.testing.assert_frame_equal(first, second, check_exact=True)
+    other = optimizers.minimize(sphere, build(name, seed=8), updates=20)
+    assert not first["cost_best_sample"].equals(other["cost_best_sample"])
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_explicit_generator_as_seed(name: str) -> None:
+    a = run(build(name, seed=np.random.default_rng(5)), 3)
+    b = run(build(name, seed=np.random.default_rng(5)), 3)
+    np.testing.assert_array_equal(np.array(a), np.array(b))
+
+
+def _roundtrip(opt: Optimizer) -> Optimizer:
+    text = json.dumps(opt.state_dict(), allow_nan=False)  # strict JSON, no pickle
+    return optimizers.from_state_dict(json.loads(text))
+
+
+RESUME_CASES = [
+    {},
+    {"sigma": [0.5, 1.0, 2.0, 0.5, 1.0, 2.0], "bounds": (-1.0, [np.inf, 5, 5, 5, 5, 5])},
+]
+
+
+@pytest.mark.parametrize("extra", RESUME_CASES, ids=["plain", "bounds+sigma_vector"])
+@pytest.mark.parametrize("name", NAMES)
+def test_resume_is_bit_identical(name: str, extra: dict) -> None:
+    options = {"mean": np.full(6, 3.0), "sigma": 1.0, "seed": 11, "popsize": 5, **extra}
+    if name == "pibb":
+        options["covariance"] = "adapt"  # the full-matrix path
+    uninterrupted = optimizers.make(name, **options)
+    asked_full = run(uninterrupted, 25)
+
+    first = optimizers.make(name, **options)
+    asked = run(first, 10)
+    resumed = _roundtrip(first)
+    assert type(resumed) is type(first)
+    assert (resumed.n_updates, resumed.n_evaluations) == (10, 50)
+    np.testing.assert_array_equal(resumed.mean, first.mean)
+    np.testing.assert_array_equal(resumed.best.x, first.best.x)
+    assert resumed.best.cost == first.best.cost
+    asked += run(resumed, 15)
+
+    np.testing.assert_array_equal(np.array(asked), np.array(asked_full))
+    np.testing.assert_array_equal(resumed.mean, uninterrupted.mean)
+    np.testing.assert_array_equal(resumed.sigma, uninterrupted.sigma)
+    assert resumed.best.cost == uninterrupted.best.cost
+    assert resumed.state_dict() == uninterrupted.state_dict()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_resume_between_ask_and_tell(name: str) -> None:
+    opt = build(name, dim=3, popsize=4, seed=2)
+    run(opt, 3)
+    pending = opt.ask()
+    resumed = _roundtrip(opt)
+    np.testing.assert_array_equal(resumed.ask(), pending)
+    costs = [sphere(x) for x in pending]
+    opt.tell(pending, costs)
+    resumed.tell(pending, costs)
+    np.testing.assert_array_equal(np.array(run(resumed, 3)), np.array(run(opt, 3)))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_minimize_continues_after_resume(name: str) -> None:
+    full = optimizers.minimize(sphere, build(name, seed=4), updates=12)
+    opt = build(name, seed=4)
+    head = optimizers.minimize(sphere, opt, updates=5)
+    tail = optimizers.minimize(sphere, _roundtrip(opt), updates=7)
+    joined = pd.concat([head, tail], ignore_index=True)
+    pd.testing.assert_frame_equal(joined, full, check_exact=True)
+
+
+def test_state_dict_errors() -> None:
+    state = build("pibb").state_dict()
+    with pytest.raises(OptimizerError, match="not 'cmaes'"):
+        optimizers.CMAES.from_state_dict(state)
+    assert isinstance(Optimizer.from_state_dict(state), optimizers.PIBB)
+    with pytest.raises(UnknownOptimizerError, match=r"'nope'.*registered: cmaes, pibb, random"):
+        optimizers.from_state_dict({**state, "name": "nope"})
+    with pytest.raises(OptimizerError, match="version"):
+        optimizers.from_state_dict({**state, "version": 99})
+    cma_state = build("cmaes").state_dict()
+    opt = build("cmaes")
+    run(opt, 2)
+    tampered = opt.state_dict()
+    # CMA-ES is rank-based: reorder the costs (editing a value may change nothing).
+    tampered["algorithm"]["costs"][1].reverse()
+    with pytest.raises(OptimizerError, match="inconsistent"):
+        optimizers.from_state_dict(tampered)
+    assert cma_state["algorithm"]["costs"] == []
+
+
+# --- minimize ---------------------------------------------------------------------------------
+
+
+def test_minimize_history_columns_and_parts() -> None:
+    opt = build("pibb", dim=4, popsize=6)
+    history = optimizers.minimize(sphere_with_parts, opt, updates=5)
+    assert list(history.columns[: len(HISTORY_COLUMNS)]) == list(HISTORY_COLUMNS)
+    extra = set(history.columns) - set(HISTORY_COLUMNS)
+    assert extra == {
+        "cost_best_sample_head",
+        "cost_best_sample_tail",
+        "cost_at_mean_head",
+        "cost_at_mean_tail",
+    }
+    assert history["update"].tolist() == [1, 2, 3, 4, 5]
+    assert history["evaluations"].tolist() == [6, 12, 18, 24, 30]
+    np.testing.assert_allclose(
+        history["cost_at_mean_head"] + history["cost_at_mean_tail"], history["cost_at_mean"]
+    )
+    np.testing.assert_allclose(
+        history["cost_best_sample_head"] + history["cost_best_sample_tail"],
+        history["cost_best_sample"],
+    )
+    assert (history["cost_best_sample"] <= history["cost_mean_sample"]).all()
+    assert history["cost_best"].is_monotonic_decreasing
+    assert history["cost_best"].iloc[-1] == opt.best.cost
+    np.testing.assert_allclose(history["sigma_mean"], 0.95 ** np.arange(1, 6))
+
+
+def test_minimize_eval_mean_flag_and_callback() -> None:
+    calls = []
+
+    def counted(x: np.ndarray) -> float:
+        calls.append(1)
+        return sphere(x)
+
+    history = optimizers.minimize(counted, build("random", popsize=4), updates=3, eval_mean=False)
+    assert len(calls) == 12 and history["cost_at_mean"].isna().all()
+    calls.clear()
+    optimizers.minimize(counted, build("random", popsize=4), updates=3)
+    assert len(calls) == 15
+
+    seen = []
+
+    def stop_at_two(opt: Optimizer, row: dict) -> bool:
+        seen.append(row["update"])
+        return opt.n_updates == 2
+
+    history = optimizers.minimize(sphere, build("pibb"), updates=10, callback=stop_at_two)
+    assert seen == [1, 2] and len(history) == 2
+
+
+def test_minimize_stops_on_optimizer_stop() -> None:
+    opt = optimizers.CMAES(np.ones(2), 0.5, seed=0)
+    history = optimizers.minimize(sphere, opt, updates=2000, eval_mean=False)
+    assert opt.stop() and opt.termination
+    assert len(history) < 2000
+
+
+def test_minimize_zero_updates_and_bad_returns() -> None:
+    empty = optimizers.minimize(sphere, build("pibb"), updates=0)
+    assert list(empty.columns) == list(HISTORY_COLUMNS) and len(empty) == 0
+    with pytest.raises(OptimizerError, match="float or a"):
+        optimizers.minimize(lambda x: "cost", build("pibb"), updates=1)
+    with pytest.raises(OptimizerError, match="tuple"):
+        optimizers.minimize(lambda x: (1.0, 2.0, 3.0), build("pibb"), updates=1)
+    with pytest.raises(NonFiniteCostError, match="finite large penalty"):
+        optimizers.minimize(lambda x: float("nan"), build("pibb"), updates=1)
+    with pytest.raises(OptimizerError, match="1 results for 10 samples"):
+        optimizers.minimize(sphere, build("pibb"), updates=1, evaluate=lambda f, xs: [0.0])
+
+
+def test_minimize_with_parallel_mappers() -> None:
+    serial = optimizers.minimize(sphere_with_parts, build("pibb", seed=3), updates=4)
+    with ThreadPoolExecutor(2) as executor:
+        threaded = optimizers.minimize(
+            sphere_with_parts, build("pibb", seed=3), updates=4, evaluate=executor.map
+        )
+    with get_context("spawn").Pool(2) as pool:
+        pooled = optimizers.minimize(
+            sphere_with_parts, build("pibb", seed=3), updates=4, evaluate=pool.map
+        )
+    pd.testing.assert_frame_equal(serial, threaded, check_exact=True)
+    pd.testing.assert_frame_equal(serial, pooled, check_exact=True)
