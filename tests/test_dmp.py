@@ -239,8 +239,10 @@ def test_fit_reproduces_3d_minimum_jerk_reach_5_kernels():
     np.testing.assert_allclose(dmp.goal, GOAL)
     assert dmp.tau == pytest.approx(DURATION)
     err = relative_rms(dmp.rollout(ts)[0], ys, GOAL - Y0)
-    # DmpBbo's figure for the same scheme and kernels is 1.24% (to the precision it is quoted
-    # with); exact integration of this fit gives 1.2403%, so the bar is 1.24% at that precision.
+    # DmpBbo quotes 1.24% for the same scheme and kernels. This fit, integrated exactly, gives
+    # 1.2403%; the same fit integrated with DmpBbo's explicit Euler scheme at 1 ms gives 1.2370%
+    # (its integration error happens to cancel part of the fit error). So the bar is DmpBbo's
+    # figure at the precision it is quoted with, not below it.
     assert err < 0.01245, f"relative RMS error {100 * err:.4f}%"
 
 
@@ -248,7 +250,7 @@ def test_fit_reproduces_1d_minimum_jerk_reach_8_kernels():
     ts, ys, _, _ = demo(y0=[0.1], goal=[0.5], duration=3.0)
     dmp = DMP.fit(ts, ys, n_basis=8)
     err = relative_rms(dmp.rollout(ts)[0], ys, np.array([0.4]))
-    # DmpBbo: 0.34%; this exact rollout: 0.3405%, equal at the quoted precision.
+    # DmpBbo quotes 0.34%; exact rollout 0.3405%, Euler at 1 ms 0.3362% (see above).
     assert err < 0.00345, f"relative RMS error {100 * err:.4f}%"
 
 
