@@ -20,7 +20,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .robot import CONTACT_FRAMES, HAND_FRAMES, RobotAssets, build_placo_robot
+from .robot import CONTACT_FRAMES, HAND_FRAMES, RobotAssets, build_placo_robot, import_placo
 
 __all__ = ["REGULARISATIONS", "ControllerConfig", "WholeBodyController"]
 
@@ -102,8 +102,7 @@ class WholeBodyController:
     def __init__(
         self, robot: RobotAssets, config: ControllerConfig, hands: tuple[str, ...], dt: float
     ) -> None:
-        import placo
-
+        placo = import_placo()
         for side in hands:
             if side not in HAND_FRAMES:
                 raise ValueError(f"unknown hand {side!r}; expected one of {sorted(HAND_FRAMES)}")

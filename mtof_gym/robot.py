@@ -29,6 +29,7 @@ __all__ = [
     "assets",
     "build_mujoco_model",
     "build_placo_robot",
+    "import_placo",
     "initial_state",
 ]
 
@@ -101,7 +102,7 @@ def _effort_limit(joint: str, urdf_value: float) -> float:
     return urdf_value
 
 
-def clean_urdf(path: str) -> tuple[str, dict[str, FootContact]]:
+def clean_urdf(path: str, *, keep_visual: bool = False) -> tuple[str, dict[str, FootContact]]:
     """Read an iCub URDF and return a lean copy plus the foot contact patches.
 
     Removes ``<visual>``, ``<gazebo>``, ``<sensor>`` and ``<transmission>`` elements and every
@@ -111,6 +112,8 @@ def clean_urdf(path: str) -> tuple[str, dict[str, FootContact]]:
 
     Args:
         path: URDF file of an ``icub-models`` robot.
+        keep_visual: keep the visual meshes (for rendering only), with ``package://`` paths
+            resolved to the installed ``icub-models`` share folder.
 
     Returns:
         The cleaned URDF as a string, and the foot contacts keyed by "left" / "right".
@@ -121,9 +124,16 @@ def clean_urdf(path: str) -> tuple[str, dict[str, FootContact]]:
             root.remove(element)
     links = {link.get("name"): link for link in root.findall("link")}
     foot_links = {foot for foot, _ in _FOOT_LINKS.values()}
+    share = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(path))))
     for name, link in links.items():
         for visual in link.findall("visual"):
-            link.remove(visual)
+            if not keep_visual:
+                link.remove(visual)
+                continue
+            mesh = visual.find("geometry/mesh")
+            if mesh is not None:
+                filename = mesh.get("filename").replace("package://iCub/", share + os.sep)
+                mesh.set("filename", filename)
         for collision in link.findall("collision"):
             if name not in foot_links or collision.find("geometry/box") is None:
                 link.remove(collision)
@@ -161,10 +171,19 @@ def clean_urdf(path: str) -> tuple[str, dict[str, FootContact]]:
     return ET.tostring(root, encoding="unicode"), contacts
 
 
+def import_placo():
+    """Import placo, silencing the DeprecationWarning its pinocchio build raises ('hppfcl')."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import placo
+    return placo
+
+
 def build_placo_robot(urdf: str):
     """Build a placo ``RobotWrapper`` (pinocchio free-flyer model) from a cleaned URDF string."""
-    import placo  # local import: placo is heavy and only the controller side needs it
-
+    placo = import_placo()
     return placo.RobotWrapper("", placo.Flags.ignore_collisions, urdf)
 
 

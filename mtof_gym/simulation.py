@@ -79,6 +79,7 @@ class Recording:
         waist: waist (``root_link``) position [m], (n, 3).
         feet: foot contact frame positions [m], (2, n, 3) (left, right).
         contact_force: total normal contact force per foot [N], (n, 2).
+        qpos: MuJoCo configuration (n, nq), for replays and renders.
         fell: the robot fell (waist too low or too tilted).
         qp_failures: number of failed QP solves (a failure ends the episode).
         termination_reason: None for a complete episode, else "fall", "qp_failure" or "non_finite".
@@ -97,6 +98,7 @@ class Recording:
     waist: np.ndarray
     feet: np.ndarray
     contact_force: np.ndarray
+    qpos: np.ndarray
     fell: bool = False
     qp_failures: int = 0
     termination_reason: str | None = None
@@ -252,6 +254,7 @@ class Simulator:
             waist=np.zeros((n, 3)),
             feet=np.zeros((2, n, 3)),
             contact_force=np.zeros((n, 2)),
+            qpos=np.zeros((n, self.model.nq)),
         )
         self.reset()
         m, d, smap, ctrl = self.model, self.data, self.smap, self.controller
@@ -273,6 +276,7 @@ class Simulator:
             rec.com[k] = d.subtree_com[1]
             rec.waist[k] = d.site_xpos[self._waist_site]
             rec.feet[:, k] = d.site_xpos[self._foot_sites]
+            rec.qpos[k] = d.qpos
             self._contact_forces(rec.contact_force[k])
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                 rec.termination_reason = "non_finite"
@@ -329,3 +333,4 @@ def _truncate(rec: Recording, n: int) -> None:
     rec.waist = rec.waist[:n]
     rec.feet = rec.feet[:, :n]
     rec.contact_force = rec.contact_force[:n]
+    rec.qpos = rec.qpos[:n]

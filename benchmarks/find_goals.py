@@ -1,0 +1,248 @@
+"""Systematic, seeded search of scenario goals and of the controller's joint regularisation.
+
+SPEC section 7: the goals are not in the paper; they must make what the paper reports hold, and
+the regularisation task decides whether configuration interference exists at all. For each
+candidate regularisation (the same for every scenario) this script
+
+1. screens single-hand goals on a grid (each hand with the standing task alone, < 2 cm);
+2. pairs reachable left and right goals (a seeded sample) and runs both hands together;
+3. for pairs where at least one hand ends > 5 cm away (test case 1) or both do (test case 2),
+   checks joint reachability with a static whole-body IK (placo ``KinematicsSolver``: feet
+   fixed, CoM over the feet, both palms on their goals, joint limits) and records the torso
+   roll/yaw demands of each single-hand run (paper Fig. 4: opposing demands).
+
+Every candidate's numbers go to ``benchmarks/results/find_goals.json``; the summary prints the
+best candidates per scenario and regularisation. Run:
+
+    python benchmarks/find_goals.py --scenario configuration --workers 2
+    python benchmarks/find_goals.py --scenario workspace --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import multiprocessing as mp
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from mtof_gym.controller import ControllerConfig  # noqa: E402
+from mtof_gym.episode import EpisodeRunner  # noqa: E402
+from mtof_gym.robot import CONTACT_FRAMES, HAND_FRAMES, assets, build_placo_robot  # noqa: E402
+from mtof_gym.scenario import load_scenario  # noqa: E402
+
+#: Candidate joint-space regularisations (SPEC section 3), the same for every scenario.
+REGULARISATIONS = {
+    "damping": {"regularisation": "damping", "joint_kd": 10.0, "regularisation_weight": 1e-3},
+    "weak_posture_kp1": {
+        "regularisation": "posture",
+        "posture_kp": 1.0,
+        "joint_kd": 10.0,
+        "regularisation_weight": 1e-3,
+    },
+    "posture_kp50": {
+        "regularisation": "posture",
+        "posture_kp": 50.0,
+        "regularisation_weight": 1e-3,
+        "joint_kd": -1.0,
+    },
+    "torque_only": {"regularisation": "torque"},
+}
+
+GRIDS = {
+    "configuration": {
+        "base": "MTOF-Configuration-v0",
+        "left": [
+            (x, y, z)
+            for x in (0.35, 0.40, 0.45)
+            for y in (-0.05, 0.0, 0.05, 0.10)
+            for z in (0.70, 0.81, 0.90)
+        ],
+        "right": [
+            (x, y, z)
+            for x in (-0.10, -0.15, -0.20)
+            for y in (-0.12, -0.18, -0.24)
+            for z in (0.65, 0.80)
+        ],
+    },
+    "workspace": {
+        "base": "MTOF-Workspace-v0",
+        "left": [(x, y, 0.65) for x in (0.0, 0.06) for y in (0.40, 0.45, 0.50)],
+        "right": [(x, -y, 0.65) for x in (-0.02, 0.04) for y in (0.40, 0.45, 0.50)],
+    },
+}
+
+
+def controller_config(name: str) -> ControllerConfig:
+    values = dict(REGULARISATIONS[name])
+    if values.get("joint_kd", 0) < 0:
+        values.pop("joint_kd")  # critical damping for the posture attractor
+        values["joint_kd"] = 2.0 * np.sqrt(values["posture_kp"])
+    return ControllerConfig(**values)
+
+
+_RUNNERS: dict = {}
+
+
+def _episode(args):
+    """Run one episode in a worker (runners cached per process and configuration)."""
+    reg, base, names, goals = args
+    key = (reg, base, tuple(names))
+    if key not in _RUNNERS:
+        sc = load_scenario(base).with_tasks(names)
+        _RUNNERS[key] = EpisodeRunner(sc, controller=controller_config(reg))
+    runner = _RUNNERS[key]
+    sc = load_scenario(base).with_tasks(names).with_goals(
+        {n: np.asarray(g) for n, g in zip(names, goals, strict=True)}
+    )
+    runner.set_scenario(sc)
+    res = runner.run()
+    m = res.metrics()
+    return {
+        "regularisation": reg,
+        "tasks": list(names),
+        "goals": [list(g) for g in goals],
+        "final_errors": res.final_errors,
+        "errors_at_end_time": res.errors_at_end_time,
+        "fell": res.fell,
+        "cost": res.cost.total,
+        "torso_final": res.recording.torso[-1].tolist(),
+        "peak_torso_roll": m["peak_torso_roll"],
+        "peak_torso_yaw": m["peak_torso_yaw"],
+        "foot_slip": m["foot_slip"],
+    }
+
+
+def static_ik(left: np.ndarray, right: np.ndarray, iterations: int = 400) -> dict:
+    """Whole-body IK from the standing pose: feet fixed, CoM x-y over the feet, palms on goals."""
+    import placo
+
+    a = assets()
+    robot = build_placo_robot(a.urdf)
+    robot.state.q = a.q0
+    robot.update_kinematics()
+    solver = placo.KinematicsSolver(robot)
+    solver.enable_joint_limits(True)
+    solver.enable_velocity_limits(False)
+    feet = []
+    for frame in CONTACT_FRAMES.values():
+        task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
+        task.configure(frame, "hard", 1.0, 1.0)
+        feet.append(robot.get_T_world_frame(frame)[:3, 3])
+    com = robot.com_world()
+    com[:2] = np.mean(feet, axis=0)[:2]
+    com_task = solver.add_com_task(com)
+    com_task.configure("com", "soft", 1.0)
+    waist = solver.add_position_task("root_link", robot.get_T_world_frame("root_link")[:3, 3])
+    waist.mask.set_axises("z")
+    waist.configure("waist", "soft", 1.0)
+    hands = {}
+    for side, goal in (("left", left), ("right", right)):
+        hands[side] = solver.add_position_task(HAND_FRAMES[side], np.asarray(goal, float))
+        hands[side].configure(side, "soft", 1.0)
+    reg = solver.add_regularization_task(1e-4)
+    del reg
+    for _ in range(iterations):
+        solver.solve(True)
+        robot.update_kinematics()
+    out = {
+        side: float(np.linalg.norm(robot.get_T_world_frame(HAND_FRAMES[side])[:3, 3] - g))
+        for side, g in (("left", left), ("right", right))
+    }
+    names = list(robot.joint_names())
+    out["torso"] = [float(robot.get_joint(n)) for n in ("torso_pitch", "torso_roll", "torso_yaw")]
+    out["com_error_xy"] = float(np.linalg.norm(robot.com_world()[:2] - com[:2]))
+    out["n_joints"] = len(names)
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--scenario", choices=sorted(GRIDS), required=True)
+    p.add_argument("--regularisations", nargs="+", default=list(REGULARISATIONS),
+                   choices=list(REGULARISATIONS))
+    p.add_argument("--pairs", type=int, default=60, help="pairs sampled per regularisation")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    args = p.parse_args(argv)
+
+    grid = GRIDS[args.scenario]
+    base = grid["base"]
+    rng = np.random.default_rng(args.seed)
+    results = {"scenario": args.scenario, "seed": args.seed, "regularisations": {}}
+    start = time.perf_counter()
+    with mp.get_context("spawn").Pool(args.workers) as pool:
+        for reg in args.regularisations:
+            jobs = [(reg, base, ["left_hand"], [g]) for g in grid["left"]]
+            jobs += [(reg, base, ["right_hand"], [g]) for g in grid["right"]]
+            singles = pool.map(_episode, jobs)
+            ok_left = [r["goals"][0] for r in singles
+                       if r["tasks"] == ["left_hand"] and r["final_errors"]["left_hand"] < 0.02
+                       and not r["fell"]]
+            ok_right = [r["goals"][0] for r in singles
+                        if r["tasks"] == ["right_hand"] and r["final_errors"]["right_hand"] < 0.02
+                        and not r["fell"]]
+            pairs = list(itertools.product(ok_left, ok_right))
+            if len(pairs) > args.pairs:
+                idx = rng.choice(len(pairs), args.pairs, replace=False)
+                pairs = [pairs[i] for i in sorted(idx)]
+            both = pool.map(_episode, [(reg, base, ["left_hand", "right_hand"], list(pr))
+                                       for pr in pairs])
+            single_by_goal = {(tuple(r["tasks"]), tuple(r["goals"][0])): r for r in singles}
+            candidates = []
+            for r in both:
+                lg, rg = (tuple(g) for g in r["goals"])
+                el, er = r["final_errors"]["left_hand"], r["final_errors"]["right_hand"]
+                sl = single_by_goal[(("left_hand",), lg)]
+                sr = single_by_goal[(("right_hand",), rg)]
+                cand = {
+                    "left_goal": list(lg), "right_goal": list(rg),
+                    "alone": [sl["final_errors"]["left_hand"], sr["final_errors"]["right_hand"]],
+                    "together": [el, er], "together_fell": r["fell"],
+                    "torso_final_left_alone": sl["torso_final"],
+                    "torso_final_right_alone": sr["torso_final"],
+                    "torso_final_together": r["torso_final"],
+                }
+                if args.scenario == "configuration":
+                    cand["interferes"] = max(el, er) > 0.05 and not r["fell"]
+                else:
+                    cand["interferes"] = min(el, er) > 0.05 and not r["fell"]
+                candidates.append(cand)
+            for cand in sorted(candidates, key=lambda c: -max(c["together"]))[:5]:
+                if cand["interferes"] or args.scenario == "configuration":
+                    cand["static_ik"] = static_ik(np.array(cand["left_goal"]),
+                                                  np.array(cand["right_goal"]))
+            results["regularisations"][reg] = {
+                "config": REGULARISATIONS[reg],
+                "singles": singles,
+                "n_left_reachable": len(ok_left), "n_right_reachable": len(ok_right),
+                "candidates": candidates,
+            }
+            n_int = sum(c["interferes"] for c in candidates)
+            print(f"[{time.perf_counter() - start:6.0f}s] {reg}: reachable L {len(ok_left)}/"
+                  f"{len(grid['left'])} R {len(ok_right)}/{len(grid['right'])}; pairs "
+                  f"{len(candidates)}, interfering {n_int}", flush=True)
+            for cand in sorted(candidates, key=lambda c: -max(c["together"]))[:5]:
+                ik = cand.get("static_ik")
+                ik_s = f" IK L {ik['left']*100:.1f} R {ik['right']*100:.1f} cm" if ik else ""
+                print(f"    L {cand['left_goal']} R {cand['right_goal']}: alone "
+                      f"{cand['alone'][0]*100:.1f}/{cand['alone'][1]*100:.1f} together "
+                      f"{cand['together'][0]*100:.1f}/{cand['together'][1]*100:.1f} cm"
+                      f"{' FELL' if cand['together_fell'] else ''}{ik_s}", flush=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / f"find_goals_{args.scenario}.json"
+    path.write_text(json.dumps(results, indent=1))
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

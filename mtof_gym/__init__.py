@@ -1,0 +1,44 @@
+"""mtof-gym: the Multiple Task Optimization Framework (Lober, Padois & Sigaud, Humanoids 2015).
+
+Sets of simultaneous whole-body tasks on a torque-controlled iCub in MuJoCo, each task a DMP,
+tracked by a weighted-sum QP (placo), scored by the compatibility cost and exposed as Gymnasium
+envs. Importing the package registers the envs (nothing heavy is built at import time)::
+
+    import gymnasium as gym
+    import mtof_gym  # noqa: F401
+
+    env = gym.make("MTOF-Configuration-v0")
+"""
+
+from __future__ import annotations
+
+import os
+
+# Offscreen rendering backend, read by MuJoCo when it is first imported. EGL where it exists,
+# else OSMesa (Debian: libegl1 / libosmesa6). An explicit MUJOCO_GL is left alone.
+if "MUJOCO_GL" not in os.environ:
+    import ctypes.util
+
+    os.environ["MUJOCO_GL"] = "egl" if ctypes.util.find_library("EGL") else "osmesa"
+
+from gymnasium.envs.registration import register, registry  # noqa: E402
+
+from .scenario import Scenario, ScenarioError, load_scenario, scenario_files  # noqa: E402
+
+__all__ = ["ENV_IDS", "Scenario", "ScenarioError", "load_scenario", "scenario_files"]
+__version__ = "0.1.0"
+
+#: The paper's scenarios, one file each in ``mtof_gym/envs/``.
+ENV_IDS = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
+
+
+def _register() -> None:
+    for env_id in (*ENV_IDS, "MTOF-Scenario-v0"):
+        if env_id in registry:
+            continue
+        kwargs = {} if env_id == "MTOF-Scenario-v0" else {"scenario": env_id}
+        # One step is one whole episode: no TimeLimit; the env terminates itself.
+        register(id=env_id, entry_point="mtof_gym.env:MultiTaskEnv", kwargs=kwargs)
+
+
+_register()

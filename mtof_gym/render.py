@@ -1,0 +1,112 @@
+"""Offscreen renders of recorded episodes: single frames, time-lapses (paper Fig. 6), videos.
+
+The physics model has no visual meshes (they cost load time and do not change the dynamics), so
+renders use a second MuJoCo model built from the same URDF with the meshes kept, and replay the
+recorded configurations on it. Offscreen OpenGL comes from ``MUJOCO_GL`` (set to ``egl`` or
+``osmesa`` by ``import mtof_gym`` unless already set; Debian packages ``libegl1`` or
+``libosmesa6``).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .robot import build_mujoco_model, clean_urdf
+
+__all__ = ["RenderUnavailable", "Renderer", "timelapse"]
+
+
+class RenderUnavailable(RuntimeError):
+    """No offscreen OpenGL context could be created (the message says what to install)."""
+
+
+@functools.lru_cache(maxsize=2)
+def _visual_model(robot_name: str, markers: tuple) -> mujoco.MjModel:
+    import icub_models
+
+    urdf, _ = clean_urdf(str(icub_models.get_model_file(robot_name)), keep_visual=True)
+    return build_mujoco_model(urdf, markers={name: np.array(p) for name, p in markers})
+
+
+class Renderer:
+    """Offscreen renderer of a simulator's robot, with goal markers.
+
+    Args:
+        simulator: the :class:`~mtof_gym.simulation.Simulator` whose configurations are drawn.
+        width, height: frame size [px].
+        goals: task name -> goal (3,) [m], drawn as spheres.
+    """
+
+    def __init__(self, simulator, width: int = 480, height: int = 360, goals=None) -> None:
+        markers = tuple(sorted((k, tuple(map(float, v))) for k, v in (goals or {}).items()))
+        self.model = _visual_model(simulator.robot.name, markers)
+        self.data = mujoco.MjData(self.model)
+        self.simulator = simulator
+        src = simulator.model
+        # Same URDF and tree, so the same joints; map qpos by joint name all the same.
+        def span(model, j):
+            width = 7 if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE else 1
+            return model.jnt_qposadr[j] + np.arange(width)
+
+        self._src = np.concatenate([span(src, j) for j in range(src.njnt)])
+        self._map = np.concatenate(
+            [span(self.model, self.model.joint(src.joint(j).name).id) for j in range(src.njnt)]
+        )
+        try:
+            self._renderer = mujoco.Renderer(self.model, height, width)
+        except Exception as exc:  # GL backends raise various types
+            backend = os.environ.get("MUJOCO_GL", "(unset)")
+            raise RenderUnavailable(
+                f"no offscreen OpenGL (MUJOCO_GL={backend}): install Debian's libegl1 or "
+                f"libosmesa6 (and set MUJOCO_GL=egl or osmesa) to render ({exc})"
+            ) from None
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self.camera.lookat[:] = (0.05, 0.0, 0.6)
+        self.camera.distance = 2.0
+        self.camera.azimuth = 150.0
+        self.camera.elevation = -15.0
+
+    def frame(self, qpos: np.ndarray | None = None) -> np.ndarray:
+        """An RGB frame (height, width, 3) uint8 of ``qpos`` (default: the simulator's state)."""
+        qpos = self.simulator.data.qpos if qpos is None else qpos
+        self.data.qpos[self._map] = np.asarray(qpos)[self._src]
+        mujoco.mj_kinematics(self.model, self.data)
+        self._renderer.update_scene(self.data, camera=self.camera)
+        return self._renderer.render().copy()
+
+    def close(self) -> None:
+        self._renderer.close()
+
+
+def timelapse(renderer: Renderer, qpos: np.ndarray, n_frames: int = 4) -> np.ndarray:
+    """Frames at evenly spaced ticks of a recording's ``qpos`` (n, nq), side by side."""
+    idx = np.linspace(0, len(qpos) - 1, n_frames).round().astype(int)
+    return np.concatenate([renderer.frame(qpos[i]) for i in idx], axis=1)
+
+
+def write_video(renderer: Renderer, qpos: np.ndarray, t: np.ndarray, path: Path, fps: int = 30):
+    """Write an mp4 of a recording with ffmpeg; returns the path or None if ffmpeg is missing."""
+    ffmpeg = shutil.which("ffmpeg")
+    if ffmpeg is None:
+        return None
+    ticks = np.searchsorted(t, np.arange(t[0], t[-1], 1.0 / fps))
+    with tempfile.TemporaryDirectory() as tmp:
+        from PIL import Image
+
+        for n, i in enumerate(ticks):
+            Image.fromarray(renderer.frame(qpos[i])).save(f"{tmp}/{n:05d}.png")
+        subprocess.run(
+            [ffmpeg, "-y", "-loglevel", "error", "-framerate", str(fps), "-i", f"{tmp}/%05d.png",
+             "-pix_fmt", "yuv420p", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(path)],
+            check=True,
+        )
+    return path
