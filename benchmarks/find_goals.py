@@ -72,6 +72,23 @@ GRIDS = {
             for z in (0.65, 0.80)
         ],
     },
+    # Stage 2: a finer grid around the coarse stage's best near-misses (left high in front,
+    # right low behind), where the damping-only controller came closest (4.1 / 4.5 cm together).
+    "configuration_fine": {
+        "base": "MTOF-Configuration-v0",
+        "left": [
+            (x, y, z)
+            for x in (0.38, 0.40, 0.42, 0.44)
+            for y in (-0.10, -0.075, -0.05, -0.025)
+            for z in (0.86, 0.90, 0.94)
+        ],
+        "right": [
+            (x, y, z)
+            for x in (-0.18, -0.20, -0.22)
+            for y in (-0.08, -0.10, -0.12, -0.14)
+            for z in (0.60, 0.65, 0.70)
+        ],
+    },
     "workspace": {
         "base": "MTOF-Workspace-v0",
         "left": [(x, y, 0.65) for x in (0.0, 0.06) for y in (0.40, 0.45, 0.50)],
@@ -211,13 +228,13 @@ def main(argv=None) -> int:
                     "torso_final_right_alone": sr["torso_final"],
                     "torso_final_together": r["torso_final"],
                 }
-                if args.scenario == "configuration":
+                if args.scenario.startswith("configuration"):
                     cand["interferes"] = max(el, er) > 0.05 and not r["fell"]
                 else:
                     cand["interferes"] = min(el, er) > 0.05 and not r["fell"]
                 candidates.append(cand)
             for cand in sorted(candidates, key=lambda c: -max(c["together"]))[:5]:
-                if cand["interferes"] or args.scenario == "configuration":
+                if cand["interferes"] or args.scenario.startswith("configuration"):
                     cand["static_ik"] = static_ik(np.array(cand["left_goal"]),
                                                   np.array(cand["right_goal"]))
             results["regularisations"][reg] = {

@@ -166,13 +166,11 @@ class Simulator:
         self._waist_site = m.site("root_link").id
         self._torso_qpos = np.array([m.joint(n).qposadr[0] for n in _TORSO])
         foot_bodies = [m.site_bodyid[i] for i in self._foot_sites]
-        self._foot_geoms = [
-            {g for g in range(m.ngeom) if m.geom_bodyid[g] == b} for b in foot_bodies
-        ]
-        self._floor = m.geom("floor").id
+        self._foot_of_geom = np.full(m.ngeom, -1, dtype=int)  # geom id -> 0 left, 1 right, -1
+        for k, body in enumerate(foot_bodies):
+            self._foot_of_geom[m.geom_bodyid == body] = k
         self._q = np.zeros(m.nq)
         self._v = np.zeros(m.nv)
-        self._force = np.zeros(6)
         self.reset()
         self.hand_start = self.data.site_xpos[self._hand_sites].copy()  # (n_hands, 3)
 
@@ -195,14 +193,16 @@ class Simulator:
         return np.arange(n) * self.config.control_period - self.config.settle
 
     def _contact_forces(self, out: np.ndarray) -> None:
-        m, d = self.model, self.data
+        # Elliptic cones: a contact's first constraint row is its normal force, so the per-foot
+        # totals come from one gather instead of a mj_contactForce call per contact.
+        d = self.data
         out[:] = 0.0
-        for i in range(d.ncon):
-            con = d.contact[i]
-            for k, geoms in enumerate(self._foot_geoms):
-                if con.geom1 in geoms or con.geom2 in geoms:
-                    mujoco.mj_contactForce(m, d, i, self._force)
-                    out[k] += self._force[0]
+        if d.ncon == 0:
+            return
+        con = d.contact
+        foot = np.maximum(self._foot_of_geom[con.geom1], self._foot_of_geom[con.geom2])
+        ok = (foot >= 0) & (con.efc_address >= 0)
+        np.add.at(out, foot[ok], d.efc_force[con.efc_address[ok]])
 
     def rollout(
         self,
@@ -278,7 +278,7 @@ class Simulator:
             rec.feet[:, k] = d.site_xpos[self._foot_sites]
             rec.qpos[k] = d.qpos
             self._contact_forces(rec.contact_force[k])
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            if not (np.isfinite(q).all() and np.isfinite(v).all()):
                 rec.termination_reason = "non_finite"
                 last = k
                 break
