@@ -41,6 +41,7 @@ from mtof_gym.scenario import load_scenario  # noqa: E402
 #: Candidate joint-space regularisations (SPEC section 3), the same for every scenario.
 REGULARISATIONS = {
     "damping": {"regularisation": "damping", "joint_kd": 10.0, "regularisation_weight": 1e-3},
+    "damping_w1e-2": {"regularisation": "damping", "joint_kd": 10.0, "regularisation_weight": 1e-2},
     "weak_posture_kp1": {
         "regularisation": "posture",
         "posture_kp": 1.0,
@@ -87,6 +88,20 @@ GRIDS = {
             for x in (-0.18, -0.20, -0.22)
             for y in (-0.08, -0.10, -0.12, -0.14)
             for z in (0.60, 0.65, 0.70)
+        ],
+    },
+    # Stage 3: right goals behind on either side and left goals across the front, to look for
+    # single-hand runs whose torso roll / yaw go opposite ways (paper Fig. 4).
+    "configuration_cross": {
+        "base": "MTOF-Configuration-v0",
+        "left": [
+            (x, y, z) for x in (0.38, 0.42) for y in (-0.10, 0.0, 0.10, 0.20) for z in (0.75, 0.90)
+        ],
+        "right": [
+            (x, y, z)
+            for x in (-0.15, -0.22)
+            for y in (-0.20, -0.10, 0.0, 0.10)
+            for z in (0.65, 0.80)
         ],
     },
     "workspace": {
@@ -151,7 +166,8 @@ def static_ik(left: np.ndarray, right: np.ndarray, iterations: int = 400) -> dic
     feet = []
     for frame in CONTACT_FRAMES.values():
         task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
-        task.configure(frame, "hard", 1.0, 1.0)
+        # Soft but stiff: hard feet plus joint limits can make the IK's QP infeasible.
+        task.configure(frame, "soft", 1e3, 1e3)
         feet.append(robot.get_T_world_frame(frame)[:3, 3])
     com = robot.com_world()
     com[:2] = np.mean(feet, axis=0)[:2]
@@ -166,8 +182,13 @@ def static_ik(left: np.ndarray, right: np.ndarray, iterations: int = 400) -> dic
         hands[side].configure(side, "soft", 1.0)
     reg = solver.add_regularization_task(1e-4)
     del reg
-    for _ in range(iterations):
-        solver.solve(True)
+    failed = None
+    for i in range(iterations):
+        try:
+            solver.solve(True)
+        except RuntimeError as exc:  # placo raises QPError as RuntimeError
+            failed = f"iteration {i}: {exc}"
+            break
         robot.update_kinematics()
     out = {
         side: float(np.linalg.norm(robot.get_T_world_frame(HAND_FRAMES[side])[:3, 3] - g))
@@ -177,6 +198,9 @@ def static_ik(left: np.ndarray, right: np.ndarray, iterations: int = 400) -> dic
     out["torso"] = [float(robot.get_joint(n)) for n in ("torso_pitch", "torso_roll", "torso_yaw")]
     out["com_error_xy"] = float(np.linalg.norm(robot.com_world()[:2] - com[:2]))
     out["n_joints"] = len(names)
+    out["foot_drift"] = float(max(np.linalg.norm(robot.get_T_world_frame(f)[:3, 3] - p)
+                                  for f, p in zip(CONTACT_FRAMES.values(), feet, strict=True)))
+    out["qp_error"] = failed
     return out
 
 
@@ -243,6 +267,8 @@ def main(argv=None) -> int:
                 "n_left_reachable": len(ok_left), "n_right_reachable": len(ok_right),
                 "candidates": candidates,
             }
+            args.out.mkdir(parents=True, exist_ok=True)
+            (args.out / f"find_goals_{args.scenario}.json").write_text(json.dumps(results, indent=1))
             n_int = sum(c["interferes"] for c in candidates)
             print(f"[{time.perf_counter() - start:6.0f}s] {reg}: reachable L {len(ok_left)}/"
                   f"{len(grid['left'])} R {len(ok_right)}/{len(grid['right'])}; pairs "

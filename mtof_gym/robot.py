@@ -218,6 +218,9 @@ def build_mujoco_model(
     spec.option.timestep = timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    # A diverging simulation must stay visible (non-finite state -> episode ends with a reason),
+    # not be silently reset to the model's zero pose.
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
 
     world = spec.worldbody
     world.add_geom(
