@@ -1,0 +1,166 @@
+"""Tests of mtof_gym.cost: eq. 10 against hand-computed values on synthetic recordings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mtof_gym.cost import FAILURE_PENALTY, compatibility_cost
+from mtof_gym.simulation import Recording
+
+
+def recording(position, reference, t, active=None, hands=("left", "right"), reason=None):
+    """A Recording with only what the cost reads filled in (the rest zeros)."""
+    position = np.asarray(position, float)
+    n = len(t)
+    return Recording(
+        t=np.asarray(t, float),
+        hands=tuple(hands),
+        position=position,
+        reference=np.asarray(reference, float),
+        active=np.ones((len(hands), n), bool) if active is None else np.asarray(active, bool),
+        deactivated_at=dict.fromkeys(hands),
+        torso=np.zeros((n, 3)),
+        com=np.zeros((n, 3)),
+        waist=np.zeros((n, 3)),
+        feet=np.zeros((2, n, 3)),
+        contact_force=np.zeros((n, 2)),
+        qpos=np.zeros((n, 39)),
+        fell=reason == "fall",
+        qp_failures=int(reason == "qp_failure"),
+        termination_reason=reason,
+    )
+
+
+# Two hands, five ticks; the first tick is in the settle period (t < 0) and never counts.
+T = np.array([-0.002, 0.0, 0.002, 0.004, 0.006])
+REF = np.zeros((2, 5, 3))
+# Left errors per tick: (9, 0, 0) at t < 0, then
+# (0.1, 0, 0), (0, 0.2, 0), (0, 0, 0.3), (0.1, 0.1, 0).
+LEFT = np.array([[9.0, 0, 0], [0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.3], [0.1, 0.1, 0]])
+# Right errors: constant (0.05, 0, 0) except 1.0 at the settle tick.
+RIGHT = np.array([[1.0, 0, 0], *[[0.05, 0, 0]] * 4])
+POS = np.stack([LEFT, RIGHT]) + REF
+
+
+def test_trajectory_and_goal_parts_by_hand():
+    rec = recording(POS, REF, T)
+    cost = compatibility_cost(rec)
+    left_sq = [0.01, 0.04, 0.09, 0.02]
+    left = (np.mean(left_sq), 10.0 * 0.02)
+    right = (0.0025, 10.0 * 0.0025)
+    assert cost.per_task["left_hand"] == pytest.approx(left, rel=1e-12)
+    assert cost.per_task["right_hand"] == pytest.approx(right, rel=1e-12)
+    assert cost.trajectory == pytest.approx(left[0] + right[0], rel=1e-12)
+    assert cost.goal == pytest.approx(left[1] + right[1], rel=1e-12)
+    assert cost.penalty == 0.0
+    assert cost.total == pytest.approx(sum(left) + sum(right), rel=1e-12)
+    assert cost.end_tracking_errors["left_hand"] == pytest.approx(np.sqrt(0.02))
+    assert cost.end_tracking_errors["right_hand"] == pytest.approx(0.05)
+    assert all(isinstance(v, float) for v in (cost.total, cost.trajectory, cost.goal))
+
+
+def test_reference_offset_is_what_counts():
+    """Errors are recorded minus reference: shifting both by the same amount changes nothing."""
+    shift = np.array([0.3, -0.2, 0.7])
+    base = compatibility_cost(recording(POS, REF, T))
+    shifted = compatibility_cost(recording(POS + shift, REF + shift, T))
+    assert shifted.total == pytest.approx(base.total, rel=1e-12)
+    moved = compatibility_cost(recording(POS, REF + shift, T))
+    assert moved.total != pytest.approx(base.total)
+
+
+def test_goal_weight():
+    rec = recording(POS, REF, T)
+    base = compatibility_cost(rec)
+    for w in (0.0, 1.0, 3.5):
+        cost = compatibility_cost(rec, goal_weight=w)
+        assert cost.trajectory == pytest.approx(base.trajectory, rel=1e-12)
+        assert cost.goal == pytest.approx(w / 10.0 * base.goal, rel=1e-12)
+    assert compatibility_cost(rec, goal_weight=0.0).total == pytest.approx(base.trajectory)
+
+
+@pytest.mark.parametrize("w", [-1.0, -1e-12, np.nan, np.inf, -np.inf])
+def test_invalid_goal_weight_raises(w):
+    with pytest.raises(ValueError, match="goal_weight"):
+        compatibility_cost(recording(POS, REF, T), goal_weight=w)
+
+
+def test_inactive_ticks_do_not_count_and_goal_is_last_active_tick():
+    """A deactivated task: its mean runs over its active ticks, its goal part at the last one."""
+    active = np.ones((2, 5), bool)
+    active[0, 3:] = False  # left deactivated after tick 2
+    cost = compatibility_cost(recording(POS, REF, T, active))
+    left_sq = [0.01, 0.04]
+    assert cost.per_task["left_hand"] == pytest.approx((np.mean(left_sq), 0.4), rel=1e-12)
+    assert cost.per_task["right_hand"] == pytest.approx((0.0025, 0.025), rel=1e-12)
+    assert cost.end_tracking_errors["left_hand"] == pytest.approx(0.2)
+
+
+def test_task_with_no_counted_tick_costs_nothing():
+    active = np.ones((2, 5), bool)
+    active[0, 1:] = False  # only the settle tick is active: nothing counts
+    cost = compatibility_cost(recording(POS, REF, T, active))
+    assert cost.per_task["left_hand"] == (0.0, 0.0)
+    assert cost.total == pytest.approx(0.0025 + 0.025, rel=1e-12)
+
+
+def test_settle_ticks_never_count():
+    """Changing anything before t = 0 leaves the cost alone."""
+    base = compatibility_cost(recording(POS, REF, T)).total
+    pos = POS.copy()
+    pos[:, 0] += 100.0
+    assert compatibility_cost(recording(pos, REF, T)).total == base
+    pos = POS.copy()
+    pos[0, 2] += 0.1  # a counted tick does change it
+    assert compatibility_cost(recording(pos, REF, T)).total > base
+
+
+def test_task_names_and_hand_order():
+    names = {"left": "front", "right": "back"}
+    cost = compatibility_cost(recording(POS, REF, T), names)
+    assert set(cost.per_task) == set(cost.end_tracking_errors) == {"front", "back"}
+    # Hands in the other order: the same per-task parts, keyed by side.
+    swapped = recording(POS[::-1], REF[::-1], T, hands=("right", "left"))
+    other = compatibility_cost(swapped)
+    base = compatibility_cost(recording(POS, REF, T))
+    for name, parts in base.per_task.items():
+        assert other.per_task[name] == pytest.approx(parts, rel=1e-12)
+
+
+def test_single_hand():
+    cost = compatibility_cost(recording(POS[1:], REF[1:], T, hands=("right",)))
+    assert set(cost.per_task) == {"right_hand"}
+    assert cost.total == pytest.approx(0.0025 + 0.025, rel=1e-12)
+
+
+@pytest.mark.parametrize("reason", ["fall", "qp_failure", "non_finite"])
+def test_early_termination_adds_penalty(reason):
+    complete = compatibility_cost(recording(POS, REF, T))
+    failed = compatibility_cost(recording(POS, REF, T, reason=reason))
+    assert failed.penalty == FAILURE_PENALTY > 0
+    assert failed.trajectory == complete.trajectory and failed.goal == complete.goal
+    assert failed.total == pytest.approx(complete.total + FAILURE_PENALTY, rel=1e-12)
+    custom = compatibility_cost(recording(POS, REF, T, reason=reason), penalty=5.0)
+    assert custom.penalty == 5.0
+    assert custom.total == pytest.approx(complete.total + 5.0, rel=1e-12)
+
+
+def test_failure_ranks_below_a_bad_complete_episode():
+    """A complete episode missing by 10 cm all along still beats one that fell at once."""
+    t = np.arange(100) * 0.01
+    miss = np.zeros((1, 100, 3))
+    miss[0, :, 0] = 0.1
+    bad = compatibility_cost(recording(miss, np.zeros_like(miss), t, hands=("left",)))
+    fell = compatibility_cost(
+        recording(np.zeros((1, 0, 3)), np.zeros((1, 0, 3)), [], hands=("left",), reason="fall")
+    )
+    assert np.isfinite(fell.total) and fell.total == FAILURE_PENALTY
+    assert bad.total < fell.total
+
+
+def test_empty_recording_is_finite():
+    rec = recording(np.zeros((2, 0, 3)), np.zeros((2, 0, 3)), [], reason="fall")
+    cost = compatibility_cost(rec)
+    assert cost.total == FAILURE_PENALTY
+    assert cost.trajectory == cost.goal == 0.0

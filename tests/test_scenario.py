@@ -1,0 +1,382 @@
+"""Tests of mtof_gym.scenario: the TOML schema, shipped files, validation messages, variants."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import re
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mtof_gym
+from mtof_gym.scenario import (
+    FRAMES,
+    Scenario,
+    ScenarioError,
+    TaskSpec,
+    load_scenario,
+    parse_scenario,
+    scenario_files,
+)
+
+SHIPPED = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
+TOP_KEYS = ["deactivation", "deactivation_margin", "description", "hold", "id", "robot", "tasks"]
+TASK_KEYS = ["duration", "frame", "goal", "name", "optimised", "start"]
+
+
+def ok_data() -> dict:
+    return {
+        "id": "MTOF-Test-v0",
+        "tasks": [
+            {"name": "left_hand", "frame": "l_hand", "goal": [0.3, 0.15, 0.7], "duration": 1.0},
+            {"name": "right_hand", "frame": "r_hand", "goal": [0.3, -0.15, 0.7], "duration": 0.5},
+        ],
+    }
+
+
+def raises(data: dict, *fragments: str) -> str:
+    """parse_scenario(data) raises a ScenarioError whose message holds every fragment."""
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(data)
+    message = str(err.value)
+    for fragment in fragments:
+        assert fragment in message, f"{fragment!r} not in {message!r}"
+    return message
+
+
+# ---------------------------------------------------------------------- shipped files
+def test_shipped_files_are_the_registered_ids():
+    files = scenario_files()
+    assert tuple(files) == tuple(sorted(SHIPPED)) and set(mtof_gym.ENV_IDS) == set(SHIPPED)
+    for env_id, path in files.items():
+        assert path.is_file() and path.suffix == ".toml"
+        assert env_id in gym.registry
+
+
+@pytest.mark.parametrize("env_id", SHIPPED)
+def test_every_shipped_file_loads(env_id):
+    sc = load_scenario(env_id)
+    assert sc.id == env_id
+    assert sc.source == str(scenario_files()[env_id])
+    assert load_scenario(sc.source) == sc  # by path too
+    assert sc.robot == "iCubGazeboV2_5" and sc.hold == 1.0 and sc.description
+    assert [t.name for t in sc.tasks] == ["left_hand", "right_hand"]
+    assert [t.hand for t in sc.tasks] == ["left", "right"]
+    assert all(t.optimised and t.start is None for t in sc.tasks)
+    assert sc.optimised_tasks == sc.tasks
+    for task in sc.tasks:
+        assert np.all(np.isfinite(task.goal)) and 0.3 < task.goal[2] < 1.2
+
+
+def test_configuration_goals_front_and_back():
+    sc = load_scenario("MTOF-Configuration-v0")
+    left, right = sc.task("left_hand"), sc.task("right_hand")
+    assert left.duration == right.duration == 4.0
+    assert left.goal[0] > 0.3  # in front of the robot (palms start at x = 0.22)
+    assert right.goal[0] < 0.0  # behind it
+    assert not sc.deactivation
+    assert sc.duration == 5.0
+
+
+@pytest.mark.parametrize("env_id", ["MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0"])
+def test_workspace_scenarios(env_id):
+    sc = load_scenario(env_id)
+    left, right = sc.task("left_hand"), sc.task("right_hand")
+    assert (left.duration, right.duration) == (4.0, 3.0)
+    assert left.goal == pytest.approx((0.06, 0.45, 0.65))
+    assert right.goal == pytest.approx((-0.02, -0.45, 0.65))
+    assert sc.deactivation == (env_id == "MTOF-WorkspaceDeactivation-v0")
+    assert sc.deactivation_margin == 0.02
+    assert sc.duration == 5.0
+
+
+def test_workspace_variants_differ_only_in_deactivation():
+    plain = load_scenario("MTOF-Workspace-v0")
+    deact = load_scenario("MTOF-WorkspaceDeactivation-v0")
+    assert plain.tasks == deact.tasks
+    assert (
+        dataclasses.replace(
+            plain,
+            id=deact.id,
+            description=deact.description,
+            deactivation=True,
+            source=deact.source,
+        )
+        == deact
+    )
+
+
+# ---------------------------------------------------------------------- loading
+def test_unknown_id_lists_shipped_ids():
+    with pytest.raises(ScenarioError) as err:
+        load_scenario("MTOF-Nowhere-v0")
+    message = str(err.value)
+    assert "MTOF-Nowhere-v0" in message
+    for env_id in SHIPPED:
+        assert env_id in message
+
+
+def test_load_from_file(tmp_path, to_toml):
+    path = tmp_path / "mine.toml"
+    path.write_text(to_toml({**ok_data(), "hold": 0.5, "deactivation": True}))
+    sc = load_scenario(path)
+    assert sc.id == "MTOF-Test-v0" and sc.hold == 0.5 and sc.deactivation
+    assert sc.source == str(path)
+    assert load_scenario(str(path)) == sc
+
+
+def test_invalid_toml_raises_scenario_error(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text("id = \n[[tasks]\n")
+    with pytest.raises(ScenarioError, match=re.escape(str(path)) + ".*not valid TOML"):
+        load_scenario(path)
+
+
+def test_invalid_file_content_names_the_file(tmp_path, to_toml):
+    data = ok_data()
+    data["tasks"][1]["frame"] = "l_foot"
+    path = tmp_path / "bad.toml"
+    path.write_text(to_toml(data))
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    assert str(path) in str(err.value) and "tasks[1].frame" in str(err.value)
+
+
+def test_scenario_error_is_value_error():
+    assert issubclass(ScenarioError, ValueError)
+    assert mtof_gym.ScenarioError is ScenarioError
+
+
+# ---------------------------------------------------------------------- parsing
+def test_defaults():
+    sc = parse_scenario(ok_data())
+    assert sc == Scenario(
+        id="MTOF-Test-v0",
+        description="",
+        tasks=(
+            TaskSpec("left_hand", "l_hand", (0.3, 0.15, 0.7), 1.0),
+            TaskSpec("right_hand", "r_hand", (0.3, -0.15, 0.7), 0.5),
+        ),
+    )
+    assert sc.robot == "iCubGazeboV2_5" and sc.hold == 1.0
+    assert not sc.deactivation and sc.deactivation_margin == 0.02
+    assert sc.duration == 2.0
+
+
+def test_explicit_start_and_not_optimised():
+    data = ok_data()
+    data["tasks"][0].update(start=[0.2, 0.15, 0.65], optimised=False)
+    data["tasks"][1]["start"] = "initial"
+    sc = parse_scenario(data)
+    assert sc.tasks[0].start == (0.2, 0.15, 0.65) and not sc.tasks[0].optimised
+    assert sc.tasks[1].start is None
+    assert sc.optimised_tasks == (sc.tasks[1],)
+    assert all(isinstance(v, float) for v in sc.tasks[0].goal + sc.tasks[0].start)
+
+
+def test_unknown_top_level_key():
+    data = {**ok_data(), "holdd": 1.0}
+    message = raises(data, "unknown key(s) ['holdd']", "valid keys")
+    for key in TOP_KEYS:
+        assert key in message
+
+
+def test_unknown_task_key():
+    data = ok_data()
+    data["tasks"][1]["gaol"] = [0.3, 0.0, 0.7]
+    message = raises(data, "tasks[1]", "unknown key(s) ['gaol']", "valid keys")
+    for key in TASK_KEYS:
+        assert key in message
+
+
+@pytest.mark.parametrize("key", ["id", "tasks"])
+def test_missing_top_level_field(key):
+    data = ok_data()
+    del data[key]
+    raises(data, f"missing key(s) ['{key}']", "required keys")
+
+
+@pytest.mark.parametrize("key", ["name", "frame", "goal", "duration"])
+def test_missing_task_field(key):
+    data = ok_data()
+    del data["tasks"][0][key]
+    message = raises(data, "tasks[0]", f"missing key(s) ['{key}']", "required keys")
+    for required in ("duration", "frame", "goal", "name"):
+        assert required in message
+
+
+@pytest.mark.parametrize("value", [0, 0.0, -1.0, float("inf"), float("nan"), "1.0", True])
+def test_bad_task_duration(value):
+    data = ok_data()
+    data["tasks"][1]["duration"] = value
+    raises(data, "tasks[1].duration", repr(value))
+
+
+@pytest.mark.parametrize("value", [-0.5, float("nan"), "1", False])
+def test_bad_hold(value):
+    raises({**ok_data(), "hold": value}, "hold", repr(value))
+
+
+def test_zero_hold_allowed():
+    assert parse_scenario({**ok_data(), "hold": 0}).duration == 1.0
+
+
+@pytest.mark.parametrize("value", [0, -0.02, float("inf"), "0.02"])
+def test_bad_deactivation_margin(value):
+    raises({**ok_data(), "deactivation_margin": value}, "deactivation_margin", repr(value))
+
+
+@pytest.mark.parametrize("value", [1, "true", 0])
+def test_bad_deactivation_flag(value):
+    raises({**ok_data(), "deactivation": value}, "deactivation", "true or false")
+
+
+@pytest.mark.parametrize("frame", ["l_foot", "L_HAND", "left", ""])
+def test_unknown_frame_lists_valid_frames(frame):
+    data = ok_data()
+    data["tasks"][0]["frame"] = frame
+    message = raises(data, "tasks[0].frame", repr(frame), "valid frames")
+    for valid in FRAMES:
+        assert valid in message
+
+
+@pytest.mark.parametrize(
+    "goal", [[0.3, 0.1], [0.3, 0.1, 0.7, 0.0], [0.3, float("nan"), 0.7], "here", 0.3, [[0.3] * 3]]
+)
+def test_bad_goal(goal):
+    data = ok_data()
+    data["tasks"][0]["goal"] = goal
+    raises(data, "tasks[0].goal", "3 finite numbers")
+
+
+@pytest.mark.parametrize("start", [[0.3, 0.1], "elsewhere", [0.3, float("inf"), 0.7]])
+def test_bad_start(start):
+    data = ok_data()
+    data["tasks"][0]["start"] = start
+    raises(data, "tasks[0].start", "3 finite numbers")
+
+
+@pytest.mark.parametrize("tasks", [[], {}, "left", None])
+def test_tasks_must_be_non_empty_list(tasks):
+    raises({**ok_data(), "tasks": tasks}, "'tasks' must be a non-empty list")
+
+
+def test_task_must_be_table():
+    data = ok_data()
+    data["tasks"][1] = "right_hand"
+    raises(data, "tasks[1] must be a table")
+
+
+def test_duplicate_names_and_frames():
+    data = ok_data()
+    data["tasks"][1]["name"] = "left_hand"
+    raises(data, "task names must be unique", "left_hand")
+    data = ok_data()
+    data["tasks"][1]["frame"] = "l_hand"
+    raises(data, "one task per frame", "l_hand")
+
+
+def test_source_names_where_the_error_is():
+    data = {**ok_data(), "colour": "red"}
+    with pytest.raises(ScenarioError, match=r"^my/file\.toml: unknown key"):
+        parse_scenario(data, source="my/file.toml")
+
+
+def test_parse_does_not_mutate_input():
+    data = ok_data()
+    before = copy.deepcopy(data)
+    parse_scenario(data)
+    assert data == before
+
+
+@pytest.mark.xfail(
+    strict=True, raises=TypeError, reason="package bug: a non-string frame raises TypeError"
+)
+def test_unhashable_frame_raises_scenario_error():
+    data = ok_data()
+    data["tasks"][0]["frame"] = ["l_hand"]
+    raises(data, "tasks[0].frame", "valid frames")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=pytest.fail.Exception,
+    reason="package bug: hold = inf is accepted (only nan is caught)",
+)
+def test_infinite_hold_raises():
+    raises({**ok_data(), "hold": float("inf")}, "hold")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=pytest.fail.Exception,
+    reason="package bug: optimised is read with bool(), 'false' -> True",
+)
+def test_non_boolean_optimised_raises():
+    data = ok_data()
+    data["tasks"][0]["optimised"] = "false"
+    raises(data, "optimised", "true or false")
+
+
+# ---------------------------------------------------------------------- variants
+def test_frozen():
+    sc = parse_scenario(ok_data())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sc.hold = 2.0  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sc.tasks[0].goal = (0, 0, 0)  # type: ignore[misc]
+
+
+def test_with_tasks():
+    sc = parse_scenario({**ok_data(), "hold": 0.3, "deactivation": True})
+    right = sc.with_tasks(["right_hand"])
+    assert right.tasks == (sc.tasks[1],)
+    assert right.duration == pytest.approx(0.8)
+    assert (right.id, right.hold, right.deactivation) == (sc.id, 0.3, True)
+    both = sc.with_tasks(("right_hand", "left_hand"))  # order follows the request
+    assert [t.name for t in both.tasks] == ["right_hand", "left_hand"]
+    assert len(sc.tasks) == 2  # original untouched
+
+
+def test_with_tasks_unknown_name_lists_tasks():
+    sc = parse_scenario(ok_data())
+    with pytest.raises(ScenarioError, match=r"no task 'head'.*\['left_hand', 'right_hand'\]"):
+        sc.with_tasks(["left_hand", "head"])
+
+
+def test_with_goals():
+    sc = parse_scenario(ok_data())
+    moved = sc.with_goals({"right_hand": np.array([0.1, -0.3, 0.9])})
+    assert moved.task("right_hand").goal == (0.1, -0.3, 0.9)
+    assert all(isinstance(v, float) for v in moved.task("right_hand").goal)
+    assert moved.task("left_hand") == sc.task("left_hand")
+    assert dataclasses.replace(moved, tasks=sc.tasks) == sc  # nothing else changed
+    assert sc.task("right_hand").goal == (0.3, -0.15, 0.7)  # original untouched
+    assert sc.with_goals({}) == sc
+
+
+def test_with_goals_invalid_goal_raises():
+    sc = parse_scenario(ok_data())
+    with pytest.raises(ScenarioError, match=r"left_hand\.goal"):
+        sc.with_goals({"left_hand": [0.1, np.nan, 0.2]})
+    with pytest.raises(ScenarioError, match=r"left_hand\.goal"):
+        sc.with_goals({"left_hand": [0.1, 0.2]})
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=pytest.fail.Exception,
+    reason="package bug: with_goals silently ignores unknown task names",
+)
+def test_with_goals_unknown_task_raises():
+    sc = parse_scenario(ok_data())
+    with pytest.raises(ScenarioError, match=r"lefthand.*left_hand"):
+        sc.with_goals({"lefthand": [0.1, 0.2, 0.3]})
+
+
+def test_task_lookup():
+    sc = parse_scenario(ok_data())
+    assert sc.task("left_hand") is sc.tasks[0]
+    assert sc.tasks[1].hand == "right"
