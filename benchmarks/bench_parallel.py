@@ -12,6 +12,7 @@ per run, not per update. Target: speed-up >= 1.7 on 2 free cores.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -57,6 +58,7 @@ def main() -> None:
     t_process = time.perf_counter() - start
     pool.close()
 
+    load = os.getloadavg()[0]
     same = all(e["cost"] == g["cost"] for e, g in zip(expected, got, strict=True))
     episode = np.mean([r["wall_time"] for r in expected])
     print(f"{args.env_id}: population of {args.popsize}, episode {episode:.2f} s (serial mean)")
@@ -67,6 +69,7 @@ def main() -> None:
     )
     print(f"speed-up:          {t_serial / t_process:6.2f}x  (target >= 1.7x on 2 free cores)")
     print(f"same costs:        {same}")
+    print(f"load average:      {load:.2f} (other processes on the cores lower the speed-up)")
 
 
 if __name__ == "__main__":

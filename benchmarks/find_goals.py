@@ -131,8 +131,10 @@ def _episode(args):
         sc = load_scenario(base).with_tasks(names)
         _RUNNERS[key] = EpisodeRunner(sc, controller=controller_config(reg))
     runner = _RUNNERS[key]
-    sc = load_scenario(base).with_tasks(names).with_goals(
-        {n: np.asarray(g) for n, g in zip(names, goals, strict=True)}
+    sc = (
+        load_scenario(base)
+        .with_tasks(names)
+        .with_goals({n: np.asarray(g) for n, g in zip(names, goals, strict=True)})
     )
     runner.set_scenario(sc)
     res = runner.run()
@@ -198,8 +200,12 @@ def static_ik(left: np.ndarray, right: np.ndarray, iterations: int = 400) -> dic
     out["torso"] = [float(robot.get_joint(n)) for n in ("torso_pitch", "torso_roll", "torso_yaw")]
     out["com_error_xy"] = float(np.linalg.norm(robot.com_world()[:2] - com[:2]))
     out["n_joints"] = len(names)
-    out["foot_drift"] = float(max(np.linalg.norm(robot.get_T_world_frame(f)[:3, 3] - p)
-                                  for f, p in zip(CONTACT_FRAMES.values(), feet, strict=True)))
+    out["foot_drift"] = float(
+        max(
+            np.linalg.norm(robot.get_T_world_frame(f)[:3, 3] - p)
+            for f, p in zip(CONTACT_FRAMES.values(), feet, strict=True)
+        )
+    )
     out["qp_error"] = failed
     return out
 
@@ -207,8 +213,9 @@ def static_ik(left: np.ndarray, right: np.ndarray, iterations: int = 400) -> dic
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--scenario", choices=sorted(GRIDS), required=True)
-    p.add_argument("--regularisations", nargs="+", default=list(REGULARISATIONS),
-                   choices=list(REGULARISATIONS))
+    p.add_argument(
+        "--regularisations", nargs="+", default=list(REGULARISATIONS), choices=list(REGULARISATIONS)
+    )
     p.add_argument("--pairs", type=int, default=60, help="pairs sampled per regularisation")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2)
@@ -225,18 +232,27 @@ def main(argv=None) -> int:
             jobs = [(reg, base, ["left_hand"], [g]) for g in grid["left"]]
             jobs += [(reg, base, ["right_hand"], [g]) for g in grid["right"]]
             singles = pool.map(_episode, jobs)
-            ok_left = [r["goals"][0] for r in singles
-                       if r["tasks"] == ["left_hand"] and r["final_errors"]["left_hand"] < 0.02
-                       and not r["fell"]]
-            ok_right = [r["goals"][0] for r in singles
-                        if r["tasks"] == ["right_hand"] and r["final_errors"]["right_hand"] < 0.02
-                        and not r["fell"]]
+            ok_left = [
+                r["goals"][0]
+                for r in singles
+                if r["tasks"] == ["left_hand"]
+                and r["final_errors"]["left_hand"] < 0.02
+                and not r["fell"]
+            ]
+            ok_right = [
+                r["goals"][0]
+                for r in singles
+                if r["tasks"] == ["right_hand"]
+                and r["final_errors"]["right_hand"] < 0.02
+                and not r["fell"]
+            ]
             pairs = list(itertools.product(ok_left, ok_right))
             if len(pairs) > args.pairs:
                 idx = rng.choice(len(pairs), args.pairs, replace=False)
                 pairs = [pairs[i] for i in sorted(idx)]
-            both = pool.map(_episode, [(reg, base, ["left_hand", "right_hand"], list(pr))
-                                       for pr in pairs])
+            both = pool.map(
+                _episode, [(reg, base, ["left_hand", "right_hand"], list(pr)) for pr in pairs]
+            )
             single_by_goal = {(tuple(r["tasks"]), tuple(r["goals"][0])): r for r in singles}
             candidates = []
             for r in both:
@@ -245,9 +261,11 @@ def main(argv=None) -> int:
                 sl = single_by_goal[(("left_hand",), lg)]
                 sr = single_by_goal[(("right_hand",), rg)]
                 cand = {
-                    "left_goal": list(lg), "right_goal": list(rg),
+                    "left_goal": list(lg),
+                    "right_goal": list(rg),
                     "alone": [sl["final_errors"]["left_hand"], sr["final_errors"]["right_hand"]],
-                    "together": [el, er], "together_fell": r["fell"],
+                    "together": [el, er],
+                    "together_fell": r["fell"],
                     "torso_final_left_alone": sl["torso_final"],
                     "torso_final_right_alone": sr["torso_final"],
                     "torso_final_together": r["torso_final"],
@@ -259,27 +277,37 @@ def main(argv=None) -> int:
                 candidates.append(cand)
             for cand in sorted(candidates, key=lambda c: -max(c["together"]))[:5]:
                 if cand["interferes"] or args.scenario.startswith("configuration"):
-                    cand["static_ik"] = static_ik(np.array(cand["left_goal"]),
-                                                  np.array(cand["right_goal"]))
+                    cand["static_ik"] = static_ik(
+                        np.array(cand["left_goal"]), np.array(cand["right_goal"])
+                    )
             results["regularisations"][reg] = {
                 "config": REGULARISATIONS[reg],
                 "singles": singles,
-                "n_left_reachable": len(ok_left), "n_right_reachable": len(ok_right),
+                "n_left_reachable": len(ok_left),
+                "n_right_reachable": len(ok_right),
                 "candidates": candidates,
             }
             args.out.mkdir(parents=True, exist_ok=True)
-            (args.out / f"find_goals_{args.scenario}.json").write_text(json.dumps(results, indent=1))
+            (args.out / f"find_goals_{args.scenario}.json").write_text(
+                json.dumps(results, indent=1)
+            )
             n_int = sum(c["interferes"] for c in candidates)
-            print(f"[{time.perf_counter() - start:6.0f}s] {reg}: reachable L {len(ok_left)}/"
-                  f"{len(grid['left'])} R {len(ok_right)}/{len(grid['right'])}; pairs "
-                  f"{len(candidates)}, interfering {n_int}", flush=True)
+            print(
+                f"[{time.perf_counter() - start:6.0f}s] {reg}: reachable L {len(ok_left)}/"
+                f"{len(grid['left'])} R {len(ok_right)}/{len(grid['right'])}; pairs "
+                f"{len(candidates)}, interfering {n_int}",
+                flush=True,
+            )
             for cand in sorted(candidates, key=lambda c: -max(c["together"]))[:5]:
                 ik = cand.get("static_ik")
-                ik_s = f" IK L {ik['left']*100:.1f} R {ik['right']*100:.1f} cm" if ik else ""
-                print(f"    L {cand['left_goal']} R {cand['right_goal']}: alone "
-                      f"{cand['alone'][0]*100:.1f}/{cand['alone'][1]*100:.1f} together "
-                      f"{cand['together'][0]*100:.1f}/{cand['together'][1]*100:.1f} cm"
-                      f"{' FELL' if cand['together_fell'] else ''}{ik_s}", flush=True)
+                ik_s = f" IK L {ik['left'] * 100:.1f} R {ik['right'] * 100:.1f} cm" if ik else ""
+                print(
+                    f"    L {cand['left_goal']} R {cand['right_goal']}: alone "
+                    f"{cand['alone'][0] * 100:.1f}/{cand['alone'][1] * 100:.1f} together "
+                    f"{cand['together'][0] * 100:.1f}/{cand['together'][1] * 100:.1f} cm"
+                    f"{' FELL' if cand['together_fell'] else ''}{ik_s}",
+                    flush=True,
+                )
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / f"find_goals_{args.scenario}.json"
     path.write_text(json.dumps(results, indent=1))

@@ -39,7 +39,7 @@ def _one(job):
     action = rng.uniform(-1.0, 1.0, env.action_space.shape)
     try:
         env.reset(seed=seed)
-        _, reward, terminated, truncated, info = env.step(action)
+        _, reward, _, _, info = env.step(action)
     except Exception:
         return {"env": env_id, "seed": seed, "error": traceback.format_exc()}
     return {

@@ -57,8 +57,18 @@ def combination(scenario, names: list[str]) -> dict:
     runner = EpisodeRunner(scenario.with_tasks(names))
     result = runner.run()
     m = result.metrics()
-    out = {k: m[k] for k in ("fell", "termination_reason", "waist_height_error", "foot_slip",
-                             "peak_torso_roll", "peak_torso_yaw", "cost")}
+    out = {
+        k: m[k]
+        for k in (
+            "fell",
+            "termination_reason",
+            "waist_height_error",
+            "foot_slip",
+            "peak_torso_roll",
+            "peak_torso_yaw",
+            "cost",
+        )
+    }
     out["hands"] = {
         SIDES[name]: {
             "final_error": result.final_errors[name],
@@ -123,9 +133,11 @@ def main(argv=None) -> int:
                 f"{s} {h['final_error'] * 100:.1f} cm (track {h['mean_tracking_error'] * 100:.1f})"
                 for s, h in r["hands"].items()
             )
-            print(f"  {combo:8s} fell={r['fell']!s:5s} waist {r['waist_height_error'] * 1000:.1f} mm"
-                  f" slip {r['foot_slip'] * 1000:.1f} mm roll {r['peak_torso_roll']:.2f}"
-                  f" yaw {r['peak_torso_yaw']:.2f}  {hands}")
+            print(
+                f"  {combo:8s} fell={r['fell']!s:5s} waist {r['waist_height_error'] * 1000:.1f} mm"
+                f" slip {r['foot_slip'] * 1000:.1f} mm roll {r['peak_torso_roll']:.2f}"
+                f" yaw {r['peak_torso_yaw']:.2f}  {hands}"
+            )
         print("  criteria:", res["criteria"])
     return 0
 

@@ -18,7 +18,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from find_goals import static_ik  # noqa: E402
+from find_goals import static_ik
 
 
 def main(argv=None) -> int:
@@ -32,8 +32,9 @@ def main(argv=None) -> int:
             if not c["interferes"] or max(c["alone"]) >= 0.02:
                 continue
             if config:
-                ik = c.get("static_ik") or static_ik(np.array(c["left_goal"]),
-                                                     np.array(c["right_goal"]))
+                ik = c.get("static_ik") or static_ik(
+                    np.array(c["left_goal"]), np.array(c["right_goal"])
+                )
                 c["static_ik"] = ik
                 if max(ik["left"], ik["right"]) >= 0.01:
                     continue
@@ -49,12 +50,16 @@ def main(argv=None) -> int:
     for score, reg, c in ranked[:10]:
         extra = ""
         if config:
-            extra = (f" opposing roll {c['opposing_roll']} yaw {c['opposing_yaw']};"
-                     f" torso L {np.round(c['torso_final_left_alone'], 2).tolist()}"
-                     f" R {np.round(c['torso_final_right_alone'], 2).tolist()}")
-        print(f"{score * 100:5.2f} {reg:8s} L {c['left_goal']} R {c['right_goal']} alone "
-              f"{c['alone'][0] * 100:.1f}/{c['alone'][1] * 100:.1f} together "
-              f"{c['together'][0] * 100:.1f}/{c['together'][1] * 100:.1f} cm;{extra}")
+            extra = (
+                f" opposing roll {c['opposing_roll']} yaw {c['opposing_yaw']};"
+                f" torso L {np.round(c['torso_final_left_alone'], 2).tolist()}"
+                f" R {np.round(c['torso_final_right_alone'], 2).tolist()}"
+            )
+        print(
+            f"{score * 100:5.2f} {reg:8s} L {c['left_goal']} R {c['right_goal']} alone "
+            f"{c['alone'][0] * 100:.1f}/{c['alone'][1] * 100:.1f} together "
+            f"{c['together'][0] * 100:.1f}/{c['together'][1] * 100:.1f} cm;{extra}"
+        )
     print(f"{len(ranked)} candidates meet every criterion")
     return 0
 

@@ -81,15 +81,23 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(res, indent=1))
         return 0
-    print(f"{res['scenario']}: {res['ticks_per_episode']} control ticks "
-          f"({res['control_period_s'] * 1e3:.0f} ms QP, {res['physics_dt_s'] * 1e3:.0f} ms physics)")
-    print(f"  per tick {res['tick_ms']:.3f} ms = QP {res['qp_ms']:.3f} ({res['qp_share']:.0%}) + "
-          f"physics {res['physics_ms']:.3f} ({res['physics_share']:.0%}) + "
-          f"glue {res['glue_ms']:.3f} ({res['glue_share']:.0%})")
-    print(f"  DMP references {res['dmp_rollout_ms']:.2f} ms = {res['dmp_share_of_episode']:.2%} "
-          "of an episode")
-    print(f"  episode {res['episode_wall_s']:.2f} s wall for {res['episode_simulated_s']:.1f} s "
-          f"simulated: {res['faster_than_real_time']:.1f}x faster than real time")
+    print(
+        f"{res['scenario']}: {res['ticks_per_episode']} control ticks "
+        f"({res['control_period_s'] * 1e3:.0f} ms QP, {res['physics_dt_s'] * 1e3:.0f} ms physics)"
+    )
+    print(
+        f"  per tick {res['tick_ms']:.3f} ms = QP {res['qp_ms']:.3f} ({res['qp_share']:.0%}) + "
+        f"physics {res['physics_ms']:.3f} ({res['physics_share']:.0%}) + "
+        f"glue {res['glue_ms']:.3f} ({res['glue_share']:.0%})"
+    )
+    print(
+        f"  DMP references {res['dmp_rollout_ms']:.2f} ms = {res['dmp_share_of_episode']:.2%} "
+        "of an episode"
+    )
+    print(
+        f"  episode {res['episode_wall_s']:.2f} s wall for {res['episode_simulated_s']:.1f} s "
+        f"simulated: {res['faster_than_real_time']:.1f}x faster than real time"
+    )
     print(f"  targets: {res['targets']}")
     return 0
 

@@ -21,9 +21,9 @@ if "MUJOCO_GL" not in os.environ:
 
     os.environ["MUJOCO_GL"] = "egl" if ctypes.util.find_library("EGL") else "osmesa"
 
-from gymnasium.envs.registration import register, registry  # noqa: E402
+from gymnasium.envs.registration import register, registry
 
-from .scenario import Scenario, ScenarioError, load_scenario, scenario_files  # noqa: E402
+from .scenario import Scenario, ScenarioError, load_scenario, scenario_files
 
 __all__ = ["ENV_IDS", "Scenario", "ScenarioError", "load_scenario", "scenario_files"]
 __version__ = "0.1.0"

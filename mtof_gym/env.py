@@ -53,7 +53,7 @@ class MultiTaskEnv(gym.Env):
         render_size: (width, height) of rendered frames [px].
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}  # noqa: RUF012 (Gymnasium API)
 
     def __init__(
         self,

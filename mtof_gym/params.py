@@ -23,8 +23,8 @@ from .dmp import DMP, PARAM_GROUPS, STIFFNESS
 __all__ = ["ParameterSpace"]
 
 _WIDTH_RANGE = 0.9
-#: a, b range in units of the larger of the fitted forcing term and the spring pull K |g - y0|: a DMP
-#: fitted to "wait half the duration, then reach" needs |action| of about 0.9 with this factor.
+#: a, b range in units of the larger of the fitted forcing term and the spring pull K |g - y0|:
+#: a DMP fitted to "wait half the duration, then reach" needs |action| of about 0.9 here.
 _FORCING_RANGE = 4.0
 _MIN_AMPLITUDE = 0.05  # [m] floor of the amplitude used to scale a and b
 
@@ -42,7 +42,8 @@ class ParameterSpace:
         unknown = [g for g in groups if g not in PARAM_GROUPS]
         if unknown or not groups:
             raise ValueError(
-                f"param_groups={list(groups)!r}: expected a non-empty subset of {list(PARAM_GROUPS)}"
+                f"param_groups={list(groups)!r}: expected a non-empty subset of "
+                f"{list(PARAM_GROUPS)}"
             )
         self.groups = tuple(g for g in PARAM_GROUPS if g in groups)  # canonical order
         self.dmps = tuple(dmps)
@@ -64,9 +65,7 @@ class ParameterSpace:
             "c": lambda d: np.full(dmp.n_basis, spacing),
             "sigma2": lambda d: _WIDTH_RANGE * dmp.sigma2[d],
         }
-        return np.concatenate(
-            [per_group[g](d) for d in range(dmp.n_dims) for g in self.groups]
-        )
+        return np.concatenate([per_group[g](d) for d in range(dmp.n_dims) for g in self.groups])
 
     def to_raw(self, action: np.ndarray) -> np.ndarray:
         """Raw DMP parameters (dim,) from an action (dim,) in [-1, 1] (clip it first)."""

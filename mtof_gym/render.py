@@ -33,7 +33,34 @@ def _visual_model(robot_name: str, markers: tuple) -> mujoco.MjModel:
     import icub_models
 
     urdf, _ = clean_urdf(str(icub_models.get_model_file(robot_name)), keep_visual=True)
-    return build_mujoco_model(urdf, markers={name: np.array(p) for name, p in markers})
+    model = build_mujoco_model(urdf, markers={name: np.array(p) for name, p in markers})
+    # Offscreen framebuffer large enough for full-HD frames (MuJoCo's default is 640 x 480).
+    model.vis.global_.offwidth, model.vis.global_.offheight = 1920, 1080
+    return model
+
+
+def _ensure_offscreen_backend() -> str:
+    """Name of MuJoCo's GL backend module, switched to EGL/OSMesa if it chose GLFW headless.
+
+    MuJoCo picks its backend from ``MUJOCO_GL`` when it is first imported; if that happened
+    before ``import mtof_gym`` set the variable, and there is no display, swap in the offscreen
+    context class that the renderer will instantiate.
+    """
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:  # older MuJoCo layout: nothing to patch, report what it has
+        return getattr(mujoco, "GLContext", object).__module__
+    current = getattr(gl_context, "GLContext", None)
+    name = getattr(current, "__module__", "none")
+    if "glfw" in name and not os.environ.get("DISPLAY"):
+        for module in ("egl", "osmesa"):
+            try:
+                context = __import__(f"mujoco.{module}", fromlist=["GLContext"]).GLContext
+            except (ImportError, OSError, AttributeError, RuntimeError):
+                continue
+            gl_context.GLContext = context
+            return context.__module__
+    return name
 
 
 class Renderer:
@@ -51,6 +78,7 @@ class Renderer:
         self.data = mujoco.MjData(self.model)
         self.simulator = simulator
         src = simulator.model
+
         # Same URDF and tree, so the same joints; map qpos by joint name all the same.
         def span(model, j):
             width = 7 if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE else 1
@@ -60,13 +88,21 @@ class Renderer:
         self._map = np.concatenate(
             [span(self.model, self.model.joint(src.joint(j).name).id) for j in range(src.njnt)]
         )
+        if not (0 < width <= 1920 and 0 < height <= 1080):
+            raise ValueError(f"render size {width}x{height}: expected at most 1920x1080 pixels")
+        backend = _ensure_offscreen_backend()
+        if "glfw" in backend and not os.environ.get("DISPLAY"):
+            raise RenderUnavailable(
+                "MuJoCo picked its GLFW (windowed) backend and there is no display: set "
+                "MUJOCO_GL=egl or osmesa before anything imports mujoco (importing mtof_gym "
+                "first does it)"
+            )
         try:
             self._renderer = mujoco.Renderer(self.model, height, width)
         except Exception as exc:  # GL backends raise various types
-            backend = os.environ.get("MUJOCO_GL", "(unset)")
             raise RenderUnavailable(
-                f"no offscreen OpenGL (MUJOCO_GL={backend}): install Debian's libegl1 or "
-                f"libosmesa6 (and set MUJOCO_GL=egl or osmesa) to render ({exc})"
+                f"no offscreen OpenGL ({backend}): install Debian's libegl1 or libosmesa6 "
+                f"(MUJOCO_GL=egl or osmesa) to render ({exc})"
             ) from None
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
@@ -105,8 +141,21 @@ def write_video(renderer: Renderer, qpos: np.ndarray, t: np.ndarray, path: Path,
         for n, i in enumerate(ticks):
             Image.fromarray(renderer.frame(qpos[i])).save(f"{tmp}/{n:05d}.png")
         subprocess.run(
-            [ffmpeg, "-y", "-loglevel", "error", "-framerate", str(fps), "-i", f"{tmp}/%05d.png",
-             "-pix_fmt", "yuv420p", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(path)],
+            [
+                ffmpeg,
+                "-y",
+                "-loglevel",
+                "error",
+                "-framerate",
+                str(fps),
+                "-i",
+                f"{tmp}/%05d.png",
+                "-pix_fmt",
+                "yuv420p",
+                "-vf",
+                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                str(path),
+            ],
             check=True,
         )
     return path

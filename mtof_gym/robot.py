@@ -1,4 +1,4 @@
-"""iCub assets and models: one cleaned URDF, a placo (pinocchio) model and a MuJoCo model built from it.
+"""iCub assets and models: one cleaned URDF, a placo (pinocchio) and a MuJoCo model from it.
 
 Both models come from the same cleaned URDF string so that their kinematics and inertias agree
 to round-off (checked by the tests). Everything expensive is built once per process and cached.
@@ -106,8 +106,8 @@ def clean_urdf(path: str, *, keep_visual: bool = False) -> tuple[str, dict[str, 
     """Read an iCub URDF and return a lean copy plus the foot contact patches.
 
     Removes ``<visual>``, ``<gazebo>``, ``<sensor>`` and ``<transmission>`` elements and every
-    collision except the two foot boxes (loading drops from about 2.5 s to about 20 ms), replaces the
-    placeholder effort limits by :data:`EFFORT_LIMITS`, and adds one fixed contact frame per foot
+    collision except the two foot boxes (loading drops from about 2.5 s to about 20 ms), replaces
+    the placeholder effort limits by :data:`EFFORT_LIMITS`, and adds a fixed contact frame per foot
     at the bottom centre of its collision box.
 
     Args:
@@ -151,7 +151,7 @@ def clean_urdf(path: str, *, keep_visual: bool = False) -> tuple[str, dict[str, 
         size = _floats(box.find("geometry/box").get("size"))
         sole_origin = joints_by_child[sole].find("origin")
         sole_rpy = _floats(sole_origin.get("rpy"))
-        # The sole frame's -z (downwards) expressed in the foot frame points to the box's bottom face.
+        # The sole frame's -z (down) expressed in the foot frame points to the box's bottom face.
         down = _rpy_matrix(sole_rpy) @ np.array([0.0, 0.0, -1.0])
         bottom = centre + 0.5 * size[2] * down
         frame = CONTACT_FRAMES[side]
@@ -200,7 +200,7 @@ def build_mujoco_model(
         urdf: cleaned URDF string (see :func:`clean_urdf`).
         timestep: physics step [s].
         friction: sliding friction coefficient of the feet on the floor.
-        markers: optional goal markers (name -> world position (3,)), drawn as non-colliding spheres.
+        markers: optional goal markers (name -> world position (3,)), drawn as spheres.
 
     Returns:
         The compiled model. Each frame of ``_SITE_FRAMES`` is a site of the same name.
@@ -232,7 +232,9 @@ def build_mujoco_model(
         contype=1,
         conaffinity=1,
     )
-    world.add_light(pos=[0.0, 0.0, 3.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    world.add_light(
+        pos=[0.0, 0.0, 3.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    )
     for geom in spec.geoms:
         if geom.name != "floor":
             geom.friction = [friction, 0.005, 0.0001]
@@ -267,8 +269,8 @@ def build_mujoco_model(
 class StateMap:
     """Name-based index maps between MuJoCo and pinocchio (placo) state vectors, looked up once.
 
-    Pinocchio free-flyer: ``q = [p (3), quat x y z w (4), joints]``, ``v = [v_local (3), w_local (3),
-    joints]`` with linear and angular velocity both in the base frame. MuJoCo free joint: ``qpos =
+    Pinocchio free flyer: ``q = [p (3), quat x y z w (4), joints]``,
+    ``v = [v_local (3), w_local (3), joints]`` with linear and angular velocity in the base frame. MuJoCo free joint: ``qpos =
     [p (3), quat w x y z (4), joints]``, ``qvel = [v_world (3), w_local (3), joints]``.
     """
 
@@ -323,7 +325,6 @@ class RobotAssets:
     q0: np.ndarray  # (nq,) initial pinocchio configuration (standing pose)
 
 
-@functools.lru_cache(maxsize=4)
 def assets(name: str = DEFAULT_MODEL) -> RobotAssets:
     """Load (once per process) the cleaned URDF of an ``icub-models`` robot and its standing pose.
 
@@ -333,6 +334,11 @@ def assets(name: str = DEFAULT_MODEL) -> RobotAssets:
     Raises:
         ValueError: unknown robot name (the message lists the valid ones).
     """
+    return _assets(name)
+
+
+@functools.lru_cache(maxsize=4)
+def _assets(name: str) -> RobotAssets:
     import icub_models
 
     valid = sorted(icub_models.get_robot_names())

@@ -124,6 +124,11 @@ class Scenario:
 
     def with_goals(self, goals: dict[str, np.ndarray]) -> Scenario:
         """The same scenario with some tasks' goals replaced (task name -> (3,) [m])."""
+        unknown = sorted(set(goals) - {t.name for t in self.tasks})
+        if unknown:
+            raise ScenarioError(
+                f"goals for unknown task(s) {unknown}; tasks: {[t.name for t in self.tasks]}"
+            )
         tasks = tuple(
             TaskSpec(**{**_asdict(t), "goal": _vec3(goals[t.name], f"{t.name}.goal")})
             if t.name in goals
@@ -180,10 +185,13 @@ def parse_scenario(data: dict, source: str | None = None) -> Scenario:
         if not isinstance(raw, dict):
             raise ScenarioError(f"{key} must be a table")
         _check_keys(raw, {"name", "frame", "goal", "duration"}, {"start", "optimised"}, key)
-        if raw["frame"] not in FRAMES:
+        if not isinstance(raw["frame"], str) or raw["frame"] not in FRAMES:
             raise ScenarioError(
                 f"{key}.frame = {raw['frame']!r}: unknown frame; valid frames: {sorted(FRAMES)}"
             )
+        optimised = raw.get("optimised", True)
+        if not isinstance(optimised, bool):
+            raise ScenarioError(f"{key}.optimised = {optimised!r}: expected true or false")
         start = raw.get("start", "initial")
         if start != "initial":
             start = _vec3(start, f"{key}.start")
@@ -194,7 +202,7 @@ def parse_scenario(data: dict, source: str | None = None) -> Scenario:
                 goal=_vec3(raw["goal"], f"{key}.goal"),
                 duration=_positive(raw["duration"], f"{key}.duration"),
                 start=None if start == "initial" else start,
-                optimised=bool(raw.get("optimised", True)),
+                optimised=optimised,
             )
         )
     names = [t.name for t in tasks]
@@ -204,7 +212,7 @@ def parse_scenario(data: dict, source: str | None = None) -> Scenario:
     if len(set(frames)) != len(frames):
         raise ScenarioError(f"{where}: one task per frame, got frames {frames}")
     hold = data.get("hold", 1.0)
-    if isinstance(hold, bool) or not isinstance(hold, (int, float)) or not hold >= 0:
+    if isinstance(hold, bool) or not isinstance(hold, (int, float)) or not 0 <= hold < np.inf:
         raise ScenarioError(f"{where}: hold = {hold!r}: expected a number >= 0 [s]")
     deactivation = data.get("deactivation", False)
     if not isinstance(deactivation, bool):

@@ -269,6 +269,10 @@ class Simulator:
         start = time.perf_counter()
         last = n
         for k in range(n):
+            # mj_step leaves positions computed before its integration: bring frames and CoM up
+            # to date with qpos, so the recording matches the state the QP sees.
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
             smap.to_pinocchio(d.qpos, d.qvel, q, v)
             hand_pos = d.site_xpos[self._hand_sites]
             rec.position[:, k] = hand_pos
@@ -297,7 +301,7 @@ class Simulator:
                     continue
                 if deact[i] is not None:
                     end_time, margin, goal = deact[i]
-                    if t[k] >= end_time and np.linalg.norm(hand_pos[i] - goal) < margin:
+                    if t[k] >= end_time - 1e-9 and np.linalg.norm(hand_pos[i] - goal) < margin:
                         ramp_start[i] = t[k]
                         rec.deactivated_at[side] = k
                         rec.active[i, k] = True  # the deactivation tick is the task's last tick

@@ -541,13 +541,6 @@ def test_no_render_mode_renders_nothing(short_env):
     assert short_env.render() is None
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="package bug: mujoco reads MUJOCO_GL at its import, so `import mujoco` before "
-    "`import mtof_gym` leaves it on GLFW (needs a display) and renders fail with a "
-    "RenderUnavailable naming MUJOCO_GL=egl",
-)
 def test_render_works_when_mujoco_imported_first(tmp_path):
     script = (
         "import os; os.environ.pop('MUJOCO_GL', None)\n"
@@ -566,12 +559,6 @@ def test_render_works_when_mujoco_imported_first(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=RenderUnavailable,
-    reason="package bug: a render_size beyond the model's 640x480 offscreen buffer raises "
-    "RenderUnavailable ('install libegl1 ...') instead of enlarging the buffer or saying why",
-)
 def test_render_large_frame(short_kwargs):
     env = gym.make(
         "MTOF-Scenario-v0", **short_kwargs, render_mode="rgb_array", render_size=(800, 600)

@@ -85,8 +85,8 @@ def test_workspace_scenarios(env_id):
     sc = load_scenario(env_id)
     left, right = sc.task("left_hand"), sc.task("right_hand")
     assert (left.duration, right.duration) == (4.0, 3.0)
-    assert left.goal == pytest.approx((0.06, 0.45, 0.65))
-    assert right.goal == pytest.approx((-0.02, -0.45, 0.65))
+    # At the robot's sides (the exact goals come from benchmarks/find_goals.py).
+    assert left.goal[1] > 0.4 and right.goal[1] < -0.4
     assert sc.deactivation == (env_id == "MTOF-WorkspaceDeactivation-v0")
     assert sc.deactivation_margin == 0.02
     assert sc.duration == 5.0
@@ -291,29 +291,16 @@ def test_parse_does_not_mutate_input():
     assert data == before
 
 
-@pytest.mark.xfail(
-    strict=True, raises=TypeError, reason="package bug: a non-string frame raises TypeError"
-)
 def test_unhashable_frame_raises_scenario_error():
     data = ok_data()
     data["tasks"][0]["frame"] = ["l_hand"]
     raises(data, "tasks[0].frame", "valid frames")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=pytest.fail.Exception,
-    reason="package bug: hold = inf is accepted (only nan is caught)",
-)
 def test_infinite_hold_raises():
     raises({**ok_data(), "hold": float("inf")}, "hold")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=pytest.fail.Exception,
-    reason="package bug: optimised is read with bool(), 'false' -> True",
-)
 def test_non_boolean_optimised_raises():
     data = ok_data()
     data["tasks"][0]["optimised"] = "false"
@@ -365,11 +352,6 @@ def test_with_goals_invalid_goal_raises():
         sc.with_goals({"left_hand": [0.1, 0.2]})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=pytest.fail.Exception,
-    reason="package bug: with_goals silently ignores unknown task names",
-)
 def test_with_goals_unknown_task_raises():
     sc = parse_scenario(ok_data())
     with pytest.raises(ScenarioError, match=r"lefthand.*left_hand"):

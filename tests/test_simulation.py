@@ -284,13 +284,6 @@ def test_recording_tracks_reachable_reaches(two_rec, two_refs, two_sim):
     assert all(v >= 0 for v in rec.timing.values()) and rec.wall_time > 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="package bug: positions are read from the kinematics of the last mj_step, computed "
-    "before its integration, so they lag the recorded qpos (and the state the QP measures) by "
-    "one physics step (about 0.2 mm at 0.2 m/s); fix: mj_kinematics + mj_comPos after stepping",
-)
 def test_recorded_qpos_replays_positions(two_rec, two_sim):
     """qpos rows reproduce the recorded palm positions (recorded when the QP measures them)."""
     m = two_sim.model
