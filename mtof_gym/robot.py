@@ -270,8 +270,9 @@ class StateMap:
     """Name-based index maps between MuJoCo and pinocchio (placo) state vectors, looked up once.
 
     Pinocchio free flyer: ``q = [p (3), quat x y z w (4), joints]``,
-    ``v = [v_local (3), w_local (3), joints]`` with linear and angular velocity in the base frame. MuJoCo free joint: ``qpos =
-    [p (3), quat w x y z (4), joints]``, ``qvel = [v_world (3), w_local (3), joints]``.
+    ``v = [v_local (3), w_local (3), joints]`` with linear and angular velocity in the base frame.
+    MuJoCo free joint: ``qpos = [p (3), quat w x y z (4), joints]``,
+    ``qvel = [v_world (3), w_local (3), joints]``.
     """
 
     joint_names: tuple[str, ...]  # pinocchio order
