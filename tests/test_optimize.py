@@ -1,0 +1,325 @@
+"""The MTOF loop: tiny runs, results/checkpoint files, resume, backends, worker death, errors.
+
+Every run here uses a two-task scenario of 1 s reaches with a 0.1 s settle and a 0.2 s hold
+(about 0.25 s of CPU per episode), so the whole file takes well under a minute of episodes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import optimizers
+from mtof_gym.optimize import (
+    CHECKPOINT,
+    DEFAULT_SIGMA,
+    PARAMS,
+    RESULTS,
+    BackendUnavailable,
+    EnvSpec,
+    OptimizationError,
+    ProcessEvaluator,
+    SerialEvaluator,
+    _KillWorkerOnce,
+    compatibility_threshold,
+    interference_table,
+    load_checkpoint,
+    load_params,
+    make_evaluator,
+    run_optimization,
+    sigma_vector,
+)
+
+TINY = """\
+id = "Tiny-v0"
+description = "two short reaches (tests)"
+hold = 0.2
+
+[[tasks]]
+name = "left_hand"
+frame = "l_hand"
+goal = [0.30, 0.10, 0.70]
+duration = 1.0
+
+[[tasks]]
+name = "right_hand"
+frame = "r_hand"
+goal = [0.30, -0.10, 0.70]
+duration = 1.0
+"""
+
+ID = "MTOF-Scenario-v0"
+
+
+@pytest.fixture(scope="session")
+def tiny_kwargs(tmp_path_factory) -> dict:
+    path = tmp_path_factory.mktemp("scenario") / "tiny.toml"
+    path.write_text(TINY)
+    return {"scenario": str(path), "settle": 0.1}
+
+
+@pytest.fixture(scope="session")
+def serial_run(tiny_kwargs, tmp_path_factory):
+    """popsize 3, 2 updates, serial: the reference run several tests compare with."""
+    out = tmp_path_factory.mktemp("runs") / "serial"
+    result = run_optimization(
+        ID,
+        env_kwargs=tiny_kwargs,
+        popsize=3,
+        updates=2,
+        backend="serial",
+        out=out,
+        progress=False,
+    )
+    return result
+
+
+def _deterministic(df: pd.DataFrame) -> pd.DataFrame:
+    return df.drop(columns=["wall_time"])
+
+
+def test_tiny_run_records_costs_and_files(serial_run):
+    result = serial_run
+    assert result.updates == 2 and result.stop_reason == "budget"
+    assert result.evaluations == 1 + 2 * (3 + 1)  # initial mean, then popsize + mean per update
+    assert np.isfinite(result.cost_of_mean) and np.isfinite(result.initial_cost)
+    assert result.best is not None and result.best.cost <= result.history["cost_best_sample"].min()
+    assert list(result.history["update"]) == [0, 1, 2]
+
+    df = pd.read_csv(result.results_path)
+    assert len(df) == result.evaluations
+    assert list(df["evaluation"]) == list(range(1, len(df) + 1))
+    assert list(df["update"]) == [0] + [1] * 4 + [2] * 4
+    assert list(df["sample"]) == [-1, 0, 1, 2, -1, 0, 1, 2, -1]
+    assert df["is_mean"].tolist() == [True] + ([False] * 3 + [True]) * 2
+    for task in ("left_hand", "right_hand"):
+        assert df[f"reached_{task}"].dtype == bool
+        assert (df[f"final_error_{task}"] >= 0).all()
+    assert set(df["scenario"]) == {"Tiny-v0"} and set(df["optimizer"]) == {"pibb"}
+    settings = json.loads(df["settings"].iloc[0])
+    assert settings["popsize"] == 3 and settings["env_kwargs"]["settle"] == 0.1
+    # The mean rows are the cost of the mean the history reports.
+    means = df[df["is_mean"]]
+    np.testing.assert_array_equal(means["cost"], result.history["cost_of_mean"])
+    assert result.initial_cost == means["cost"].iloc[0]
+
+    ckpt = load_checkpoint(result.out)
+    assert ckpt["update"] == 2 and ckpt["evaluations"] == result.evaluations
+    assert ckpt["results_bytes"] == result.results_path.stat().st_size
+    assert ckpt["optimizer"]["name"] == "pibb" and ckpt["rng"] == ckpt["optimizer"]["rng"]
+    assert np.array_equal(ckpt["mean"], result.mean)
+    action, meta = load_params(result.out / PARAMS)
+    assert np.array_equal(action, result.mean) and meta["env_id"] == ID
+    assert not list(result.out.glob(".*.tmp"))  # atomic writes leave no temp file
+
+
+def test_initial_sigma_per_group(tiny_kwargs):
+    labels = np.array(["a", "b", "c", "sigma2", "a"])
+    np.testing.assert_array_equal(sigma_vector(labels), [0.1, 0.1, 0.05, 0.05, 0.1])
+    assert DEFAULT_SIGMA == {"a": 0.1, "b": 0.1, "c": 0.05, "sigma2": 0.05}
+    np.testing.assert_array_equal(sigma_vector(labels, {"c": 0.2}), [0.1, 0.1, 0.2, 0.05, 0.1])
+    np.testing.assert_array_equal(sigma_vector(labels, 0.3), np.full(5, 0.3))
+    with pytest.raises(OptimizationError, match="valid groups: a, b, c, sigma2"):
+        sigma_vector(labels, {"d": 0.1})
+    with pytest.raises(OptimizationError, match="> 0"):
+        sigma_vector(labels, 0.0)
+
+
+def test_resume_is_bit_identical_and_drops_half_finished_update(serial_run, tiny_kwargs, tmp_path):
+    out = tmp_path / "run"
+    kw = dict(env_kwargs=tiny_kwargs, popsize=3, backend="serial", out=out, progress=False)
+    first = run_optimization(ID, updates=1, **kw)
+    assert first.updates == 1
+    # An interrupted second update: some of its rows were written, its checkpoint was not.
+    with open(out / RESULTS, "a") as fh:
+        fh.write("Tiny-v0,pibb,0,{},,2,6,0,False,0.5,0.1\n")
+    with pytest.raises(OptimizationError, match="resume"):
+        run_optimization(ID, updates=2, **kw)
+    resumed = run_optimization(ID, updates=2, resume=True, **kw)
+
+    assert np.array_equal(resumed.mean, serial_run.mean)  # bit for bit
+    assert resumed.cost_of_mean == serial_run.cost_of_mean
+    assert resumed.evaluations == serial_run.evaluations
+    a = _deterministic(pd.read_csv(out / RESULTS))
+    b = _deterministic(pd.read_csv(serial_run.results_path))
+    pd.testing.assert_frame_equal(a, b)
+    # Resuming a finished run does nothing more.
+    again = run_optimization(ID, updates=2, resume=True, **kw)
+    assert again.updates == 2 and len(pd.read_csv(out / RESULTS)) == len(b)
+
+
+def test_resume_refuses_other_settings(serial_run, tiny_kwargs):
+    with pytest.raises(OptimizationError, match="popsize=4 differs"):
+        run_optimization(
+            ID,
+            env_kwargs=tiny_kwargs,
+            popsize=4,
+            updates=3,
+            backend="serial",
+            out=serial_run.out,
+            resume=True,
+            progress=False,
+        )
+
+
+def test_process_backend_gives_the_serial_costs(tiny_kwargs):
+    spec = EnvSpec(ID, tiny_kwargs)
+    actions = np.random.default_rng(1).uniform(-0.1, 0.1, (4, 120))
+    actions[0] = 0.0
+    with SerialEvaluator(spec) as serial:
+        expected = serial.map(actions)
+    with ProcessEvaluator(spec, 2) as pool:
+        assert len(set(pool.pids)) == 2 and os.getpid() not in pool.pids
+        got = pool.map(actions)
+        # A worker killed while idle is replaced at the next batch.
+        os.kill(pool.pids[0], signal.SIGKILL)
+        time.sleep(0.5)
+        again = pool.map(actions[:2])
+        assert pool.restarts == 1
+    for e, g in zip(expected + expected[:2], got + again, strict=True):
+        assert {**e, "wall_time": 0} == {**g, "wall_time": 0}
+
+
+def test_worker_killed_mid_update_is_replaced(serial_run, tiny_kwargs, tmp_path):
+    # The first sample evaluated kills its worker (SIGKILL) in the middle of update 1.
+    result = run_optimization(
+        ID,
+        env_kwargs=tiny_kwargs,
+        popsize=3,
+        updates=2,
+        backend="process",
+        workers=2,
+        out=tmp_path / "run",
+        progress=False,
+        episode=_KillWorkerOnce(tmp_path / "killed"),
+    )
+    assert (tmp_path / "killed").exists() and result.worker_restarts == 1
+    assert np.array_equal(result.mean, serial_run.mean)
+    a = _deterministic(pd.read_csv(result.results_path))
+    b = _deterministic(pd.read_csv(serial_run.results_path))
+    pd.testing.assert_frame_equal(a, b)  # nothing lost, nothing counted twice
+
+
+def test_thresholds(tiny_kwargs, tmp_path):
+    spec = EnvSpec(ID, tiny_kwargs)
+    env = spec.make()
+    scenario = env.unwrapped.base_scenario
+    with SerialEvaluator(spec, env=env) as ev:
+        threshold, alone = compatibility_threshold(ev, scenario, margin=0.1)
+        table = interference_table(ev, scenario)
+    assert set(alone) == {"left_hand", "right_hand"}
+    assert threshold == pytest.approx(1.1 * sum(alone.values()))
+    assert list(table["tasks"]) == ["left_hand", "right_hand", "left_hand + right_hand"]
+    np.testing.assert_allclose(table["cost"][:2], [alone["left_hand"], alone["right_hand"]])
+    assert table["sum_alone"].iloc[2] == pytest.approx(sum(alone.values()))
+    assert np.isnan(table["final_error_right_hand"].iloc[0])
+
+    # A threshold above the initial cost stops before the first update.
+    result = run_optimization(
+        ID,
+        env_kwargs=tiny_kwargs,
+        popsize=2,
+        updates=3,
+        backend="serial",
+        out=tmp_path / "a",
+        threshold=1.0,
+        progress=False,
+    )
+    assert result.stop_reason == "threshold" and result.updates == 0
+    assert result.evaluations == 1
+    assert load_checkpoint(result.out)["threshold"]["value"] == 1.0
+    assert (pd.read_csv(result.results_path)["threshold"] == 1.0).all()
+
+
+def test_callback_stops_and_run_resumes(tiny_kwargs, tmp_path):
+    seen = []
+    result = run_optimization(
+        ID,
+        env_kwargs=tiny_kwargs,
+        popsize=2,
+        updates=5,
+        backend="serial",
+        out=tmp_path / "r",
+        progress=False,
+        callback=lambda row: seen.append(row["update"]) or True,
+    )
+    assert result.stop_reason == "callback" and result.updates == 0 and seen == [0]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"optimizer": "nelder"}, OptimizationError, "valid optimizers: cmaes, pibb, random"),
+        ({"backend": "mpi"}, OptimizationError, "valid backends: serial, process, ray"),
+        ({"threshold": "sometimes"}, OptimizationError, "'auto' or a number"),
+        ({"popsize": 0}, OptimizationError, "popsize must be an integer >= 1"),
+        ({"env_kwargs": {"gravity": 1}}, OptimizationError, "valid options: scenario, render"),
+        ({"optimizer_options": {"sigma": 1}}, OptimizationError, "set by the loop"),
+        ({"optimizer_options": {"temperature": 1}}, optimizers.UnknownOptionError, "valid opt"),
+        ({"backend": "serial", "workers": 2}, OptimizationError, "workers=1"),
+    ],
+)
+def test_bad_settings_raise_naming_the_choices(tiny_kwargs, tmp_path, kwargs, error, match):
+    args = {
+        "env_kwargs": tiny_kwargs,
+        "updates": 0,
+        "backend": "serial",
+        "out": tmp_path,
+        "progress": False,
+        **kwargs,
+    }
+    with pytest.raises(error, match=match):
+        run_optimization(ID, **args)
+
+
+def test_bad_env_id(tmp_path):
+    with pytest.raises(OptimizationError, match="valid ids: MTOF-Configuration-v0"):
+        run_optimization("MTOF-Nope-v0", out=tmp_path, progress=False)
+
+
+def test_ray_missing_is_one_clear_error(monkeypatch, tiny_kwargs):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    with pytest.raises(BackendUnavailable, match=r"pip install mtof-gym\[ray\]"):
+        make_evaluator("ray", EnvSpec(ID, tiny_kwargs))
+
+
+def test_load_params_errors(tmp_path):
+    with pytest.raises(OptimizationError, match="no such file"):
+        load_params(tmp_path / "nothing.json")
+    (tmp_path / "bad.json").write_text("{not json")
+    with pytest.raises(OptimizationError, match="not valid JSON"):
+        load_params(tmp_path / "bad.json")
+    (tmp_path / "other.json").write_text('{"x": 1}')
+    with pytest.raises(OptimizationError, match="'action' list"):
+        load_params(tmp_path / "other.json")
+    (tmp_path / CHECKPOINT).write_text('{"format": "else"}')
+    with pytest.raises(OptimizationError, match="not an mtof-gym run checkpoint"):
+        load_checkpoint(tmp_path)
+
+
+@pytest.mark.slow
+def test_ray_backend_matches_serial_and_survives_actor_death(serial_run, tiny_kwargs, tmp_path):
+    pytest.importorskip("ray", reason="optional extra mtof-gym[ray] not installed")
+    result = run_optimization(
+        ID,
+        env_kwargs=tiny_kwargs,
+        popsize=3,
+        updates=2,
+        backend="ray",
+        workers=2,
+        out=tmp_path / "run",
+        progress=False,
+        episode=_KillWorkerOnce(tmp_path / "killed"),
+    )
+    assert result.worker_restarts == 1
+    assert np.array_equal(result.mean, serial_run.mean)
+    a = _deterministic(pd.read_csv(result.results_path))
+    b = _deterministic(pd.read_csv(serial_run.results_path))
+    pd.testing.assert_frame_equal(a, b)
