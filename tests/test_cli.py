@@ -1,0 +1,151 @@
+"""The ``mtof`` command: errors exit 2 with one line naming the choices; a tiny end-to-end run."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from mtof_gym.cli import ENV_ID_CHOICES, main
+
+TINY = """\
+id = "Tiny-v0"
+hold = 0.2
+
+[[tasks]]
+name = "left_hand"
+frame = "l_hand"
+goal = [0.30, 0.10, 0.70]
+duration = 1.0
+
+[[tasks]]
+name = "right_hand"
+frame = "r_hand"
+goal = [0.30, -0.10, 0.70]
+duration = 1.0
+"""
+
+
+@pytest.fixture(scope="module")
+def scenario(tmp_path_factory) -> str:
+    path = tmp_path_factory.mktemp("scenario") / "tiny.toml"
+    path.write_text(TINY)
+    return str(path)
+
+
+def _error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err  # one line, no traceback
+    return err
+
+
+@pytest.mark.parametrize("command", ["optimize", "evaluate", "diagnose"])
+def test_bad_id_exits_2_naming_the_ids(capsys, command):
+    assert main([command, "MTOF-Nope-v0"]) == 2
+    err = _error_line(capsys)
+    assert "unknown env id 'MTOF-Nope-v0'" in err
+    assert all(env_id in err for env_id in ENV_ID_CHOICES)
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["optimize", "MTOF-Configuration-v0", "--backend", "mpi"], "'serial', 'process', 'ray'"),
+        (["optimize", "MTOF-Configuration-v0", "--optimizer", "sgd"], "'cmaes', 'pibb', 'random'"),
+        (["optimize", "MTOF-Configuration-v0", "--threshold", "soon"], "'auto' or a cost"),
+        (["optimize", "MTOF-Configuration-v0", "--popsize", "0"], "integer >= 1"),
+        (["optimize", "MTOF-Configuration-v0", "--env", "gravity=1"], "valid options: scenario"),
+        (["optimize", "MTOF-Scenario-v0"], "needs --scenario FILE"),
+        (["optimize", "MTOF-Configuration-v0", "--sigma", "d=1"], "valid groups: a, b, c, sigma2"),
+        (["frobnicate"], "invalid choice: 'frobnicate'"),
+        (["render", "/nonexistent/run"], "no such file or directory"),
+        (["evaluate", "MTOF-Configuration-v0", "--params", "/nonexistent.json"], "no such file"),
+    ],
+)
+def test_bad_options_exit_2_with_one_line(capsys, argv, expected):
+    assert main(argv) == 2
+    assert expected in _error_line(capsys)
+
+
+def test_help_exits_0(capsys):
+    assert main(["optimize", "-h"]) == 0
+    assert "--threshold" in capsys.readouterr().out
+
+
+def test_plot_writes_a_png_from_results_only(tmp_path, capsys):
+    rows = []
+    evaluation = 0
+    for update in range(4):
+        costs = [] if update == 0 else [1.0 / (update + k + 1) for k in range(3)]
+        for k, cost in enumerate(costs):
+            evaluation += 1
+            rows.append(
+                {
+                    "update": update,
+                    "evaluation": evaluation,
+                    "sample": k,
+                    "is_mean": False,
+                    "cost": cost,
+                }
+            )
+        evaluation += 1
+        rows.append(
+            {
+                "update": update,
+                "evaluation": evaluation,
+                "sample": -1,
+                "is_mean": True,
+                "cost": 1.0 / (update + 1),
+            }
+        )
+    pd.DataFrame(rows).to_csv(tmp_path / "results.csv", index=False)
+    assert main(["plot", str(tmp_path)]) == 0
+    png = tmp_path / "cost.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert str(png) in capsys.readouterr().out
+    (tmp_path / "other.csv").write_text("a,b\n1,2\n")
+    assert main(["plot", str(tmp_path / "other.csv")]) == 2
+    assert "missing columns" in _error_line(capsys)
+
+
+def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys):
+    out = tmp_path / "run"
+    common = ["MTOF-Scenario-v0", "--scenario", scenario, "--env", "settle=0.1"]
+    argv = [
+        "optimize",
+        *common,
+        "--popsize",
+        "2",
+        "--updates",
+        "1",
+        "--backend",
+        "serial",
+        "--out",
+        str(out),
+        "--quiet",
+    ]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    for name in ("results.csv", "checkpoint.json", "params.json", "cost.png"):
+        assert (out / name).is_file(), name
+    assert "stopped (budget) after 1 updates, 4 rollouts" in text
+    assert (out / "render.png").is_file() or "render skipped: " in text
+    # A second run into the same directory must be asked to resume.
+    assert main(argv) == 2
+    assert "--resume" in _error_line(capsys)
+    assert main([*argv, "--resume", "--no-render"]) == 0
+    capsys.readouterr()
+
+    assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out)]) == 0  # its scenario
+    table = capsys.readouterr().out
+    assert "before" in table and "after" in table and "left_hand final error [cm]" in table
+    mean = json.loads((out / "checkpoint.json").read_text())["mean"]
+    assert np.asarray(mean).shape == (120,)
+    assert main(["evaluate", "MTOF-Configuration-v0", "--params", str(out)]) == 2
+    assert "holds parameters of MTOF-Scenario-v0" in _error_line(capsys)
+
+    assert main(["diagnose", *common, "--backend", "serial"]) == 0
+    text = capsys.readouterr().out
+    assert "left_hand + right_hand" in text and "x the sum alone" in text
