@@ -49,6 +49,7 @@ class ControllerConfig:
         torque_cost: weight of placo's squared-torque regularisation.
         friction: friction coefficient of the foot contacts in the QP.
         deactivation_ramp: time over which a deactivated hand task's weight ramps to 0 [s].
+        feet_weight: None for hard foot tasks, else the weight of soft ones.
     """
 
     hand_kp: float = 200.0
@@ -65,6 +66,10 @@ class ControllerConfig:
     torque_cost: float = 1e-3
     friction: float = 0.9
     deactivation_ramp: float = 0.3
+    feet_weight: float | None = None
+    joint_limits: bool = True
+    torque_limits: bool = True
+    qdd_safe: float = 1.0
 
     def __post_init__(self) -> None:
         if self.regularisation not in REGULARISATIONS:
@@ -86,7 +91,12 @@ class ControllerConfig:
         unknown = sorted(set(values) - set(valid))
         if unknown:
             raise ValueError(f"unknown controller option(s) {unknown}; valid options: {valid}")
-        return cls(**{k: float(v) if isinstance(v, int) else v for k, v in values.items()})
+        return cls(
+            **{
+                k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+                for k, v in values.items()
+            }
+        )
 
 
 class WholeBodyController:
@@ -113,8 +123,10 @@ class WholeBodyController:
         self.robot.update_kinematics()
         solver = placo.DynamicsSolver(self.robot)
         solver.dt = dt
-        solver.enable_joint_limits(True)
-        solver.enable_torque_limits(True)
+        solver.enable_joint_limits(config.joint_limits)
+        solver.enable_torque_limits(config.torque_limits)
+        for name in robot.joint_names:
+            solver.set_qdd_safe(name, config.qdd_safe)
         solver.torque_cost = config.torque_cost
         self.solver = solver
 
@@ -122,7 +134,10 @@ class WholeBodyController:
         for side, contact in robot.contacts.items():
             frame = CONTACT_FRAMES[side]
             task = solver.add_frame_task(frame, self.robot.get_T_world_frame(frame))
-            task.configure(f"{side}_foot", "hard", 1.0, 1.0)
+            if config.feet_weight is None:
+                task.configure(f"{side}_foot", "hard", 1.0, 1.0)
+            else:
+                task.configure(f"{side}_foot", "soft", config.feet_weight, config.feet_weight)
             patch = solver.add_planar_contact(task)
             patch.length, patch.width, patch.mu = contact.length, contact.width, config.friction
             self._feet[side] = (task, patch)

@@ -3,8 +3,8 @@
 For each optimised task k over its active ticks t = 1..N_k (motion time >= 0):
 ``J_k = (1/N_k) sum_t ||x_rec(t) - x_ref(t)||^2 + w ||x_rec(t_end) - x_ref(t_end)||^2`` with t_end
 its last active tick; ``J = sum_k J_k``. An episode that ended early (fall, failed QP, non-finite
-state) costs what it accumulated so far plus a fixed penalty, so it stays finite and ranks
-below every complete episode.
+state) costs what it accumulated so far plus a penalty that grows with the time lost, so it stays
+finite and failing earlier costs more.
 """
 
 from __future__ import annotations
@@ -17,10 +17,11 @@ from .simulation import Recording
 
 __all__ = ["FAILURE_PENALTY", "CostBreakdown", "compatibility_cost"]
 
-#: Added to the cost of an episode that ended early [m^2]. A complete episode whose hands miss
-#: their goals by 10 cm costs about 0.1, so this ranks any failure last without flattening
-#: PI^BB's range-normalised weights of the other samples as much as a huge penalty would.
-FAILURE_PENALTY = 1.0
+#: Base of the cost added to an episode that ended early [m^2], scaled by (1 + the fraction of
+#: the episode lost) so that failing earlier always costs more (a flat penalty on top of the cost
+#: accumulated so far would reward failing at once). A complete episode whose hands miss their
+#: goals by 10 cm costs about 0.1; a failure costs 0.5 to 1.0 more than its cost so far.
+FAILURE_PENALTY = 0.5
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ def compatibility_cost(
         rec: the rollout's recording.
         task_names: hand side -> task name for the result's keys (default "<side>_hand").
         goal_weight: w, the weight of the goal part.
-        penalty: added when the episode ended early.
+        penalty: base penalty of an episode that ended early, times (1 + fraction lost).
 
     Returns:
         The cost and its parts.
@@ -82,5 +83,8 @@ def compatibility_cost(
         final[name] = float(np.sqrt(sq[-1]))
     trajectory = float(sum(p[0] for p in per_task.values()))
     goal = float(sum(p[1] for p in per_task.values()))
-    extra = penalty if rec.termination_reason is not None else 0.0
+    extra = 0.0
+    if rec.termination_reason is not None:
+        planned = max(rec.n_planned, rec.n_ticks, 1)
+        extra = penalty * (1.0 + (planned - rec.n_ticks) / planned)
     return CostBreakdown(trajectory + goal + extra, trajectory, goal, extra, per_task, final)

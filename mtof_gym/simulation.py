@@ -80,6 +80,7 @@ class Recording:
         feet: foot contact frame positions [m], (2, n, 3) (left, right).
         contact_force: total normal contact force per foot [N], (n, 2).
         qpos: MuJoCo configuration (n, nq), for replays and renders.
+        n_planned: ticks the episode would have had had it not ended early.
         fell: the robot fell (waist too low or too tilted).
         qp_failures: number of failed QP solves (a failure ends the episode).
         termination_reason: None for a complete episode, else "fall", "qp_failure" or "non_finite".
@@ -99,6 +100,7 @@ class Recording:
     feet: np.ndarray
     contact_force: np.ndarray
     qpos: np.ndarray
+    n_planned: int = 0
     fell: bool = False
     qp_failures: int = 0
     termination_reason: str | None = None
@@ -255,6 +257,7 @@ class Simulator:
             feet=np.zeros((2, n, 3)),
             contact_force=np.zeros((n, 2)),
             qpos=np.zeros((n, self.model.nq)),
+            n_planned=n,
         )
         self.reset()
         m, d, smap, ctrl = self.model, self.data, self.smap, self.controller

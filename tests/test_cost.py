@@ -155,12 +155,24 @@ def test_failure_ranks_below_a_bad_complete_episode():
     fell = compatibility_cost(
         recording(np.zeros((1, 0, 3)), np.zeros((1, 0, 3)), [], hands=("left",), reason="fall")
     )
-    assert np.isfinite(fell.total) and fell.total == FAILURE_PENALTY
+    assert np.isfinite(fell.total) and fell.total == 2 * FAILURE_PENALTY  # lost it all
     assert bad.total < fell.total
 
 
 def test_empty_recording_is_finite():
     rec = recording(np.zeros((2, 0, 3)), np.zeros((2, 0, 3)), [], reason="fall")
     cost = compatibility_cost(rec)
-    assert cost.total == FAILURE_PENALTY
+    assert cost.total == 2 * FAILURE_PENALTY  # nothing run: the whole episode lost
     assert cost.trajectory == cost.goal == 0.0
+
+
+def test_earlier_failure_costs_more():
+    """The penalty grows with the share of the episode lost, so failing at once never pays."""
+    early = recording(POS, REF, T, reason="fall")
+    early.n_planned = 4 * len(T)  # ended after a quarter of the episode
+    late = recording(POS, REF, T, reason="fall")
+    late.n_planned = len(T) + 1
+    c_early, c_late = compatibility_cost(early), compatibility_cost(late)
+    assert c_early.penalty == pytest.approx(FAILURE_PENALTY * (1 + 0.75), rel=1e-12)
+    assert c_late.penalty == pytest.approx(FAILURE_PENALTY * (1 + 1 / 6), rel=1e-12)
+    assert c_early.total > c_late.total

@@ -406,8 +406,11 @@ def far_reach(sim, min_jerk_references, motion=1.0):
 def assert_failed_finite(rec: Recording, penalty: float = 1.0) -> None:
     assert rec.termination_reason in ("fall", "qp_failure", "non_finite")
     cost = compatibility_cost(rec, penalty=penalty)
-    assert np.isfinite(cost.total) and cost.penalty == penalty > 0
-    assert cost.total == pytest.approx(cost.trajectory + cost.goal + penalty)
+    lost = (rec.n_planned - rec.n_ticks) / rec.n_planned
+    assert rec.n_planned > rec.n_ticks
+    assert np.isfinite(cost.total) and cost.penalty > 0
+    assert cost.penalty == pytest.approx(penalty * (1 + lost))
+    assert cost.total == pytest.approx(cost.trajectory + cost.goal + cost.penalty)
     n = rec.n_ticks
     assert len(rec.t) == n and rec.active.shape[1] == n
     assert rec.position.shape[1] == rec.reference.shape[1] == rec.feet.shape[1] == n
