@@ -447,6 +447,7 @@ class RayEvaluator(Evaluator):
     """One Ray actor per env; each actor gets one evaluation at a time.
 
     An actor that dies (``RayActorError``) is replaced by a new one and its evaluation rerun.
+    On a remote cluster every node needs mtof-gym installed (the actors import it).
 
     Args:
         spec: the env.

@@ -11,6 +11,7 @@ import os
 import signal
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -29,6 +30,7 @@ from mtof_gym.optimize import (
     SerialEvaluator,
     _KillWorkerOnce,
     compatibility_threshold,
+    default_out,
     interference_table,
     load_checkpoint,
     load_params,
@@ -153,6 +155,22 @@ def test_resume_is_bit_identical_and_drops_half_finished_update(serial_run, tiny
     # Resuming a finished run does nothing more.
     again = run_optimization(ID, updates=2, resume=True, **kw)
     assert again.updates == 2 and len(pd.read_csv(out / RESULTS)) == len(b)
+
+
+def test_cmaes_resume_is_bit_identical(tiny_kwargs, tmp_path):
+    kw = dict(
+        env_kwargs=tiny_kwargs, optimizer="cmaes", popsize=2, backend="serial", progress=False
+    )
+    whole = run_optimization(ID, updates=2, out=tmp_path / "whole", **kw)
+    run_optimization(ID, updates=1, out=tmp_path / "split", **kw)
+    split = run_optimization(ID, updates=2, out=tmp_path / "split", resume=True, **kw)
+    assert np.array_equal(split.mean, whole.mean) and split.evaluations == whole.evaluations
+
+
+def test_default_out_is_under_runs():
+    assert default_out("MTOF-Configuration-v0", "pibb", 3).relative_to(Path.cwd()) == Path(
+        "runs/MTOF-Configuration-v0-pibb-s3"
+    )
 
 
 def test_resume_refuses_other_settings(serial_run, tiny_kwargs):
