@@ -4,7 +4,9 @@ Evaluates the same seeded population of 8 actions (PI^BB's first population with
 sigma) of ``MTOF-Configuration-v0`` with the serial backend and with the process backend (2
 workers), checks that both give the same costs, and prints the wall times and their ratio. Pool
 start-up (spawning the workers and building one env each) is timed separately: it is paid once
-per run, not per update. Target: speed-up >= 1.7 on 2 free cores.
+per run, not per update. Target: speed-up >= 1.7 on 2 free cores. As a control it also times a
+pure-Python loop on the same number of processes: on shared machines that figure, not the
+evaluator, bounds the speed-up.
 
     python benchmarks/bench_parallel.py [--env-id ID] [--popsize 8] [--workers 2] [--seed 0]
 """
@@ -19,6 +21,31 @@ import numpy as np
 
 import optimizers
 from mtof_gym.optimize import EnvSpec, ProcessEvaluator, SerialEvaluator, sigma_vector
+
+
+def _burn(n: int = 5_000_000) -> float:
+    start = time.perf_counter()
+    total = 0
+    for i in range(n):
+        total += i * i
+    return time.perf_counter() - start
+
+
+def free_cores(workers: int) -> float:
+    """Control: the speed-up a pure-Python loop gets from ``workers`` processes right now.
+
+    About ``workers`` on idle cores; lower when other jobs share them (then the env's speed-up is
+    bounded by this figure, not by the evaluator).
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    single = _burn()
+    with ProcessPoolExecutor(workers) as pool:
+        list(pool.map(_burn, [1000] * workers))  # start the workers first
+        start = time.perf_counter()
+        list(pool.map(_burn, [5_000_000] * workers))
+        parallel = time.perf_counter() - start
+    return workers * single / parallel
 
 
 def main() -> None:
@@ -59,6 +86,7 @@ def main() -> None:
     pool.close()
 
     load = os.getloadavg()[0]
+    control = free_cores(args.workers)
     same = all(e["cost"] == g["cost"] for e, g in zip(expected, got, strict=True))
     episode = np.mean([r["wall_time"] for r in expected])
     print(f"{args.env_id}: population of {args.popsize}, episode {episode:.2f} s (serial mean)")
@@ -69,7 +97,11 @@ def main() -> None:
     )
     print(f"speed-up:          {t_serial / t_process:6.2f}x  (target >= 1.7x on 2 free cores)")
     print(f"same costs:        {same}")
-    print(f"load average:      {load:.2f} (other processes on the cores lower the speed-up)")
+    print(f"load average:      {load:.2f}")
+    print(
+        f"control:           {control:6.2f}x  (pure-Python loop on {args.workers} processes now: "
+        "the speed-up the cores allow)"
+    )
 
 
 if __name__ == "__main__":
