@@ -61,7 +61,7 @@ def test_every_shipped_file_loads(env_id):
     assert sc.id == env_id
     assert sc.source == str(scenario_files()[env_id])
     assert load_scenario(sc.source) == sc  # by path too
-    assert sc.robot == "iCubGazeboV2_5" and sc.hold == 1.0 and sc.description
+    assert sc.robot == "iCubGazeboV2_5" and sc.hold == 2.0 and sc.description
     assert [t.name for t in sc.tasks] == ["left_hand", "right_hand"]
     assert [t.hand for t in sc.tasks] == ["left", "right"]
     assert all(t.optimised and t.start is None for t in sc.tasks)
@@ -77,7 +77,7 @@ def test_configuration_goals_front_and_back():
     assert left.goal[0] > 0.3  # in front of the robot (palms start at x = 0.22)
     assert right.goal[0] < 0.0  # behind it
     assert not sc.deactivation
-    assert sc.duration == 5.0
+    assert sc.duration == 6.0
 
 
 @pytest.mark.parametrize("env_id", ["MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0"])
@@ -89,7 +89,7 @@ def test_workspace_scenarios(env_id):
     assert left.goal[1] > 0.4 and right.goal[1] < -0.4
     assert sc.deactivation == (env_id == "MTOF-WorkspaceDeactivation-v0")
     assert sc.deactivation_margin == 0.02
-    assert sc.duration == 5.0
+    assert sc.duration == 6.0
 
 
 def test_workspace_variants_differ_only_in_deactivation():
