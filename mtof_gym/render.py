@@ -36,6 +36,8 @@ def _visual_model(robot_name: str, markers: tuple) -> mujoco.MjModel:
     model = build_mujoco_model(urdf, markers={name: np.array(p) for name, p in markers})
     # Offscreen framebuffer large enough for full-HD frames (MuJoCo's default is 640 x 480).
     model.vis.global_.offwidth, model.vis.global_.offheight = 1920, 1080
+    model.vis.headlight.ambient[:] = 0.35
+    model.vis.headlight.diffuse[:] = 0.6
     return model
 
 

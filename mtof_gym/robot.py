@@ -125,6 +125,9 @@ def clean_urdf(path: str, *, keep_visual: bool = False) -> tuple[str, dict[str, 
     links = {link.get("name"): link for link in root.findall("link")}
     foot_links = {foot for foot, _ in _FOOT_LINKS.values()}
     share = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(path))))
+    if keep_visual:
+        # MuJoCo's URDF reader drops visuals unless the URDF itself says otherwise.
+        ET.SubElement(ET.SubElement(root, "mujoco"), "compiler", discardvisual="false")
     for name, link in links.items():
         for visual in link.findall("visual"):
             if not keep_visual:
@@ -236,7 +239,9 @@ def build_mujoco_model(
         pos=[0.0, 0.0, 3.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
     )
     for geom in spec.geoms:
-        if geom.name != "floor":
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH:  # render model only: visuals never collide
+            geom.contype, geom.conaffinity = 0, 0
+        elif geom.name != "floor":
             geom.friction = [friction, 0.005, 0.0001]
             geom.contype, geom.conaffinity = 1, 1
     for name, position in (markers or {}).items():
