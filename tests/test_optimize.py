@@ -18,6 +18,7 @@ import pandas as pd
 import pytest
 
 import optimizers
+from mtof_gym.evaluators import _KillWorkerOnce
 from mtof_gym.optimize import (
     CHECKPOINT,
     DEFAULT_SIGMA,
@@ -28,7 +29,6 @@ from mtof_gym.optimize import (
     OptimizationError,
     ProcessEvaluator,
     SerialEvaluator,
-    _KillWorkerOnce,
     compatibility_threshold,
     default_out,
     interference_table,

@@ -1,0 +1,289 @@
+"""Reproduce the paper's section IV: MTOF with PI^BB on the three scenarios, Figs. 4 to 7, a table.
+
+One command, seeded and resumable (each optimisation continues from its checkpoint):
+
+    python benchmarks/reproduce_paper.py [--updates 30] [--popsize 10] [--workers 2] [--seed 0]
+
+Stages (each writes files; the figures are drawn from those files only):
+
+1. optimise each scenario (``mtof_gym.optimize.run_optimization``) into ``<out>/<scenario>/``;
+2. replay the fitted tasks (action 0), the optimised mean, and each hand alone with the standing
+   task, with recording on, into ``<out>/trajectories/<scenario>__<case>.csv``;
+3. Fig. 4 (torso pitch / roll / yaw, each hand + standing, configuration scenario), Fig. 5 (cost
+   of the mean vs update, the three optimisations), Fig. 6 (time-lapses before / after, offscreen
+   MuJoCo), Fig. 7 (distance between the palms while both tasks are active, with the largest span
+   seen in the single-hand runs), and ``table.md`` / ``table.json`` (cost, goals reached before /
+   after, rollouts, wall time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import mtof_gym  # noqa: E402,F401  (sets MUJOCO_GL before anything imports mujoco)
+from mtof_gym import ENV_IDS  # noqa: E402
+
+SHORT = {
+    "MTOF-Configuration-v0": "configuration",
+    "MTOF-Workspace-v0": "workspace",
+    "MTOF-WorkspaceDeactivation-v0": "workspace_deactivation",
+}
+HANDS = ("left_hand", "right_hand")
+
+
+def optimise(env_id: str, out: Path, args) -> dict:
+    from mtof_gym.optimize import run_optimization
+
+    run_dir = out / SHORT[env_id]
+    resume = (run_dir / "checkpoint.json").exists()
+    result = run_optimization(
+        env_id,
+        optimizer="pibb",
+        updates=args.updates,
+        popsize=args.popsize,
+        seed=args.seed,
+        workers=args.workers,
+        backend="process" if args.workers > 1 else "serial",
+        out=run_dir,
+        resume=resume,
+        progress=not args.quiet,
+    )
+    return {"run_dir": str(run_dir), "mean": result.mean.tolist()}
+
+
+def replay(env_id: str, action: np.ndarray, case: str, out: Path, tasks=None) -> dict:
+    """Run one episode with recording on; write its per-tick CSV; return its summary."""
+    import gymnasium as gym
+
+    from mtof_gym.env import MultiTaskEnv
+
+    if tasks is None:
+        env = gym.make(env_id, record=True).unwrapped
+    else:
+        base = gym.make(env_id).unwrapped.base_scenario
+        env = MultiTaskEnv(base.with_tasks(tasks), record=True)
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(action)
+    rec = info["recording"]
+    df = rec.to_dataframe()
+    path = out / "trajectories" / f"{SHORT[env_id]}__{case}.csv"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    df.to_csv(path, index=False)
+    summary = {
+        k: info[k]
+        for k in (
+            "cost",
+            "final_errors",
+            "errors_at_end_time",
+            "goals_reached",
+            "fell",
+            "deactivated",
+        )
+    }
+    summary["csv"] = str(path)
+    return summary
+
+
+def fig4(out: Path, figdir: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), dpi=110, sharex=True)
+    for case, style in (("left_alone", "-"), ("right_alone", "--"), ("fitted", ":")):
+        df = pd.read_csv(out / "trajectories" / f"configuration__{case}.csv")
+        df = df[df.t >= 0]
+        for ax, joint in zip(axes, ("torso_pitch", "torso_roll", "torso_yaw"), strict=True):
+            ax.plot(df.t, df[joint], style, label=case.replace("_", " "))
+            ax.set(title=joint, xlabel="t [s]")
+    axes[0].set_ylabel("[rad]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Fig. 4: torso DoFs, each hand + standing (configuration scenario)")
+    fig.tight_layout()
+    path = figdir / "fig4_torso.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def fig5(out: Path, figdir: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4), dpi=110)
+    for env_id, short in SHORT.items():
+        csv = out / short / "results.csv"
+        if not csv.exists():
+            continue
+        df = pd.read_csv(csv)
+        mean = df[df.is_mean.astype(str).str.lower() == "true"].groupby("update")["cost"].last()
+        ax.plot(mean.index, mean.values, "o-", ms=3, label=env_id)
+    ax.set(
+        yscale="log",
+        xlabel="update",
+        ylabel="cost of the mean J (eq. 10)",
+        title="Fig. 5: MTOF cost curves (PI^BB)",
+    )
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = figdir / "fig5_costs.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def _palm_distance(df: pd.DataFrame) -> pd.Series:
+    left = df[["left_x", "left_y", "left_z"]].to_numpy()
+    right = df[["right_x", "right_y", "right_z"]].to_numpy()
+    both = df["left_active"].astype(bool) & df["right_active"].astype(bool) & (df.t >= 0)
+    return pd.Series(np.linalg.norm(left - right, axis=1), index=df.t)[both.to_numpy()]
+
+
+def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4), dpi=110)
+    cases = (
+        ("workspace__fitted", "original"),
+        ("workspace__optimised", "optimised, no deactivation"),
+        ("workspace_deactivation__optimised", "optimised, with deactivation"),
+    )
+    for name, label in cases:
+        path = out / "trajectories" / f"{name}.csv"
+        if path.exists():
+            d = _palm_distance(pd.read_csv(path))
+            ax.plot(d.index, d.values, label=label)
+    # The robot's largest palm span: each palm at its farthest lateral reach, from the single-hand
+    # runs (each hand alone reaches its goal), measured as the distance of the two reached palms.
+    ends = []
+    for hand in ("left", "right"):
+        d = pd.read_csv(out / "trajectories" / f"workspace__{hand}_alone.csv").iloc[-1]
+        ends.append(np.array([d[f"{hand}_x"], d[f"{hand}_y"], d[f"{hand}_z"]]))
+    span = float(np.linalg.norm(ends[0] - ends[1]))
+    ax.axhline(span, color="k", ls="--", lw=1, label="both goals reached (span of goals)")
+    ax.set(
+        xlabel="t [s]",
+        ylabel="palm-to-palm distance [m]",
+        title="Fig. 7: distance between the hand tasks while both are active",
+    )
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = figdir / "fig7_distance.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path, span
+
+
+def fig6(out: Path, figdir: Path) -> list[str]:
+    from mtof_gym.cli import render_run
+    from mtof_gym.render import RenderUnavailable
+
+    written = []
+    for short in SHORT.values():
+        try:
+            files = render_run(
+                out / short, figdir / f"fig6_{short}.png", frames=5, size=(240, 200), video=False
+            )
+            written += [str(f) for f in files]
+        except RenderUnavailable as exc:
+            print(f"fig6: {exc}")
+            break
+    return written
+
+
+def table(out: Path, summaries: dict, figdir: Path) -> Path:
+    rows = []
+    for env_id, short in SHORT.items():
+        s = summaries[env_id]
+        df = pd.read_csv(out / short / "results.csv")
+        rows.append(
+            {
+                "scenario": env_id,
+                "cost_before": s["fitted"]["cost"],
+                "cost_after": s["optimised"]["cost"],
+                "reached_before": s["fitted"]["goals_reached"],
+                "reached_after": s["optimised"]["goals_reached"],
+                "final_errors_before_cm": {
+                    k: round(v * 100, 2) for k, v in s["fitted"]["final_errors"].items()
+                },
+                "final_errors_after_cm": {
+                    k: round(v * 100, 2) for k, v in s["optimised"]["final_errors"].items()
+                },
+                "errors_at_end_time_after_cm": {
+                    k: round(v * 100, 2) for k, v in s["optimised"]["errors_at_end_time"].items()
+                },
+                "deactivated_after": s["optimised"]["deactivated"],
+                "rollouts": int(df["evaluation"].max()),
+                "wall_time_s": float(df["wall_time"].sum()),
+            }
+        )
+    (figdir / "table.json").write_text(json.dumps(rows, indent=1))
+    lines = [
+        "| scenario | cost before | cost after | reached before | reached after | "
+        "final errors after [cm] | rollouts | CPU time [s] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    fmt = lambda d: ", ".join(f"{k.split('_')[0]} {'yes' if v else 'no'}" for k, v in d.items())  # noqa: E731
+    for r in rows:
+        errs = ", ".join(f"{k.split('_')[0]} {v}" for k, v in r["final_errors_after_cm"].items())
+        lines.append(
+            f"| {r['scenario']} | {r['cost_before']:.4f} | {r['cost_after']:.4f} | "
+            f"{fmt(r['reached_before'])} | {fmt(r['reached_after'])} | {errs} | "
+            f"{r['rollouts']} | {r['wall_time_s']:.0f} |"
+        )
+    path = figdir / "table.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--updates", type=int, default=30)
+    p.add_argument("--popsize", type=int, default=10)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "paper")
+    p.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures")
+    p.add_argument("--scenarios", nargs="+", default=list(ENV_IDS), choices=list(ENV_IDS))
+    p.add_argument("--quiet", action="store_true")
+    args = p.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    args.out.mkdir(parents=True, exist_ok=True)
+    args.figures.mkdir(parents=True, exist_ok=True)
+    summaries = {}
+    for env_id in args.scenarios:
+        run = optimise(env_id, args.out, args)
+        mean = np.array(run["mean"])
+        summaries[env_id] = {
+            "fitted": replay(env_id, np.zeros_like(mean), "fitted", args.out),
+            "optimised": replay(env_id, mean, "optimised", args.out),
+        }
+        for task in HANDS:
+            hand = task.split("_")[0]
+            one = np.zeros(mean.size // 2)
+            summaries[env_id][f"{hand}_alone"] = replay(
+                env_id, one, f"{hand}_alone", args.out, tasks=[task]
+            )
+        print(env_id, json.dumps({k: v["final_errors"] for k, v in summaries[env_id].items()}))
+    (args.out / "summaries.json").write_text(json.dumps(summaries, indent=1, default=str))
+    if set(args.scenarios) == set(ENV_IDS):
+        print("wrote", fig4(args.out, args.figures), fig5(args.out, args.figures))
+        path, span = fig7(args.out, args.figures)
+        print("wrote", path, f"(goal span {span:.3f} m)")
+        print("wrote", table(args.out, summaries, args.figures))
+        print("wrote", fig6(args.out, args.figures))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
