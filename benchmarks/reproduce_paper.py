@@ -72,7 +72,7 @@ def replay(env_id: str, action: np.ndarray, case: str, out: Path, tasks=None) ->
         base = gym.make(env_id).unwrapped.base_scenario
         env = MultiTaskEnv(base.with_tasks(tasks), record=True)
     env.reset(seed=0)
-    _, reward, _, _, info = env.step(action)
+    _, _, _, _, info = env.step(action)
     rec = info["recording"]
     df = rec.to_dataframe()
     path = out / "trajectories" / f"{SHORT[env_id]}__{case}.csv"
