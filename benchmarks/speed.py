@@ -1,12 +1,15 @@
-"""Speed of one episode of the configuration scenario, measured in one run (ratios, not timings
-to compare across machines).
+"""Speed and memory, measured in one run (ratios, not timings to compare across machines).
 
-Prints the time per control tick split into QP solve (placo), physics steps (MuJoCo) and Python
-glue (state conversion, references, recording), the DMP rollout time as a share of an episode,
-and the episode's wall time as a fraction of its simulated time. Targets: glue <= 25% of a tick,
-an episode >= 3x faster than real time on one core.
+- per control tick: QP solve (placo), physics steps (MuJoCo), Python glue (state conversion,
+  references, recording); the DMP rollout as a share of an episode; the episode's wall time vs
+  its simulated time. Targets: glue <= 25% of a tick, an episode >= 3x faster than real time.
+- ``--throughput``: a population of 8 evaluated serially, on 2 local worker processes and on a
+  local Ray instance (if installed): rollouts per second and speed-ups (targets: 2 workers >=
+  1.7x serial for a population, >= 1.8x for a whole optimisation).
+- ``--memory N1 N2``: resident memory after N1 and after N2 rollouts in one process (target:
+  within 10%).
 
-    python benchmarks/speed.py [--episodes 3] [--json]
+    python benchmarks/speed.py [--episodes 3] [--throughput] [--memory 100 1000] [--out FILE]
 """
 
 from __future__ import annotations
@@ -68,13 +71,79 @@ def measure(env_id: str = "MTOF-Configuration-v0", episodes: int = 3) -> dict:
     }
 
 
+def throughput(env_id: str = "MTOF-Configuration-v0", population: int = 8) -> dict:
+    from mtof_gym.optimize import EnvSpec, make_evaluator
+
+    rng = np.random.default_rng(0)
+    actions = list(np.clip(rng.normal(0.0, 0.05, (population, 120)), -1, 1))
+    out = {"population": population}
+    costs = {}
+    for name, backend, workers in (
+        ("serial", "serial", None),
+        ("process_2", "process", 2),
+        ("ray_2", "ray", 2),
+    ):
+        try:
+            ev = make_evaluator(backend, EnvSpec(env_id, {}), workers=workers)
+        except Exception as exc:  # e.g. ray not installed
+            out[name] = {"error": str(exc).splitlines()[0]}
+            continue
+        with ev:
+            ev.map(actions[:2])  # warm-up: workers build their envs
+            t0 = time.perf_counter()
+            records = ev.map(actions)
+            dt = time.perf_counter() - t0
+        costs[name] = [r["cost"] for r in records]
+        out[name] = {"seconds": dt, "rollouts_per_second": population / dt}
+    for name in ("process_2", "ray_2"):
+        if "seconds" in out.get(name, {}):
+            out[name]["speedup_vs_serial"] = out["serial"]["seconds"] / out[name]["seconds"]
+            out[name]["same_costs_as_serial"] = costs[name] == costs["serial"]
+    return out
+
+
+def memory(env_id: str = "MTOF-Configuration-v0", checkpoints=(100, 1000)) -> dict:
+    import resource
+
+    import gymnasium as gym
+    import psutil
+
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    proc = psutil.Process()
+    out = {}
+    for k in range(1, max(checkpoints) + 1):
+        env.step(np.clip(rng.normal(0.0, 0.05, env.action_space.shape), -1, 1))
+        if k in checkpoints:
+            out[f"rss_mb_after_{k}"] = proc.memory_info().rss / 2**20
+    out["max_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    a, b = (out[f"rss_mb_after_{k}"] for k in checkpoints[:2])
+    out["rss_growth_ratio"] = b / a
+    out["within_10pct"] = b / a <= 1.10
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--episodes", type=int, default=3)
     p.add_argument("--json", action="store_true")
     p.add_argument("--out", type=Path, default=None, help="also write the figures to this JSON")
+    p.add_argument("--throughput", action="store_true", help="population throughput, 1/2/Ray")
+    p.add_argument(
+        "--memory",
+        type=int,
+        nargs=2,
+        metavar=("N1", "N2"),
+        default=None,
+        help="RSS after N1 and N2 rollouts in one process",
+    )
     args = p.parse_args(argv)
     res = measure(episodes=args.episodes)
+    if args.throughput:
+        res["throughput"] = throughput()
+    if args.memory:
+        res["memory"] = memory(checkpoints=tuple(args.memory))
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(res, indent=1))
@@ -99,6 +168,9 @@ def main(argv=None) -> int:
         f"simulated: {res['faster_than_real_time']:.1f}x faster than real time"
     )
     print(f"  targets: {res['targets']}")
+    for key in ("throughput", "memory"):
+        if key in res:
+            print(f"  {key}: {json.dumps(res[key], indent=None)}")
     return 0
 
 

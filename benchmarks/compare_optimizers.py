@@ -1,0 +1,196 @@
+"""PI^BB vs CMA-ES vs random search on the scenarios, same rollout budget, several seeds.
+
+Each (scenario, optimiser, seed) is one resumable run of ``mtof_gym.optimize.run_optimization``
+(popsize 10 for all three, so a rollout budget is the same number of updates for each). The runs'
+``results.csv`` are gathered into one flat file, ``compare_optimizers.csv`` (one row per update:
+scenario, optimiser, seed, update, rollouts, cost of the mean and its goal errors), from which the
+plot (median and inter-quartile range of the cost of the mean vs rollouts) and the summary table
+(median final cost, rollouts to reach the compatibility threshold, success rate) are drawn.
+
+Success = every goal the scenario allows is reached by the final mean: both hands for the
+configuration and the deactivation scenarios, the right hand for the workspace scenario without
+deactivation (the paper's outcome). The threshold is the "auto" one of SPEC section 5 (each
+optimised task alone with the standing task, summed, times 1.1), computed once per scenario.
+
+    python benchmarks/compare_optimizers.py [--budget 110] [--seeds 0 1 2 3 4] [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import mtof_gym  # noqa: E402,F401
+from mtof_gym import ENV_IDS  # noqa: E402
+
+OPTIMIZERS = ("pibb", "cmaes", "random")
+#: Goals each scenario allows (paper section IV).
+ALLOWED = {
+    "MTOF-Configuration-v0": ("left_hand", "right_hand"),
+    "MTOF-Workspace-v0": ("right_hand",),
+    "MTOF-WorkspaceDeactivation-v0": ("left_hand", "right_hand"),
+}
+
+
+def thresholds(env_ids) -> dict[str, float]:
+    import gymnasium as gym
+
+    from mtof_gym.optimize import EnvSpec, compatibility_threshold, make_evaluator
+
+    out = {}
+    for env_id in env_ids:
+        scenario = gym.make(env_id).unwrapped.base_scenario
+        with make_evaluator("serial", EnvSpec(env_id, {})) as ev:
+            out[env_id] = float(compatibility_threshold(ev, scenario)[0])
+    return out
+
+
+def run_all(args) -> pd.DataFrame:
+    from mtof_gym.optimize import run_optimization
+
+    popsize = 10
+    updates = max(1, args.budget // (popsize + 1))
+    rows = []
+    for env_id in args.scenarios:
+        for opt in args.optimizers:
+            for seed in args.seeds:
+                run_dir = args.out / "runs" / f"{env_id}-{opt}-s{seed}"
+                resume = (run_dir / "checkpoint.json").exists()
+                run_optimization(
+                    env_id,
+                    optimizer=opt,
+                    updates=updates,
+                    popsize=popsize,
+                    seed=seed,
+                    workers=args.workers,
+                    backend="process" if args.workers > 1 else "serial",
+                    out=run_dir,
+                    resume=resume,
+                    progress=False,
+                )
+                df = pd.read_csv(run_dir / "results.csv")
+                means = df[df.is_mean.astype(str).str.lower() == "true"]
+                for _, r in means.iterrows():
+                    rows.append(
+                        {
+                            "scenario": env_id,
+                            "optimizer": opt,
+                            "seed": seed,
+                            "update": int(r["update"]),
+                            "rollouts": int(r["evaluation"]),
+                            "cost_of_mean": float(r["cost"]),
+                            **{
+                                f"final_error_{t}": float(r[f"final_error_{t}"])
+                                for t in ("left_hand", "right_hand")
+                            },
+                            "fell": bool(r["fell"]),
+                            "wall_time": float(df[df["update"] <= r["update"]]["wall_time"].sum()),
+                        }
+                    )
+                print(
+                    f"{env_id} {opt} seed {seed}: cost {means.cost.iloc[0]:.4f} -> "
+                    f"{means.cost.iloc[-1]:.4f}",
+                    flush=True,
+                )
+    return pd.DataFrame(rows)
+
+
+def summarise(df: pd.DataFrame, thr: dict[str, float]) -> pd.DataFrame:
+    rows = []
+    for (env_id, opt), g in df.groupby(["scenario", "optimizer"], sort=False):
+        finals, to_thr, success = [], [], []
+        for _, run in g.groupby("seed"):
+            run = run.sort_values("update")
+            last = run.iloc[-1]
+            finals.append(last.cost_of_mean)
+            hit = run[run.cost_of_mean <= thr[env_id]]
+            to_thr.append(int(hit.rollouts.iloc[0]) if len(hit) else np.nan)
+            success.append(all(last[f"final_error_{t}"] < 0.02 for t in ALLOWED[env_id]))
+        rows.append(
+            {
+                "scenario": env_id,
+                "optimizer": opt,
+                "seeds": len(finals),
+                "median_final_cost": float(np.median(finals)),
+                "threshold": thr[env_id],
+                "median_rollouts_to_threshold": float(np.nanmedian(to_thr))
+                if np.isfinite(to_thr).any()
+                else None,
+                "runs_reaching_threshold": int(np.isfinite(to_thr).sum()),
+                "success_rate": float(np.mean(success)),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def plot(df: pd.DataFrame, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = list(dict.fromkeys(df.scenario))
+    fig, axes = plt.subplots(
+        1, len(scenarios), figsize=(4.2 * len(scenarios), 3.6), dpi=110, squeeze=False
+    )
+    for ax, env_id in zip(axes[0], scenarios, strict=True):
+        for opt, g in df[df.scenario == env_id].groupby("optimizer", sort=False):
+            q = g.groupby("update").agg(
+                rollouts=("rollouts", "median"),
+                med=("cost_of_mean", "median"),
+                lo=("cost_of_mean", lambda c: c.quantile(0.25)),
+                hi=("cost_of_mean", lambda c: c.quantile(0.75)),
+            )
+            ax.plot(q.rollouts, q.med, label=opt)
+            ax.fill_between(q.rollouts, q.lo, q.hi, alpha=0.25)
+        ax.set(yscale="log", xlabel="rollouts", title=env_id.replace("MTOF-", ""))
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("cost of the mean (median, IQR)")
+    axes[0][0].legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--budget", type=int, default=110, help="rollouts per run (incl. the means)")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    p.add_argument("--optimizers", nargs="+", default=list(OPTIMIZERS), choices=OPTIMIZERS)
+    p.add_argument("--scenarios", nargs="+", default=list(ENV_IDS), choices=list(ENV_IDS))
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "compare")
+    p.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures")
+    args = p.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    args.figures.mkdir(parents=True, exist_ok=True)
+    df = run_all(args)
+    df.to_csv(args.out / "compare_optimizers.csv", index=False)
+    thr = thresholds(args.scenarios)
+    summary = summarise(df, thr)
+    summary.to_csv(args.out / "summary.csv", index=False)
+    (args.out / "summary.md").write_text(markdown(summary))
+    plot(df, args.figures / "compare_optimizers.png")
+    print(summary.to_string(index=False))
+    print(json.dumps({"csv": str(args.out / "compare_optimizers.csv")}))
+    return 0
+
+
+def markdown(df: pd.DataFrame) -> str:
+    """A GitHub markdown table of a small frame (4 significant digits)."""
+    cell = lambda v: f"{v:.4g}" if isinstance(v, float) else str(v)  # noqa: E731
+    lines = ["| " + " | ".join(df.columns) + " |", "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
