@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Build a wheel of the repo, install it into a fresh virtual environment, and from a directory
+# outside the repository make all three shipped ids and step each once (issue: packaging).
+#   bash benchmarks/check_wheel.sh
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/.." && pwd)"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+python3 -m venv "$work/venv"
+"$work/venv/bin/python" -m pip install -q --upgrade pip build
+"$work/venv/bin/python" -m build -q --wheel --outdir "$work/dist" "$repo" >/dev/null
+"$work/venv/bin/pip" install -q "$work"/dist/mtof_gym-*.whl
+cd "$work"  # not the repository: scenario files must come from the installed wheel
+"$work/venv/bin/python" - <<'PY'
+import numpy as np, gymnasium as gym
+import mtof_gym, mtof_gym.scenario as s
+print("installed at", mtof_gym.__file__)
+assert "site-packages" in mtof_gym.__file__, mtof_gym.__file__
+for env_id in mtof_gym.ENV_IDS:
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+    assert terminated and np.isfinite(reward)
+    print(f"{env_id}: reward {reward:.4f}, final errors {info['final_errors']}")
+env = gym.make("mtof_gym:MTOF-Configuration-v0")  # no explicit import needed
+print("ok: all ids made and stepped from", s.scenario_files()["MTOF-Configuration-v0"])
+PY
