@@ -79,7 +79,13 @@ def combination(scenario, names: list[str]) -> dict:
         for name in names
     }
     rec = result.recording
-    out["torso_final"] = dict(zip(("pitch", "roll", "yaw"), rec.torso[-1].tolist(), strict=True))
+    joints = ("pitch", "roll", "yaw")
+    out["torso_final"] = dict(zip(joints, rec.torso[-1].tolist(), strict=True))
+    # The torso's demand while the tasks move (paper Fig. 4): its angles at mid-motion.
+    mid = int(np.searchsorted(rec.t, 0.5 * max(t.duration for t in scenario.tasks)))
+    out["torso_mid_motion"] = dict(
+        zip(joints, rec.torso[min(mid, rec.n_ticks - 1)].tolist(), strict=True)
+    )
     return out
 
 
@@ -105,10 +111,15 @@ def run_scenario(env_id: str) -> dict:
         ik = static_ik(goals["left_hand"], goals["right_hand"])
         res["joint_reachability"] = {"method": "static whole-body IK (placo)", **ik}
         crit["jointly_reachable"] = max(ik["left"], ik["right"]) < 0.01
-        # Paper Fig. 4: the single-hand runs pull the torso roll / yaw in opposite directions.
-        lt, rt = res["left"]["torso_final"], res["right"]["torso_final"]
+        # Paper Fig. 4: the single-hand runs pull the torso roll / yaw in opposite directions,
+        # read at mid-motion (the demand while the hands move); the final angles are reported too.
+        lt, rt = res["left"]["torso_mid_motion"], res["right"]["torso_mid_motion"]
         crit["opposing_torso_roll"] = bool(np.sign(lt["roll"]) != np.sign(rt["roll"]))
         crit["opposing_torso_yaw"] = bool(np.sign(lt["yaw"]) != np.sign(rt["yaw"]))
+        lf, rf = res["left"]["torso_final"], res["right"]["torso_final"]
+        res["opposing_torso_at_end"] = {
+            j: bool(np.sign(lf[j]) != np.sign(rf[j])) for j in ("roll", "yaw")
+        }
     else:
         crit["both_neither_reached"] = min(both) > NOT_REACHED
     res["criteria"] = crit

@@ -160,14 +160,20 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
         if path.exists():
             d = _palm_distance(pd.read_csv(path))
             ax.plot(d.index, d.values, label=label)
-    # The robot's largest palm span: each palm at its farthest lateral reach, from the single-hand
-    # runs (each hand alone reaches its goal), measured as the distance of the two reached palms.
-    ends = []
-    for hand in ("left", "right"):
-        d = pd.read_csv(out / "trajectories" / f"workspace__{hand}_alone.csv").iloc[-1]
-        ends.append(np.array([d[f"{hand}_x"], d[f"{hand}_y"], d[f"{hand}_z"]]))
-    span = float(np.linalg.norm(ends[0] - ends[1]))
-    ax.axhline(span, color="k", ls="--", lw=1, label="both goals reached (span of goals)")
+    # The robot's maximal palm span: the largest palm-to-palm distance it holds when both hands
+    # pull apart (the original tasks, both active to the end); the goals are farther apart.
+    span = float(_palm_distance(pd.read_csv(out / "trajectories" / "workspace__fitted.csv")).max())
+    ax.axhline(span, color="k", ls="--", lw=1, label=f"maximal hand span ({span:.2f} m)")
+    from mtof_gym.scenario import load_scenario
+
+    goals = [np.array(t.goal) for t in load_scenario("MTOF-Workspace-v0").tasks]
+    ax.axhline(
+        float(np.linalg.norm(goals[0] - goals[1])),
+        color="r",
+        ls=":",
+        lw=1,
+        label="distance between the goals",
+    )
     ax.set(
         xlabel="t [s]",
         ylabel="palm-to-palm distance [m]",
@@ -254,6 +260,11 @@ def main(argv=None) -> int:
     p.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures")
     p.add_argument("--scenarios", nargs="+", default=list(ENV_IDS), choices=list(ENV_IDS))
     p.add_argument("--quiet", action="store_true")
+    p.add_argument(
+        "--figures-only",
+        action="store_true",
+        help="redraw the figures and the table from the files of an earlier run",
+    )
     args = p.parse_args(argv)
     import matplotlib
 
@@ -261,7 +272,9 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     args.figures.mkdir(parents=True, exist_ok=True)
     summaries = {}
-    for env_id in args.scenarios:
+    if args.figures_only:
+        summaries = json.loads((args.out / "summaries.json").read_text())
+    for env_id in [] if args.figures_only else args.scenarios:
         run = optimise(env_id, args.out, args)
         mean = np.array(run["mean"])
         summaries[env_id] = {
@@ -275,11 +288,12 @@ def main(argv=None) -> int:
                 env_id, one, f"{hand}_alone", args.out, tasks=[task]
             )
         print(env_id, json.dumps({k: v["final_errors"] for k, v in summaries[env_id].items()}))
-    (args.out / "summaries.json").write_text(json.dumps(summaries, indent=1, default=str))
+    if not args.figures_only:
+        (args.out / "summaries.json").write_text(json.dumps(summaries, indent=1, default=str))
     if set(args.scenarios) == set(ENV_IDS):
         print("wrote", fig4(args.out, args.figures), fig5(args.out, args.figures))
         path, span = fig7(args.out, args.figures)
-        print("wrote", path, f"(goal span {span:.3f} m)")
+        print("wrote", path, f"(maximal hand span {span:.3f} m)")
         print("wrote", table(args.out, summaries, args.figures))
         print("wrote", fig6(args.out, args.figures))
     return 0
