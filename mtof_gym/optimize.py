@@ -1,17 +1,8 @@
 """The MTOF loop: optimise the tasks' DMPs on an env, with populations evaluated in parallel.
 
-One *evaluation* is one whole episode, ``env.step(action)``, in the env's normalised action space
-``[-1, 1]^dim`` (action 0 = the fitted straight-line tasks). An evaluation is a pure function of the
-action (the env is reset once, with seed 0, when it is built), so results do not depend on the
-backend or on the number of workers. Three backends run them:
-
-- ``"serial"``: one env in this process;
-- ``"process"``: a local :class:`~concurrent.futures.ProcessPoolExecutor` (``spawn`` or
-  ``forkserver`` context), one env per worker, built once by the pool's initializer;
-- ``"ray"``: one Ray actor per env (optional extra: ``pip install mtof-gym[ray]``).
-
-A worker that dies during an evaluation (killed, segfault) is replaced and the lost evaluations are
-rerun, so no update is lost or counted twice.
+An *evaluation* is one whole episode in the env's normalised action space (action 0 = the fitted
+straight-line tasks), run by a backend of :mod:`mtof_gym.evaluators` ("serial", "process" or
+"ray"); it is a pure function of the action, so results do not depend on the backend.
 
 The loop (:func:`run_optimization`): evaluate the initial mean (update 0); then per update ask the
 optimiser for a population, evaluate it, tell the costs, evaluate the new mean once; stop when the

@@ -10,29 +10,10 @@ import pytest
 
 from mtof_gym.cli import ENV_ID_CHOICES, main
 
-TINY = """\
-id = "Tiny-v0"
-hold = 0.2
-
-[[tasks]]
-name = "left_hand"
-frame = "l_hand"
-goal = [0.30, 0.10, 0.70]
-duration = 1.0
-
-[[tasks]]
-name = "right_hand"
-frame = "r_hand"
-goal = [0.30, -0.10, 0.70]
-duration = 1.0
-"""
-
 
 @pytest.fixture(scope="module")
-def scenario(tmp_path_factory) -> str:
-    path = tmp_path_factory.mktemp("scenario") / "tiny.toml"
-    path.write_text(TINY)
-    return str(path)
+def scenario(tiny_scenario_file) -> str:
+    return tiny_scenario_file
 
 
 def _error_line(capsys) -> str:

@@ -39,32 +39,12 @@ from mtof_gym.optimize import (
     sigma_vector,
 )
 
-TINY = """\
-id = "Tiny-v0"
-description = "two short reaches (tests)"
-hold = 0.2
-
-[[tasks]]
-name = "left_hand"
-frame = "l_hand"
-goal = [0.30, 0.10, 0.70]
-duration = 1.0
-
-[[tasks]]
-name = "right_hand"
-frame = "r_hand"
-goal = [0.30, -0.10, 0.70]
-duration = 1.0
-"""
-
 ID = "MTOF-Scenario-v0"
 
 
 @pytest.fixture(scope="session")
-def tiny_kwargs(tmp_path_factory) -> dict:
-    path = tmp_path_factory.mktemp("scenario") / "tiny.toml"
-    path.write_text(TINY)
-    return {"scenario": str(path), "settle": 0.1}
+def tiny_kwargs(tiny_scenario_file) -> dict:
+    return {"scenario": tiny_scenario_file, "settle": 0.1}
 
 
 @pytest.fixture(scope="session")
