@@ -34,6 +34,8 @@ def main(argv=None) -> int:
         print('stable-baselines3 is not installed: pip install -e ".[rl]"')
         return 2
 
+    # SB3's checker passes; it only recommends float32 actions (the envs use float64 so that the
+    # black-box optimisers' parameters reach the DMPs exactly).
     check_env(gym.make(args.env, goal_noise=args.goal_noise).unwrapped)
     print("SB3 env checker: ok")
     venv = make_vec_env(
@@ -43,7 +45,9 @@ def main(argv=None) -> int:
         env_kwargs={"goal_noise": args.goal_noise},
         vec_env_cls=SubprocVecEnv if args.envs > 1 else None,
     )
-    # One step per episode: tiny rollout buffers, a small network, no discounting needed.
+    # One step per episode: tiny rollout buffers, a small network, no discounting needed. The
+    # action box is the whole DMP range; SB3's default std of 1 mostly samples falls, so start
+    # narrow (std 0.08, the scale the black-box optimisers use).
     model = PPO(
         "MlpPolicy",
         venv,
@@ -52,7 +56,7 @@ def main(argv=None) -> int:
         n_epochs=4,
         gamma=0.0,
         learning_rate=3e-4,
-        policy_kwargs={"net_arch": [64, 64]},
+        policy_kwargs={"net_arch": [64, 64], "log_std_init": -2.5},
         seed=args.seed,
         verbose=1,
     )
