@@ -305,9 +305,9 @@ class Simulator:
                 if deact[i] is not None:
                     end_time, margin, goal = deact[i]
                     if t[k] >= end_time - 1e-9 and np.linalg.norm(hand_pos[i] - goal) < margin:
+                        # This tick stays active: it is the task's last one in the cost.
                         ramp_start[i] = t[k]
                         rec.deactivated_at[side] = k
-                        rec.active[i, k] = True  # the deactivation tick is the task's last tick
                 ctrl.set_hand_reference(side, refs[i, k, 0], refs[i, k, 1], refs[i, k, 2])
             t0 = time.perf_counter()
             tau = ctrl.solve(q, v)
