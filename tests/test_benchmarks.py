@@ -1,0 +1,111 @@
+"""Smoke runs of the benchmark scripts (a few rollouts each): they run end to end and write what
+they promise. The full experiments are benchmarks, not tests (see the README for their commands).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+sys.path.insert(0, str(BENCH))
+
+
+def test_speed_measure_splits_a_tick():
+    import speed
+
+    res = speed.measure(episodes=1)
+    parts = res["qp_share"] + res["physics_share"] + res["glue_share"]
+    assert parts == pytest.approx(1.0, abs=1e-9)
+    assert res["ticks_per_episode"] > 0 and res["faster_than_real_time"] > 0
+    assert 0 < res["dmp_share_of_episode"] < 1
+
+
+def test_fuzz_env_few_episodes(tmp_path):
+    import fuzz_env
+
+    out = tmp_path / "rows.json"
+    assert fuzz_env.main(["--episodes", "3", "--workers", "1", "--out", str(out)]) == 0
+    rows = json.loads(out.read_text())
+    assert len(rows) == 3 and all(r["error"] is None and r["finite"] for r in rows)
+
+
+def test_interference_one_scenario():
+    import interference
+
+    res = interference.run_scenario("MTOF-Workspace-v0")
+    assert set(res) >= {"standing", "left", "right", "both", "criteria"}
+    assert set(res["both"]["hands"]) == {"left", "right"}
+    assert all(isinstance(v, bool) for v in res["criteria"].values())
+
+
+def test_static_ik_reaches_reachable_goals():
+    from find_goals import static_ik
+
+    ik = static_ik(np.array([0.30, 0.15, 0.70]), np.array([0.30, -0.15, 0.70]), iterations=200)
+    assert ik["qp_error"] is None and max(ik["left"], ik["right"]) < 0.01
+
+
+def test_regularisation_stand_short():
+    import regularisation
+
+    r = regularisation.stand("damping", (), 0.3)
+    assert not r["fell"] and set(r["torso_final"]) == {"pitch", "roll", "yaw"}
+
+
+def test_compare_optimizers_smoke(tmp_path):
+    import compare_optimizers
+
+    argv = [
+        "--budget",
+        "11",
+        "--seeds",
+        "0",
+        "--optimizers",
+        "random",
+        "--scenarios",
+        "MTOF-Configuration-v0",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "cmp"),
+        "--figures",
+        str(tmp_path / "fig"),
+    ]
+    assert compare_optimizers.main(argv) == 0
+    assert (tmp_path / "cmp" / "compare_optimizers.csv").exists()
+    assert (tmp_path / "cmp" / "summary.md").read_text().startswith("| scenario")
+    assert (tmp_path / "fig" / "compare_optimizers.png").stat().st_size > 0
+
+
+def test_reproduce_paper_smoke(tmp_path):
+    import reproduce_paper
+
+    argv = [
+        "--updates",
+        "1",
+        "--popsize",
+        "2",
+        "--workers",
+        "1",
+        "--quiet",
+        "--scenarios",
+        "MTOF-Configuration-v0",
+        "--out",
+        str(tmp_path / "paper"),
+        "--figures",
+        str(tmp_path / "fig"),
+    ]
+    assert reproduce_paper.main(argv) == 0
+    summaries = json.loads((tmp_path / "paper" / "summaries.json").read_text())
+    assert set(summaries["MTOF-Configuration-v0"]) == {
+        "fitted",
+        "optimised",
+        "left_alone",
+        "right_alone",
+    }
+    assert (tmp_path / "paper" / "trajectories" / "configuration__optimised.csv").exists()
