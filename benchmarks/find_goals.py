@@ -52,7 +52,7 @@ REGULARISATIONS = {
         "regularisation": "posture",
         "posture_kp": 50.0,
         "regularisation_weight": 1e-3,
-        "joint_kd": -1.0,
+        "joint_kd": 2.0 * float(np.sqrt(50.0)),  # critically damped attractor
     },
     "torque_only": {"regularisation": "torque"},
 }
@@ -113,11 +113,7 @@ GRIDS = {
 
 
 def controller_config(name: str) -> ControllerConfig:
-    values = dict(REGULARISATIONS[name])
-    if values.get("joint_kd", 0) < 0:
-        values.pop("joint_kd")  # critical damping for the posture attractor
-        values["joint_kd"] = 2.0 * np.sqrt(values["posture_kp"])
-    return ControllerConfig(**values)
+    return ControllerConfig(**REGULARISATIONS[name])
 
 
 _RUNNERS: dict = {}
@@ -154,6 +150,15 @@ def _episode(args):
     }
 
 
+def _reached_alone(singles: list[dict], task: str) -> list:
+    """Goals of the single-task runs of ``task`` that ended < 2 cm from the goal, standing."""
+    return [
+        r["goals"][0]
+        for r in singles
+        if r["tasks"] == [task] and r["final_errors"][task] < 0.02 and not r["fell"]
+    ]
+
+
 def static_ik(left: np.ndarray, right: np.ndarray, iterations: int = 400) -> dict:
     """Whole-body IK from the standing pose: feet fixed, CoM x-y over the feet, palms on goals."""
     import placo
@@ -182,8 +187,7 @@ def static_ik(left: np.ndarray, right: np.ndarray, iterations: int = 400) -> dic
     for side, goal in (("left", left), ("right", right)):
         hands[side] = solver.add_position_task(HAND_FRAMES[side], np.asarray(goal, float))
         hands[side].configure(side, "soft", 1.0)
-    reg = solver.add_regularization_task(1e-4)
-    del reg
+    solver.add_regularization_task(1e-4)
     failed = None
     for i in range(iterations):
         try:
@@ -232,20 +236,7 @@ def main(argv=None) -> int:
             jobs = [(reg, base, ["left_hand"], [g]) for g in grid["left"]]
             jobs += [(reg, base, ["right_hand"], [g]) for g in grid["right"]]
             singles = pool.map(_episode, jobs)
-            ok_left = [
-                r["goals"][0]
-                for r in singles
-                if r["tasks"] == ["left_hand"]
-                and r["final_errors"]["left_hand"] < 0.02
-                and not r["fell"]
-            ]
-            ok_right = [
-                r["goals"][0]
-                for r in singles
-                if r["tasks"] == ["right_hand"]
-                and r["final_errors"]["right_hand"] < 0.02
-                and not r["fell"]
-            ]
+            ok_left, ok_right = (_reached_alone(singles, t) for t in ("left_hand", "right_hand"))
             pairs = list(itertools.product(ok_left, ok_right))
             if len(pairs) > args.pairs:
                 idx = rng.choice(len(pairs), args.pairs, replace=False)
