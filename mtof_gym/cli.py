@@ -7,6 +7,7 @@
     mtof plot runs/MTOF-Configuration-v0-pibb-s0    # cost.png from results.csv
     mtof render runs/MTOF-Configuration-v0-pibb-s0  # render.png (time-lapse), render.mp4
     mtof diagnose MTOF-Configuration-v0             # which tasks interfere
+    mtof restore runs/MTOF-Workspace-v0-pibb-s0     # undo the changes the cost does not need
 
 Errors (unknown ids, options or files) print one line naming the valid choices and exit with
 status 2; set ``MTOF_DEBUG=1`` to get the traceback instead.
@@ -76,6 +77,16 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected an integer") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected an integer >= 1")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected a number") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected a number >= 0")
     return value
 
 
@@ -467,6 +478,33 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_restore(args: argparse.Namespace) -> int:
+    from .restore import restore_run
+
+    workers = args.workers if args.backend != "serial" else None
+    result, path = restore_run(
+        args.run, tolerance=args.tolerance, backend=args.backend, workers=workers
+    )
+    for t in result.trials:
+        verdict = "restored" if t["accepted"] else "kept" if t["complete"] else "kept (fails)"
+        print(
+            f"round {t['round']}: {t['task']} back to its fitted reach -> cost {t['cost']:.4g}"
+            f" ({verdict})"
+        )
+    rec = result.record
+    reached = ", ".join(
+        f"{n} {_yes_no(rec[f'reached_{n}'])} (at its end time {_cm(rec[f'error_at_end_{n}'])} cm)"
+        for n in _task_names(rec)
+    )
+    restored = ", ".join(result.restored) or "none"
+    print(
+        f"restored: {restored}; cost {result.initial_cost:.4g} -> {result.cost:.4g} "
+        f"(tolerance {result.tolerance:g}); goals reached: {reached}"
+    )
+    print(f"params: {path}")
+    return 0
+
+
 def _cmd_diagnose(args: argparse.Namespace) -> int:
     import pandas as pd
 
@@ -554,6 +592,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, default=(320, 240), help="frame size WxH (320x240)")
     p.add_argument("--no-video", action="store_true", help="skip the mp4")
     p.set_defaults(func=_cmd_render)
+
+    p = sub.add_parser("restore", help="put back the tasks whose optimised changes buy no cost")
+    p.add_argument("run", metavar="RUN", help="run directory (or its checkpoint/params JSON)")
+    p.add_argument(
+        "--tolerance",
+        type=_non_negative_float,
+        default=0.01,
+        help="relative cost increase that counts as not needed (0.01)",
+    )
+    p.add_argument("--backend", choices=_BACKENDS, default="serial")
+    p.add_argument("--workers", type=_positive_int, help="parallel envs (process, ray)")
+    p.set_defaults(func=_cmd_restore)
 
     p = sub.add_parser("diagnose", help="each task alone and each pair: which tasks interfere")
     _add_env_options(p)

@@ -130,3 +130,14 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     assert main(["diagnose", *common, "--backend", "serial"]) == 0
     text = capsys.readouterr().out
     assert "left_hand + right_hand" in text and "x the sum alone" in text
+
+    assert main(["restore", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "restored: " in text and "params: " in text
+    restored = json.loads((out / "restored.json").read_text())
+    assert restored["env_id"] == "MTOF-Scenario-v0" and len(restored["action"]) == 120
+    assert restored["cost"] <= restored["initial_cost"] * (1 + restored["tolerance"])
+    assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out / "restored.json")]) == 0
+    capsys.readouterr()
+    assert main(["restore", str(out), "--tolerance", "-1"]) == 2
+    assert "expected a number >= 0" in _error_line(capsys)
