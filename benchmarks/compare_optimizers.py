@@ -8,9 +8,14 @@ plot (median and inter-quartile range of the cost of the mean vs rollouts) and t
 (median final cost, rollouts to reach the compatibility threshold, success rate) are drawn.
 
 Success = every goal the scenario allows is reached by the final mean: both hands for the
-configuration and the deactivation scenarios, the right hand for the workspace scenario without
-deactivation (the paper's outcome). The threshold is the "auto" one of SPEC section 5 (each
-optimised task alone with the standing task, summed, times 1.1), computed once per scenario.
+configuration and the deactivation scenarios (final errors under 2 cm), the right hand for the
+workspace scenario without deactivation, which must *attain* its goal, i.e. be within 2 cm of it at
+its own end time, 3 s (SPEC section 7; the paper's outcome). Each final mean then goes through the
+restore step (``mtof_gym.restore``: tasks whose optimised changes buy less than 1 % of the cost go
+back to their fitted reaches), written to the run's ``restored.json`` and to ``restore.csv``; the
+summary reports the success rate before and after it. The threshold is the "auto" one of SPEC
+section 5 (each optimised task alone with the standing task, summed, times 1.1), computed once
+per scenario.
 
     python benchmarks/compare_optimizers.py [--budget 110] [--seeds 0 1 2 3 4] [--workers 2]
 """
@@ -32,12 +37,21 @@ import mtof_gym  # noqa: E402,F401
 from mtof_gym import ENV_IDS  # noqa: E402
 
 OPTIMIZERS = ("pibb", "cmaes", "random")
-#: Goals each scenario allows (paper section IV).
+HANDS = ("left_hand", "right_hand")
+#: Goals each scenario allows (paper section IV) -> the error that says it is reached: after the
+#: hold (or at deactivation), or at the task's own end time for a goal that is later lost.
 ALLOWED = {
-    "MTOF-Configuration-v0": ("left_hand", "right_hand"),
-    "MTOF-Workspace-v0": ("right_hand",),
-    "MTOF-WorkspaceDeactivation-v0": ("left_hand", "right_hand"),
+    "MTOF-Configuration-v0": {"left_hand": "final_error", "right_hand": "final_error"},
+    "MTOF-Workspace-v0": {"right_hand": "error_at_end"},
+    "MTOF-WorkspaceDeactivation-v0": {"left_hand": "final_error", "right_hand": "final_error"},
 }
+REACHED = 0.02  # [m]
+
+
+def success(row, env_id: str) -> bool:
+    """Whether a row (with ``final_error_<task>`` and ``error_at_end_<task>``) reaches every goal
+    the scenario allows."""
+    return all(row[f"{kind}_{task}"] < REACHED for task, kind in ALLOWED[env_id].items())
 
 
 def thresholds(env_ids) -> dict[str, float]:
@@ -58,7 +72,7 @@ def run_all(args) -> pd.DataFrame:
 
     popsize = 10
     updates = max(1, args.budget // (popsize + 1))
-    rows = []
+    rows, restored = [], []
     for env_id in args.scenarios:
         for opt in args.optimizers:
             for seed in args.seeds:
@@ -88,32 +102,61 @@ def run_all(args) -> pd.DataFrame:
                             "rollouts": int(r["evaluation"]),
                             "cost_of_mean": float(r["cost"]),
                             **{
-                                f"final_error_{t}": float(r[f"final_error_{t}"])
-                                for t in ("left_hand", "right_hand")
+                                f"{kind}_{t}": float(r[f"{kind}_{t}"])
+                                for kind in ("final_error", "error_at_end")
+                                for t in HANDS
                             },
                             "fell": bool(r["fell"]),
                             "wall_time": float(df[df["update"] <= r["update"]]["wall_time"].sum()),
                         }
                     )
+                restored.append(restore(env_id, opt, seed, run_dir, args.workers))
                 print(
                     f"{env_id} {opt} seed {seed}: cost {means.cost.iloc[0]:.4f} -> "
-                    f"{means.cost.iloc[-1]:.4f}",
+                    f"{means.cost.iloc[-1]:.4f}, restored {restored[-1]['restored'] or 'none'} "
+                    f"-> {restored[-1]['cost']:.4f}",
                     flush=True,
                 )
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows), pd.DataFrame(restored)
 
 
-def summarise(df: pd.DataFrame, thr: dict[str, float]) -> pd.DataFrame:
+def restore(env_id: str, opt: str, seed: int, run_dir: Path, workers: int) -> dict:
+    """The restore step on a run's final mean (reused from ``restored.json`` if up to date)."""
+    from mtof_gym.optimize import load_params
+    from mtof_gym.restore import RESTORED, restore_run
+
+    file = run_dir / RESTORED
+    _, meta = load_params(run_dir)
+    saved = json.loads(file.read_text()) if file.is_file() else None
+    if saved is None or saved.get("update") != meta["update"]:
+        restore_run(run_dir, backend="process" if workers > 1 else "serial", workers=workers)
+        saved = json.loads(file.read_text())
+    record = saved["record"]
+    return {
+        "scenario": env_id,
+        "optimizer": opt,
+        "seed": seed,
+        "update": meta["update"],
+        "cost_before": saved["initial_cost"],
+        "cost": record["cost"],
+        "restored": ";".join(saved["restored"]),
+        **{f"{k}_{t}": record[f"{k}_{t}"] for k in ("final_error", "error_at_end") for t in HANDS},
+        "fell": record["fell"],
+    }
+
+
+def summarise(df: pd.DataFrame, restored: pd.DataFrame, thr: dict[str, float]) -> pd.DataFrame:
     rows = []
     for (env_id, opt), g in df.groupby(["scenario", "optimizer"], sort=False):
-        finals, to_thr, success = [], [], []
+        finals, to_thr, ok = [], [], []
         for _, run in g.groupby("seed"):
             run = run.sort_values("update")
             last = run.iloc[-1]
             finals.append(last.cost_of_mean)
             hit = run[run.cost_of_mean <= thr[env_id]]
             to_thr.append(int(hit.rollouts.iloc[0]) if len(hit) else np.nan)
-            success.append(all(last[f"final_error_{t}"] < 0.02 for t in ALLOWED[env_id]))
+            ok.append(success(last, env_id))
+        r = restored[(restored.scenario == env_id) & (restored.optimizer == opt)]
         rows.append(
             {
                 "scenario": env_id,
@@ -125,7 +168,12 @@ def summarise(df: pd.DataFrame, thr: dict[str, float]) -> pd.DataFrame:
                 if np.isfinite(to_thr).any()
                 else None,
                 "runs_reaching_threshold": int(np.isfinite(to_thr).sum()),
-                "success_rate": float(np.mean(success)),
+                "success_rate": float(np.mean(ok)),
+                "runs_restored": int((r.restored.fillna("") != "").sum()),
+                "median_cost_after_restore": float(r.cost.median()),
+                "success_rate_after_restore": float(
+                    np.mean([success(row, env_id) for _, row in r.iterrows()])
+                ),
             }
         )
     return pd.DataFrame(rows)
@@ -172,10 +220,11 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     args.figures.mkdir(parents=True, exist_ok=True)
-    df = run_all(args)
+    df, restored = run_all(args)
     df.to_csv(args.out / "compare_optimizers.csv", index=False)
+    restored.to_csv(args.out / "restore.csv", index=False)
     thr = thresholds(args.scenarios)
-    summary = summarise(df, thr)
+    summary = summarise(df, restored, thr)
     summary.to_csv(args.out / "summary.csv", index=False)
     (args.out / "summary.md").write_text(markdown(summary))
     plot(df, args.figures / "compare_optimizers.png")

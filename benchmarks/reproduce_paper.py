@@ -6,14 +6,16 @@ One command, seeded and resumable (each optimisation continues from its checkpoi
 
 Stages (each writes files; the figures are drawn from those files only):
 
-1. optimise each scenario (``mtof_gym.optimize.run_optimization``) into ``<out>/<scenario>/``;
-2. replay the fitted tasks (action 0), the optimised mean, and each hand alone with the standing
-   task, with recording on, into ``<out>/trajectories/<scenario>__<case>.csv``;
+1. optimise each scenario (``mtof_gym.optimize.run_optimization``) into ``<out>/<scenario>/``,
+   then run the restore step on the optimised mean (``mtof_gym.restore``: a task whose optimised
+   change buys less than 1 % of the cost goes back to its fitted reach) into its ``restored.json``;
+2. replay the fitted tasks (action 0), the optimised mean, the restored mean, and each hand alone
+   with the standing task, with recording on, into ``<out>/trajectories/<scenario>__<case>.csv``;
 3. Fig. 4 (torso pitch / roll / yaw, each hand + standing, configuration scenario), Fig. 5 (cost
    of the mean vs update, the three optimisations), Fig. 6 (time-lapses before / after, offscreen
    MuJoCo), Fig. 7 (distance between the palms while both tasks are active, with the largest span
-   seen in the single-hand runs), and ``table.md`` / ``table.json`` (cost, goals reached before /
-   after, rollouts, wall time).
+   seen in the single-hand runs), and ``table.md`` / ``table.json`` (per scenario and case: cost,
+   errors after the hold and at each task's own end time, goals reached, rollouts, CPU time).
 """
 
 from __future__ import annotations
@@ -57,7 +59,20 @@ def optimise(env_id: str, out: Path, args) -> dict:
         resume=resume,
         progress=not args.quiet,
     )
-    return {"run_dir": str(run_dir), "mean": result.mean.tolist()}
+    return {"run_dir": str(run_dir), "mean": result.mean.tolist(), "update": result.updates}
+
+
+def restore(run_dir: Path, update: int, args) -> dict:
+    """The restore step on a run's mean; reuses ``restored.json`` if it is for this update."""
+    from mtof_gym.restore import RESTORED, restore_run
+
+    file = run_dir / RESTORED
+    saved = json.loads(file.read_text()) if file.is_file() else None
+    if saved is None or saved.get("update") != update:
+        backend = "process" if args.workers > 1 else "serial"
+        restore_run(run_dir, backend=backend, workers=args.workers if args.workers > 1 else None)
+        saved = json.loads(file.read_text())
+    return saved
 
 
 def replay(env_id: str, action: np.ndarray, case: str, out: Path, tasks=None) -> dict:
@@ -153,13 +168,14 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
     cases = (
         ("workspace__fitted", "original"),
         ("workspace__optimised", "optimised, no deactivation"),
+        ("workspace__restored", "optimised + restore, no deactivation"),
         ("workspace_deactivation__optimised", "optimised, with deactivation"),
     )
     for name, label in cases:
         path = out / "trajectories" / f"{name}.csv"
         if path.exists():
             d = _palm_distance(pd.read_csv(path))
-            ax.plot(d.index, d.values, label=label)
+            ax.plot(d.index, d.values, label=label, ls="--" if "restore" in name else "-")
     # The robot's maximal palm span: the largest palm-to-palm distance it holds when both hands
     # pull apart (the original tasks, both active to the end); the goals are farther apart.
     span = float(_palm_distance(pd.read_csv(out / "trajectories" / "workspace__fitted.csv")).max())
@@ -199,51 +215,69 @@ def fig6(out: Path, figdir: Path) -> list[str]:
                 out / short, figdir / f"fig6_{short}.png", frames=5, size=(240, 200), video=False
             )
             written += [str(f) for f in files]
+            restored = out / short / "restored.json"
+            if restored.is_file() and json.loads(restored.read_text())["restored"]:
+                files = render_run(
+                    restored,
+                    figdir / f"fig6_{short}_restored.png",
+                    frames=5,
+                    size=(240, 200),
+                    video=False,
+                )
+                written += [str(f) for f in files]
         except RenderUnavailable as exc:
             print(f"fig6: {exc}")
             break
     return written
 
 
+CASES = {"fitted": "fitted tasks", "optimised": "PI^BB mean", "restored": "PI^BB mean + restore"}
+
+
 def table(out: Path, summaries: dict, figdir: Path) -> Path:
+    """One row per scenario and case; "attained" = within 2 cm at the task's own end time."""
     rows = []
     for env_id, short in SHORT.items():
-        s = summaries[env_id]
         df = pd.read_csv(out / short / "results.csv")
-        rows.append(
-            {
-                "scenario": env_id,
-                "cost_before": s["fitted"]["cost"],
-                "cost_after": s["optimised"]["cost"],
-                "reached_before": s["fitted"]["goals_reached"],
-                "reached_after": s["optimised"]["goals_reached"],
-                "final_errors_before_cm": {
-                    k: round(v * 100, 2) for k, v in s["fitted"]["final_errors"].items()
-                },
-                "final_errors_after_cm": {
-                    k: round(v * 100, 2) for k, v in s["optimised"]["final_errors"].items()
-                },
-                "errors_at_end_time_after_cm": {
-                    k: round(v * 100, 2) for k, v in s["optimised"]["errors_at_end_time"].items()
-                },
-                "deactivated_after": s["optimised"]["deactivated"],
-                "rollouts": int(df["evaluation"].max()),
-                "wall_time_s": float(df["wall_time"].sum()),
-            }
-        )
+        for case, label in CASES.items():
+            s = summaries[env_id].get(case)
+            if s is None:
+                continue
+            cm = lambda d: {k: round(v * 100, 2) for k, v in d.items()}  # noqa: E731
+            rows.append(
+                {
+                    "scenario": env_id,
+                    "case": label,
+                    "cost": s["cost"],
+                    "final_errors_cm": cm(s["final_errors"]),
+                    "reached": s["goals_reached"],
+                    "errors_at_end_time_cm": cm(s["errors_at_end_time"]),
+                    "attained_at_end_time": {
+                        k: bool(v < 0.02) for k, v in s["errors_at_end_time"].items()
+                    },
+                    "deactivated": s["deactivated"],
+                    "restored": s.get("restored_tasks"),
+                    "rollouts": int(df["evaluation"].max()) if case != "fitted" else 1,
+                    "cpu_time_s": float(df["wall_time"].sum()) if case != "fitted" else None,
+                }
+            )
     (figdir / "table.json").write_text(json.dumps(rows, indent=1))
     lines = [
-        "| scenario | cost before | cost after | reached before | reached after | "
-        "final errors after [cm] | rollouts | CPU time [s] |",
-        "|---|---|---|---|---|---|---|---|",
+        "| scenario | case | cost | final errors [cm] | reached | errors at own end time [cm] "
+        "| attained at end time | rollouts | CPU time [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    fmt = lambda d: ", ".join(f"{k.split('_')[0]} {'yes' if v else 'no'}" for k, v in d.items())  # noqa: E731
+    yn = lambda d: ", ".join(f"{k.split('_')[0]} {'yes' if v else 'no'}" for k, v in d.items())  # noqa: E731
+    num = lambda d: ", ".join(f"{k.split('_')[0]} {v}" for k, v in d.items())  # noqa: E731
     for r in rows:
-        errs = ", ".join(f"{k.split('_')[0]} {v}" for k, v in r["final_errors_after_cm"].items())
+        case = r["case"]
+        if r["restored"] is not None:
+            case += f" ({', '.join(r['restored']) or 'nothing'} restored)"
+        cpu = "" if r["cpu_time_s"] is None else f"{r['cpu_time_s']:.0f}"
         lines.append(
-            f"| {r['scenario']} | {r['cost_before']:.4f} | {r['cost_after']:.4f} | "
-            f"{fmt(r['reached_before'])} | {fmt(r['reached_after'])} | {errs} | "
-            f"{r['rollouts']} | {r['wall_time_s']:.0f} |"
+            f"| {r['scenario'].replace('MTOF-', '')} | {case} | {r['cost']:.4f} | "
+            f"{num(r['final_errors_cm'])} | {yn(r['reached'])} | {num(r['errors_at_end_time_cm'])} "
+            f"| {yn(r['attained_at_end_time'])} | {r['rollouts']} | {cpu} |"
         )
     path = figdir / "table.md"
     path.write_text("\n".join(lines) + "\n")
@@ -277,10 +311,13 @@ def main(argv=None) -> int:
     for env_id in [] if args.figures_only else args.scenarios:
         run = optimise(env_id, args.out, args)
         mean = np.array(run["mean"])
+        restored = restore(Path(run["run_dir"]), run["update"], args)
         summaries[env_id] = {
             "fitted": replay(env_id, np.zeros_like(mean), "fitted", args.out),
             "optimised": replay(env_id, mean, "optimised", args.out),
+            "restored": replay(env_id, np.array(restored["action"]), "restored", args.out),
         }
+        summaries[env_id]["restored"]["restored_tasks"] = restored["restored"]
         for task in HANDS:
             hand = task.split("_")[0]
             one = np.zeros(mean.size // 2)

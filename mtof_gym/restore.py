@@ -182,7 +182,8 @@ def restore_run(
     Returns:
         The restoration and the file written: ``env_id``, ``env_kwargs``, ``update``, ``cost``,
         ``action`` (as ``params.json``, so ``mtof evaluate --params`` and ``mtof render`` read it),
-        plus ``initial_cost``, ``restored``, ``tolerance`` and ``trials``.
+        plus ``initial_cost``, ``restored``, ``tolerance``, ``trials`` and ``record`` (the
+        evaluation record of the restored action).
 
     Raises:
         OptimizationError: unreadable parameters or parameters that do not name their env.
@@ -216,6 +217,7 @@ def restore_run(
             "restored": list(result.restored),
             "tolerance": result.tolerance,
             "trials": list(result.trials),
+            "record": result.record,
         },
     )
     return result, path

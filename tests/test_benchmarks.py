@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
@@ -79,6 +80,8 @@ def test_compare_optimizers_smoke(tmp_path):
     assert compare_optimizers.main(argv) == 0
     assert (tmp_path / "cmp" / "compare_optimizers.csv").exists()
     assert (tmp_path / "cmp" / "summary.md").read_text().startswith("| scenario")
+    restored = pd.read_csv(tmp_path / "cmp" / "restore.csv")
+    assert len(restored) == 1 and restored.cost[0] <= restored.cost_before[0] * 1.01
     assert (tmp_path / "fig" / "compare_optimizers.png").stat().st_size > 0
 
 
@@ -105,6 +108,7 @@ def test_reproduce_paper_smoke(tmp_path):
     assert set(summaries["MTOF-Configuration-v0"]) == {
         "fitted",
         "optimised",
+        "restored",
         "left_alone",
         "right_alone",
     }
