@@ -50,6 +50,7 @@ _START_METHODS = ("spawn", "forkserver")
 #: Thread-count variables of the math libraries, read when a worker process loads them.
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
+
 class OptimizationError(ValueError):
     """An invalid setting, file or run directory; the message names the valid choices."""
 
@@ -543,5 +544,3 @@ def make_evaluator(
 
 # ------------------------------------------------------------------------------------------------
 # settings
-
-
