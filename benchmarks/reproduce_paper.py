@@ -223,6 +223,7 @@ def fig6(out: Path, figdir: Path) -> list[str]:
                     frames=5,
                     size=(240, 200),
                     video=False,
+                    after_label="optimised + restore",
                 )
                 written += [str(f) for f in files]
         except RenderUnavailable as exc:

@@ -282,6 +282,7 @@ def render_run(
     frames: int = 5,
     size: tuple[int, int] = (320, 240),
     video: bool = True,
+    after_label: str = "optimised",
 ) -> list[Path]:
     """Time-lapse of a run's execution before (action 0) and after optimisation (paper Fig. 6).
 
@@ -295,6 +296,7 @@ def render_run(
         frames: configurations per row.
         size: (width, height) of one frame [px].
         video: also write ``render.mp4`` (skipped without ffmpeg).
+        after_label: title of the second row.
 
     Returns:
         The files written.
@@ -319,7 +321,7 @@ def render_run(
     try:
         scenario = env.unwrapped.scenario
         rows = []
-        for label, act in (("fitted tasks", np.zeros_like(action)), ("optimised", action)):
+        for label, act in (("fitted tasks", np.zeros_like(action)), (after_label, action)):
             _, _, _, _, info = env.step(act)
             rows.append((label, info))
         renderer = Renderer(

@@ -113,3 +113,26 @@ def test_reproduce_paper_smoke(tmp_path):
         "right_alone",
     }
     assert (tmp_path / "paper" / "trajectories" / "configuration__optimised.csv").exists()
+
+
+def test_workspace_timing_smoke(tmp_path):
+    import workspace_timing
+
+    out = tmp_path / "timing.json"
+    assert workspace_timing.main(["--runs", "--delays", "0", "--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    (row,) = result["sequences"]
+    assert row["in_box"] and row["max_abs_action"] < 1e-6  # delay 0 is the fitted reach
+    assert result["flatness"] == []
+    assert row["right_error_at_3s_cm"] > 5.0  # together, neither hand attains its goal
+
+
+def test_time_to_threshold_smoke(tmp_path):
+    import time_to_threshold
+
+    argv = ["--optimizers", "random", "--updates", "1", "--popsize", "2", "--workers", "1"]
+    assert time_to_threshold.main([*argv, "--out", str(tmp_path)]) == 0
+    (row,) = json.loads((tmp_path / "summary.json").read_text())
+    assert row["optimizer"] == "random" and row["rollouts"] == 4  # mean, 2 samples, mean
+    assert set(row["first_under"]) == {"1x", "2x", "4x", "8x", "16x"}
+    assert row["threshold"] > 0 and row["final"]["cost_of_mean"] > 0
