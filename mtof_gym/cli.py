@@ -403,6 +403,14 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     )
     print(f"results: {result.results_path}")
     print(f"plot: {plot_results(result.out)}")
+    if not args.no_restore:
+        _restore(
+            result.out,
+            tolerance=args.tolerance,
+            backend=args.backend,
+            workers=args.workers,
+            trials=False,
+        )
     if args.no_render:
         return 0
     try:
@@ -480,14 +488,13 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_restore(args: argparse.Namespace) -> int:
+def _restore(run, *, tolerance: float, backend: str, workers: int | None, trials: bool) -> None:
+    """Run the restore step on a run's parameters and print what it did."""
     from .restore import restore_run
 
-    workers = args.workers if args.backend != "serial" else None
-    result, path = restore_run(
-        args.run, tolerance=args.tolerance, backend=args.backend, workers=workers
-    )
-    for t in result.trials:
+    workers = workers if backend != "serial" else None
+    result, path = restore_run(run, tolerance=tolerance, backend=backend, workers=workers)
+    for t in result.trials if trials else ():
         verdict = "restored" if t["accepted"] else "kept" if t["complete"] else "kept (fails)"
         print(
             f"round {t['round']}: {t['task']} back to its fitted reach -> cost {t['cost']:.4g}"
@@ -503,7 +510,17 @@ def _cmd_restore(args: argparse.Namespace) -> int:
         f"restored: {restored}; cost {result.initial_cost:.4g} -> {result.cost:.4g} "
         f"(tolerance {result.tolerance:g}); goals reached: {reached}"
     )
-    print(f"params: {path}")
+    print(f"restored params: {path}")
+
+
+def _cmd_restore(args: argparse.Namespace) -> int:
+    _restore(
+        args.run,
+        tolerance=args.tolerance,
+        backend=args.backend,
+        workers=args.workers,
+        trials=True,
+    )
     return 0
 
 
@@ -553,6 +570,15 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_tolerance(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--tolerance",
+        type=_non_negative_float,
+        default=0.01,
+        help="restore step: relative cost increase that counts as not needed (0.01)",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mtof", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(
@@ -574,6 +600,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--sigma", type=_sigma, help="initial sigma: X or a=X,b=X,c=X,sigma2=X")
     p.add_argument("--ray-address", help="Ray cluster address (--backend ray; default local)")
     p.add_argument("--no-render", action="store_true", help="skip the render at the end")
+    p.add_argument(
+        "--no-restore", action="store_true", help="skip the restore step (see mtof restore)"
+    )
+    _add_tolerance(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_optimize)
 
@@ -597,12 +627,7 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("restore", help="put back the tasks whose optimised changes buy no cost")
     p.add_argument("run", metavar="RUN", help="run directory (or its checkpoint/params JSON)")
-    p.add_argument(
-        "--tolerance",
-        type=_non_negative_float,
-        default=0.01,
-        help="relative cost increase that counts as not needed (0.01)",
-    )
+    _add_tolerance(p)
     p.add_argument("--backend", choices=_BACKENDS, default="serial")
     p.add_argument("--workers", type=_positive_int, help="parallel envs (process, ray)")
     p.set_defaults(func=_cmd_restore)

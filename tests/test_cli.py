@@ -109,15 +109,18 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     ]
     assert main(argv) == 0
     text = capsys.readouterr().out
-    for name in ("results.csv", "checkpoint.json", "params.json", "cost.png"):
+    for name in ("results.csv", "checkpoint.json", "params.json", "cost.png", "restored.json"):
         assert (out / name).is_file(), name
     assert "stopped (budget) after 1 updates, 4 rollouts" in text
+    assert "restored: " in text and "round 0" not in text  # the restore step, in one line
     assert (out / "render.png").is_file() or "render skipped: " in text
     # A second run into the same directory must be asked to resume.
     assert main(argv) == 2
     assert "--resume" in _error_line(capsys)
-    assert main([*argv, "--resume", "--no-render"]) == 0
-    capsys.readouterr()
+    (out / "restored.json").unlink()
+    assert main([*argv, "--resume", "--no-render", "--no-restore"]) == 0
+    assert "restored: " not in capsys.readouterr().out
+    assert not (out / "restored.json").exists()
 
     assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out)]) == 0  # its scenario
     table = capsys.readouterr().out
@@ -133,7 +136,7 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
 
     assert main(["restore", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "restored: " in text and "params: " in text
+    assert "round 0: " in text and "restored: " in text and "restored params: " in text
     restored = json.loads((out / "restored.json").read_text())
     assert restored["env_id"] == "MTOF-Scenario-v0" and len(restored["action"]) == 120
     assert restored["cost"] <= restored["initial_cost"] * (1 + restored["tolerance"])
