@@ -1,8 +1,8 @@
-"""The ``mtof`` command: optimise, evaluate, plot, render and diagnose MTOF scenarios.
+"""The ``mtof`` command: optimise, evaluate, plot, render, diagnose and restore MTOF scenarios.
 
 ::
 
-    mtof optimize MTOF-Configuration-v0            # PI^BB, 15 updates of 8, one worker per core
+    mtof optimize MTOF-Configuration-v0            # PI^BB, 15 updates of 8, then the restore step
     mtof evaluate MTOF-Configuration-v0 --params runs/MTOF-Configuration-v0-pibb-s0
     mtof plot runs/MTOF-Configuration-v0-pibb-s0    # cost.png from results.csv
     mtof render runs/MTOF-Configuration-v0-pibb-s0  # render.png (time-lapse), render.mp4
