@@ -122,21 +122,17 @@ def run_all(args) -> pd.DataFrame:
 
 def restore(env_id: str, opt: str, seed: int, run_dir: Path, workers: int) -> dict:
     """The restore step on a run's final mean (reused from ``restored.json`` if up to date)."""
-    from mtof_gym.optimize import load_params
-    from mtof_gym.restore import RESTORED, restore_run
+    from mtof_gym.restore import load_or_restore
 
-    file = run_dir / RESTORED
-    _, meta = load_params(run_dir)
-    saved = json.loads(file.read_text()) if file.is_file() else None
-    if saved is None or saved.get("update") != meta["update"]:
-        restore_run(run_dir, backend="process" if workers > 1 else "serial", workers=workers)
-        saved = json.loads(file.read_text())
+    saved = load_or_restore(
+        run_dir, backend="process" if workers > 1 else "serial", workers=workers
+    )
     record = saved["record"]
     return {
         "scenario": env_id,
         "optimizer": opt,
         "seed": seed,
-        "update": meta["update"],
+        "update": saved["update"],
         "cost_before": saved["initial_cost"],
         "cost": record["cost"],
         "restored": ";".join(saved["restored"]),

@@ -59,20 +59,19 @@ def optimise(env_id: str, out: Path, args) -> dict:
         resume=resume,
         progress=not args.quiet,
     )
-    return {"run_dir": str(run_dir), "mean": result.mean.tolist(), "update": result.updates}
+    return {"run_dir": str(run_dir), "mean": result.mean.tolist()}
 
 
-def restore(run_dir: Path, update: int, args) -> dict:
-    """The restore step on a run's mean; reuses ``restored.json`` if it is for this update."""
-    from mtof_gym.restore import RESTORED, restore_run
+def restore(run_dir: Path, args) -> dict:
+    """The restore step on a run's mean (reused from ``restored.json`` if up to date)."""
+    from mtof_gym.restore import load_or_restore
 
-    file = run_dir / RESTORED
-    saved = json.loads(file.read_text()) if file.is_file() else None
-    if saved is None or saved.get("update") != update:
-        backend = "process" if args.workers > 1 else "serial"
-        restore_run(run_dir, backend=backend, workers=args.workers if args.workers > 1 else None)
-        saved = json.loads(file.read_text())
-    return saved
+    parallel = args.workers > 1
+    return load_or_restore(
+        run_dir,
+        backend="process" if parallel else "serial",
+        workers=args.workers if parallel else None,
+    )
 
 
 def replay(env_id: str, action: np.ndarray, case: str, out: Path, tasks=None) -> dict:
@@ -312,7 +311,7 @@ def main(argv=None) -> int:
     for env_id in [] if args.figures_only else args.scenarios:
         run = optimise(env_id, args.out, args)
         mean = np.array(run["mean"])
-        restored = restore(Path(run["run_dir"]), run["update"], args)
+        restored = restore(Path(run["run_dir"]), args)
         summaries[env_id] = {
             "fitted": replay(env_id, np.zeros_like(mean), "fitted", args.out),
             "optimised": replay(env_id, mean, "optimised", args.out),

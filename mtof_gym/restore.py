@@ -17,6 +17,7 @@ changes fewer of the user's tasks. It never replaces the optimiser's result on d
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -29,6 +30,7 @@ __all__ = [
     "DEFAULT_TOLERANCE",
     "RESTORED",
     "Restoration",
+    "load_or_restore",
     "restore_run",
     "restore_unneeded",
     "task_slices",
@@ -182,8 +184,8 @@ def restore_run(
     Returns:
         The restoration and the file written: ``env_id``, ``env_kwargs``, ``update``, ``cost``,
         ``action`` (as ``params.json``, so ``mtof evaluate --params`` and ``mtof render`` read it),
-        plus ``initial_cost``, ``restored``, ``tolerance``, ``trials`` and ``record`` (the
-        evaluation record of the restored action).
+        plus ``initial_cost``, ``optimised_action``, ``restored``, ``tolerance``, ``trials`` and
+        ``record`` (the evaluation record of the restored action).
 
     Raises:
         OptimizationError: unreadable parameters or parameters that do not name their env.
@@ -214,6 +216,7 @@ def restore_run(
             "cost": result.cost,
             "action": result.action.tolist(),
             "initial_cost": result.initial_cost,
+            "optimised_action": np.asarray(action).tolist(),
             "restored": list(result.restored),
             "tolerance": result.tolerance,
             "trials": list(result.trials),
@@ -221,3 +224,32 @@ def restore_run(
         },
     )
     return result, path
+
+
+def load_or_restore(
+    run: str | os.PathLike,
+    *,
+    tolerance: float = DEFAULT_TOLERANCE,
+    backend: str = "serial",
+    workers: int | None = None,
+) -> dict[str, Any]:
+    """The run's ``restored.json``, computed by :func:`restore_run` unless it is up to date.
+
+    Up to date: made from the run's current parameters with the same tolerance (so a resumed
+    run that went on optimising gets a new one).
+
+    Returns:
+        The file's contents (see :func:`restore_run`).
+    """
+    from .optimize import load_params
+
+    action, _ = load_params(run)
+    base = Path(run) if Path(run).is_dir() else Path(run).parent
+    file = base / RESTORED
+    if file.is_file():
+        saved = json.loads(file.read_text())
+        same = np.array_equal(np.asarray(saved.get("optimised_action", [])), action)
+        if same and saved.get("tolerance") == tolerance:
+            return saved
+    _, path = restore_run(run, tolerance=tolerance, backend=backend, workers=workers)
+    return json.loads(path.read_text())

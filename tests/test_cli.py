@@ -142,5 +142,11 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     assert restored["cost"] <= restored["initial_cost"] * (1 + restored["tolerance"])
     assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out / "restored.json")]) == 0
     capsys.readouterr()
+    from mtof_gym.restore import load_or_restore
+
+    stamp = (out / "restored.json").stat().st_mtime_ns
+    assert load_or_restore(out) == restored  # up to date: read, not recomputed
+    assert (out / "restored.json").stat().st_mtime_ns == stamp
+    assert load_or_restore(out, tolerance=0.5)["tolerance"] == 0.5  # another tolerance: redone
     assert main(["restore", str(out), "--tolerance", "-1"]) == 2
     assert "expected a number >= 0" in _error_line(capsys)
