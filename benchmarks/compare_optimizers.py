@@ -35,6 +35,7 @@ sys.path.insert(0, str(ROOT))
 
 import mtof_gym  # noqa: E402,F401
 from mtof_gym import ENV_IDS  # noqa: E402
+from mtof_gym.episode import REACHED  # noqa: E402  (2 cm)
 
 OPTIMIZERS = ("pibb", "cmaes", "random")
 HANDS = ("left_hand", "right_hand")
@@ -45,7 +46,6 @@ ALLOWED = {
     "MTOF-Workspace-v0": {"right_hand": "error_at_end"},
     "MTOF-WorkspaceDeactivation-v0": {"left_hand": "final_error", "right_hand": "final_error"},
 }
-REACHED = 0.02  # [m]
 
 
 def success(row, env_id: str) -> bool:
@@ -67,7 +67,7 @@ def thresholds(env_ids) -> dict[str, float]:
     return out
 
 
-def run_all(args) -> pd.DataFrame:
+def run_all(args) -> tuple[pd.DataFrame, pd.DataFrame]:
     from mtof_gym.optimize import run_optimization
 
     popsize = 10

@@ -66,12 +66,8 @@ def restore(run_dir: Path, args) -> dict:
     """The restore step on a run's mean (reused from ``restored.json`` if up to date)."""
     from mtof_gym.restore import load_or_restore
 
-    parallel = args.workers > 1
-    return load_or_restore(
-        run_dir,
-        backend="process" if parallel else "serial",
-        workers=args.workers if parallel else None,
-    )
+    backend = "process" if args.workers > 1 else "serial"
+    return load_or_restore(run_dir, backend=backend, workers=args.workers)
 
 
 def replay(env_id: str, action: np.ndarray, case: str, out: Path, tasks=None) -> dict:
