@@ -403,14 +403,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     )
     print(f"results: {result.results_path}")
     print(f"plot: {plot_results(result.out)}")
-    if not args.no_restore:
-        _restore(
-            result.out,
-            tolerance=args.tolerance,
-            backend=args.backend,
-            workers=args.workers,
-            trials=False,
-        )
+    if not args.no_restore:  # a handful of episodes: serial is as fast as starting workers
+        _restore(result.out, tolerance=args.tolerance, backend="serial", workers=None, trials=False)
     if args.no_render:
         return 0
     try:
