@@ -70,34 +70,26 @@ def _threshold(text: str) -> str | float:
     return value
 
 
+def _at_least(text: str, parse, noun: str, minimum: int):
+    try:
+        value = parse(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected {noun}") from None
+    if not (math.isfinite(value) and value >= minimum):
+        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected {noun} >= {minimum}")
+    return value
+
+
 def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected an integer >= 1")
-    return value
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected a number") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected a number >= 0")
-    return value
+    return _at_least(text, int, "an integer", 1)
 
 
 def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected an integer >= 0")
-    return value
+    return _at_least(text, int, "an integer", 0)
+
+
+def _non_negative_float(text: str) -> float:
+    return _at_least(text, float, "a number", 0)
 
 
 def _key_value(text: str) -> tuple[str, Any]:
