@@ -12,6 +12,18 @@ Tasks, all soft (weighted) except the feet:
   (``root_link``) height, CoM x-y over the middle of the feet, pelvis orientation;
 - a low-weight joint-space regularisation (footnote 3 of the paper; not part of the cost);
 - both feet: hard frame tasks holding the initial contact poses, each carrying a planar contact.
+
+What holds the idle robot up (measured by ``benchmarks/regularisation.py``): every low-weight term
+of the QP must have its optimum at rest, or the joints that no task constrains (torso, arms) drift
+in proportion to its gradient. placo's default torque cost ``||tau||^2`` does not (an idle robot
+lowers its joint torques by folding the torso onto a stop), nor do foot tasks with stiffness (MuJoCo's
+soft floor lets the soles sink a fraction of a millimetre, and a stiff foot task turns that into a
+persistent acceleration demand). So the shipped controller penalises the *change* of torque from
+one tick to the next (``torque_reference="previous"``: zero at any static equilibrium, and it
+spreads new accelerations by inertia, as a torque cost does), damps the joints without an attractor
+(path dependence, as in the paper), holds the feet with zero-acceleration (damping-only) contact
+tasks, and regularises the contact wrenches with a tiny weight so that the QP stays strictly
+convex.
 """
 
 from __future__ import annotations
@@ -22,10 +34,21 @@ import numpy as np
 
 from .robot import CONTACT_FRAMES, HAND_FRAMES, RobotAssets, build_placo_robot, import_placo
 
-__all__ = ["REGULARISATIONS", "ControllerConfig", "WholeBodyController"]
+__all__ = [
+    "CONSTRAINT_FAMILIES",
+    "CONTROLLER_VARIANTS",
+    "REGULARISATIONS",
+    "TORQUE_REFERENCES",
+    "ControllerConfig",
+    "WholeBodyController",
+]
 
 #: Valid joint-space regularisations; see :class:`ControllerConfig`.
 REGULARISATIONS = ("damping", "posture", "torque")
+#: What the torque regularisation pulls the torques towards; see :class:`ControllerConfig`.
+TORQUE_REFERENCES = ("zero", "previous")
+#: Constraint families of the QP, as named in failure diagnoses (``Recording.qp_failure_detail``).
+CONSTRAINT_FAMILIES = ("joint_limits", "torque_limits", "contacts")
 
 
 @dataclass(frozen=True)
@@ -46,9 +69,21 @@ class ControllerConfig:
         regularisation_weight: weight of the joint task.
         posture_kp: stiffness of the "posture" attractor [1/s^2].
         joint_kd: damping of the joint task [1/s].
-        torque_cost: weight of placo's squared-torque regularisation.
+        torque_cost: weight of the squared-torque regularisation ``||tau - tau_ref||^2``.
+        torque_reference: ``tau_ref``: "zero" (placo's own torque cost, ``||tau||^2``) or
+            "previous" (the torque applied at the previous control tick: a torque-rate cost,
+            whose optimum is any static equilibrium, so gravity cannot fold the idle robot).
+        contact_regularisation: weight of the squared contact forces and moments (uniqueness of
+            the wrench distribution between the two feet; tiny, it moves nothing).
+        feet_kp: stiffness of the foot frame tasks [1/s^2]; 0 holds the feet with zero
+            acceleration (the contact constraint itself) and no position feedback.
         friction: friction coefficient of the foot contacts in the QP.
         deactivation_ramp: time over which a deactivated hand task's weight ramps to 0 [s].
+        relax_joint_limits: when the QP is infeasible only because of placo's joint-limit
+            constraints (a joint too fast to brake before its stop with ``qdd_safe``), solve it
+            again without them and let the simulator's joint stop act, as a real controller
+            with soft joint limits would; counted in ``joint_limit_relaxations``. Failures of
+            any other cause stay failures (they stand for a fall that has not happened yet).
         feet_weight: None for hard foot tasks, else the weight of soft ones.
     """
 
@@ -64,18 +99,27 @@ class ControllerConfig:
     posture_kp: float = 50.0
     joint_kd: float = 10.0
     torque_cost: float = 1e-3
+    torque_reference: str = "previous"
+    contact_regularisation: float = 1e-8
+    feet_kp: float = 0.0
     friction: float = 0.9
     deactivation_ramp: float = 0.3
     feet_weight: float | None = None
     joint_limits: bool = True
     torque_limits: bool = True
     qdd_safe: float = 1.0
+    relax_joint_limits: bool = True
 
     def __post_init__(self) -> None:
         if self.regularisation not in REGULARISATIONS:
             raise ValueError(
                 f"regularisation={self.regularisation!r} is not valid; expected one of "
                 f"{list(REGULARISATIONS)}"
+            )
+        if self.torque_reference not in TORQUE_REFERENCES:
+            raise ValueError(
+                f"torque_reference={self.torque_reference!r} is not valid; expected one of "
+                f"{list(TORQUE_REFERENCES)}"
             )
         for f in fields(self):
             value = getattr(self, f.name)
@@ -97,6 +141,33 @@ class ControllerConfig:
                 for k, v in values.items()
             }
         )
+
+
+#: Named controller variants compared by ``benchmarks/regularisation.py`` (options of
+#: :class:`ControllerConfig` that differ from the defaults). "shipped" is the default; the others
+#: are the candidates it was chosen against, kept so that the comparison can be re-run.
+CONTROLLER_VARIANTS: dict[str, dict] = {
+    "shipped": {},
+    # The controller of the first releases: placo's ||tau||^2 cost, stiff feet, no wrench term.
+    "torque_cost_stiff_feet": {
+        "torque_reference": "zero",
+        "torque_cost": 1e-3,
+        "feet_kp": 1e3,
+        "contact_regularisation": 0.0,
+    },
+    # Absolute torque cost made small, heavy joint damping against gravity instead.
+    "torque_cost_1e-5_kd50": {"torque_reference": "zero", "torque_cost": 1e-5, "joint_kd": 50.0},
+    # Torque-rate cost with a weak posture attractor (not re-anchored).
+    "torque_rate_posture_kp2": {"regularisation": "posture", "posture_kp": 2.0},
+    # Torque-rate cost with three times the joint damping.
+    "torque_rate_kd30": {"joint_kd": 30.0},
+    # A posture attractor (path-independent end states): the reference SPEC warns against.
+    "posture_kp50": {
+        "regularisation": "posture",
+        "posture_kp": 50.0,
+        "joint_kd": 2.0 * float(np.sqrt(50.0)),
+    },
+}
 
 
 class WholeBodyController:
@@ -127,8 +198,16 @@ class WholeBodyController:
         solver.enable_torque_limits(config.torque_limits)
         for name in robot.joint_names:
             solver.set_qdd_safe(name, config.qdd_safe)
-        solver.torque_cost = config.torque_cost
         self.solver = solver
+        self._torque_task = None
+        if config.torque_reference == "zero":
+            solver.torque_cost = config.torque_cost
+        else:
+            solver.torque_cost = 0.0
+            if config.torque_cost > 0:
+                self._torque_task = solver.add_torque_task()
+                self._torque_task.configure("torque_rate", "soft", config.torque_cost)
+        self._tau_prev = np.zeros(len(robot.joint_names))
 
         self._feet = {}
         for side, contact in robot.contacts.items():
@@ -138,8 +217,12 @@ class WholeBodyController:
                 task.configure(f"{side}_foot", "hard", 1.0, 1.0)
             else:
                 task.configure(f"{side}_foot", "soft", config.feet_weight, config.feet_weight)
+            task.position().kp = config.feet_kp
+            task.orientation().kp = config.feet_kp
             patch = solver.add_planar_contact(task)
             patch.length, patch.width, patch.mu = contact.length, contact.width, config.friction
+            patch.weight_forces = config.contact_regularisation
+            patch.weight_moments = config.contact_regularisation
             self._feet[side] = (task, patch)
 
         self._waist = solver.add_position_task("root_link", np.zeros(3))
@@ -174,6 +257,10 @@ class WholeBodyController:
                 task.kd = config.hand_kd
             self._hand_tasks[side] = task
         self._weights = dict.fromkeys(self.hands, config.hand_weight)
+        #: Constraint families whose relaxation alone made the last failed QP feasible.
+        self.last_failure: tuple[str, ...] = ()
+        #: QPs solved without joint limits since the last reset (see ``relax_joint_limits``).
+        self.joint_limit_relaxations = 0
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Set the initial state and freeze the standing targets at their initial values.
@@ -198,6 +285,35 @@ class WholeBodyController:
             )
         for side in self.hands:
             self.set_hand_weight(side, self.config.hand_weight)
+        if self._torque_task is not None:
+            self._tau_prev[:] = self._static_torque()
+        self.last_failure = ()
+        self.joint_limit_relaxations = 0
+
+    def _static_torque(self) -> np.ndarray:
+        """Torques holding the initial state, for the torque-rate cost's first tick.
+
+        One solve with placo's ``||tau||^2`` cost in place of the torque-rate cost, then one
+        with the torque-rate cost from that solution (the standing state is static, so both
+        are close to gravity compensation).
+        """
+        solver, task, weight = self.solver, self._torque_task, self.config.torque_cost
+        task.configure("torque_rate", "soft", 0.0)
+        solver.torque_cost = weight
+        result = solver.solve(False)
+        solver.torque_cost = 0.0
+        task.configure("torque_rate", "soft", weight)
+        if not result.success:
+            return np.zeros_like(self._tau_prev)
+        tau = np.asarray(result.tau)[6:]
+        self._set_torque_reference(tau)
+        result = solver.solve(False)
+        return np.asarray(result.tau)[6:] if result.success else tau
+
+    def _set_torque_reference(self, tau: np.ndarray) -> None:
+        task = self._torque_task
+        for name, value in zip(self._joint_names, tau, strict=True):
+            task.set_torque(name, float(value), 0.0, 0.0)
 
     def set_hand_reference(
         self, side: str, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray
@@ -230,10 +346,68 @@ class WholeBodyController:
             Joint torques (n_joints,) [N m] in pinocchio joint order, or None if the QP failed.
         """
         self._set_state(q, v)
+        if self._torque_task is not None:
+            self._set_torque_reference(self._tau_prev)
         result = self.solver.solve(False)
         if not result.success:
-            return None
-        return np.asarray(result.tau)[6:]
+            self.last_failure = self.diagnose_failure()
+            if not (self.config.relax_joint_limits and self.last_failure == ("joint_limits",)):
+                return None
+            result = self._solve_relaxed("joint_limits")
+            self.joint_limit_relaxations += 1
+        tau = np.asarray(result.tau)[6:]
+        self._tau_prev[:] = tau
+        return tau
+
+    def _solve_relaxed(self, family: str):
+        """Solve once with one constraint family relaxed, then put it back."""
+        solver, cfg = self.solver, self.config
+        if family == "joint_limits":
+            solver.enable_joint_limits(False)
+            try:
+                return solver.solve(False)
+            finally:
+                solver.enable_joint_limits(cfg.joint_limits)
+        if family == "torque_limits":
+            solver.enable_torque_limits(False)
+            try:
+                return solver.solve(False)
+            finally:
+                solver.enable_torque_limits(cfg.torque_limits)
+        if family == "contacts":
+            # Friction cones and centre-of-pressure bounds made loose, normal force signed.
+            saved = [(p.mu, p.length, p.width, p.unilateral) for _, p in self._feet.values()]
+            for _, patch in self._feet.values():
+                patch.mu, patch.length, patch.width = 1e3, 1e2, 1e2
+                patch.unilateral = False
+            try:
+                return solver.solve(False)
+            finally:
+                for (_, patch), values in zip(self._feet.values(), saved, strict=True):
+                    patch.mu, patch.length, patch.width, patch.unilateral = values
+        raise ValueError(f"unknown constraint family {family!r}; expected one of "
+                         f"{list(CONSTRAINT_FAMILIES)}")
+
+    def diagnose_failure(self) -> tuple[str, ...]:
+        """Which constraint families make the current QP infeasible.
+
+        Re-solves the QP at the current state with each family of
+        :data:`CONSTRAINT_FAMILIES` relaxed in turn. Returns those whose relaxation alone makes
+        it feasible, ``("combined",)`` if only relaxing all of them together does, and
+        ``("unknown",)`` if even that fails (a numerical failure of the solver).
+        """
+        alone = tuple(f for f in CONSTRAINT_FAMILIES if self._solve_relaxed(f).success)
+        if alone:
+            return alone
+        solver, cfg = self.solver, self.config
+        solver.enable_joint_limits(False)
+        solver.enable_torque_limits(False)
+        try:
+            ok = self._solve_relaxed("contacts").success
+        finally:
+            solver.enable_joint_limits(cfg.joint_limits)
+            solver.enable_torque_limits(cfg.torque_limits)
+        return ("combined",) if ok else ("unknown",)
 
     def hand_position(self, side: str) -> np.ndarray:
         """Palm position (3,) [m] in the controller's model at the last state set."""

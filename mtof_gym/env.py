@@ -209,6 +209,8 @@ class MultiTaskEnv(gym.Env):
             "fell": rec.fell,
             "qp_failures": rec.qp_failures,
             "termination_reason": rec.termination_reason,
+            "qp_failure_detail": list(rec.qp_failure_detail),
+            "joint_limit_relaxations": rec.joint_limit_relaxations,
             "action_clipped": clipped,
         }
         self.last_wall_time = time.perf_counter() - start

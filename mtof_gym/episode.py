@@ -18,7 +18,7 @@ from .robot import assets
 from .scenario import Scenario
 from .simulation import Recording, SimulationConfig, Simulator
 
-__all__ = ["REACHED", "EpisodeResult", "EpisodeRunner"]
+__all__ = ["AT_STOP", "REACHED", "EpisodeResult", "EpisodeRunner", "torso_margins"]
 
 #: A goal is reached when the palm is within this distance of it [m] (SPEC section 7).
 REACHED = 0.02
@@ -74,8 +74,36 @@ class EpisodeResult:
             "goals_reached": self.goals_reached,
             "mean_tracking_errors": self.mean_tracking_errors,
             "deactivated": self.deactivated,
+            "qp_failure_detail": list(rec.qp_failure_detail),
+            "joint_limit_relaxations": rec.joint_limit_relaxations,
+            **torso_margins(rec),
             "wall_time": rec.wall_time,
         }
+
+
+#: A torso joint within this distance of a stop counts as at the stop [rad].
+AT_STOP = 0.02
+
+
+def torso_margins(rec: Recording, hold: float = 1.0) -> dict[str, float]:
+    """How close the torso comes to its stops, and how still it is at the end.
+
+    Returns:
+        ``torso_limit_fraction``: fraction of ticks with any torso joint within :data:`AT_STOP`
+        of a stop; ``torso_end_margin`` [rad]: the smallest distance of a torso joint to a stop
+        at the last tick; ``hold_drift`` [rad]: the largest change of a torso joint over the
+        last ``hold`` seconds of the recording.
+    """
+    if rec.n_ticks == 0:
+        return {"torso_limit_fraction": 0.0, "torso_end_margin": 0.0, "hold_drift": 0.0}
+    lo, hi = rec.torso_range[:, 0], rec.torso_range[:, 1]
+    margin = np.minimum(rec.torso - lo, hi - rec.torso)  # (n, 3)
+    last = rec.torso[rec.t >= rec.t[-1] - hold]
+    return {
+        "torso_limit_fraction": float(np.mean(margin.min(axis=1) < AT_STOP)),
+        "torso_end_margin": float(margin[-1].min()),
+        "hold_drift": float(np.ptp(last, axis=0).max()),
+    }
 
 
 class EpisodeRunner:

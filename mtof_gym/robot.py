@@ -62,6 +62,11 @@ STANDING_POSE: dict[str, float] = {
     **{f"{s}_elbow": 1.0 for s in "lr"},
 }
 
+#: Joints that lean the body over the ankles with the pelvis and the soles kept level (the iCub's
+#: hip and ankle pitch axes are parallel with the same sign, so equal changes keep the feet flat).
+#: The standing pose is leaned along them until the CoM lies over the middle of the feet.
+LEAN_JOINTS = ("l_hip_pitch", "r_hip_pitch", "l_ankle_pitch", "r_ankle_pitch")
+
 _FOOT_LINKS = {"left": ("l_foot", "l_sole"), "right": ("r_foot", "r_sole")}
 #: Frames that get a MuJoCo site (positions read from the simulation without placo).
 _SITE_FRAMES = ("root_link", "chest", "l_hand", "r_hand", "l_foot_contact", "r_foot_contact")
@@ -362,22 +367,42 @@ def _assets(name: str) -> RobotAssets:
     return RobotAssets(name, urdf, contacts, joint_names, efforts, q0)
 
 
-def _standing_configuration(robot, contacts, joint_names) -> np.ndarray:
-    """Standing pose with the base yawed by pi, soles on the floor, their midpoint at the origin."""
+def _placed_pose(robot, contacts, joint_names, lean: float) -> np.ndarray:
+    """The standing pose leaned by ``lean`` [rad], base yawed by pi, soles' midpoint at the origin."""
     q = np.array(robot.state.q, dtype=float)
     q[:] = 0.0
-    q[6] = 0.0
     q[5] = 1.0  # quaternion (x, y, z, w) = (0, 0, 1, 0): yaw pi
     for name, value in STANDING_POSE.items():
         q[7 + joint_names.index(name)] = value
+    for name in LEAN_JOINTS:
+        q[7 + joint_names.index(name)] += lean
     robot.state.q = q
     robot.update_kinematics()
     feet = np.array([robot.get_T_world_frame(c.frame)[:3, 3] for c in contacts.values()])
-    offset = -feet.mean(axis=0)
-    offset[2] = -feet[:, 2].mean()
-    q[0:3] += offset
+    q[0:3] -= feet.mean(axis=0)
     robot.state.q = q
     robot.update_kinematics()
+    return q
+
+
+def _standing_configuration(robot, contacts, joint_names) -> np.ndarray:
+    """Standing pose, leaned over the ankles until the CoM x-y is over the middle of the feet.
+
+    A CoM that starts off the standing task's target makes the first second of every episode a
+    CoM shift, which the free torso takes part in; leaning the pose (a secant search on the CoM's
+    forward offset, linear in the lean to a few micrometres) removes that transient.
+    """
+    lean, q = 0.0, _placed_pose(robot, contacts, joint_names, 0.0)
+    offset = robot.com_world()[0]
+    step = 0.01
+    for _ in range(8):
+        if abs(offset) < 1e-5:
+            break
+        _placed_pose(robot, contacts, joint_names, lean + step)
+        slope = (robot.com_world()[0] - offset) / step
+        lean -= offset / slope
+        q = _placed_pose(robot, contacts, joint_names, lean)
+        offset = robot.com_world()[0]
     return q.copy()
 
 

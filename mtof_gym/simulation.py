@@ -84,6 +84,11 @@ class Recording:
         fell: the robot fell (waist too low or too tilted).
         qp_failures: number of failed QP solves (a failure ends the episode).
         termination_reason: None for a complete episode, else "fall", "qp_failure" or "non_finite".
+        qp_failure_detail: for a "qp_failure", the constraint families whose relaxation alone
+            made the failed QP feasible (see ``WholeBodyController.diagnose_failure``), else ().
+        joint_limit_relaxations: control ticks solved without the QP's joint-limit constraints
+            (``ControllerConfig.relax_joint_limits``).
+        torso_range: the torso joints' stops [rad], (3, 2) (pitch, roll, yaw; lower, upper).
         wall_time: wall-clock time of the rollout [s].
         timing: seconds spent in the QP, the physics and everything else.
     """
@@ -104,6 +109,9 @@ class Recording:
     fell: bool = False
     qp_failures: int = 0
     termination_reason: str | None = None
+    qp_failure_detail: tuple[str, ...] = ()
+    joint_limit_relaxations: int = 0
+    torso_range: np.ndarray = field(default_factory=lambda: np.full((3, 2), np.nan))
     wall_time: float = 0.0
     timing: dict[str, float] = field(default_factory=dict)
 
@@ -167,6 +175,7 @@ class Simulator:
         self._foot_sites = np.array([m.site(CONTACT_FRAMES[s]).id for s in ("left", "right")])
         self._waist_site = m.site("root_link").id
         self._torso_qpos = np.array([m.joint(n).qposadr[0] for n in _TORSO])
+        self.torso_range = np.array([m.joint(n).range for n in _TORSO], dtype=float)
         foot_bodies = [m.site_bodyid[i] for i in self._foot_sites]
         self._foot_of_geom = np.full(m.ngeom, -1, dtype=int)  # geom id -> 0 left, 1 right, -1
         for k, body in enumerate(foot_bodies):
@@ -258,6 +267,7 @@ class Simulator:
             contact_force=np.zeros((n, 2)),
             qpos=np.zeros((n, self.model.nq)),
             n_planned=n,
+            torso_range=self.torso_range.copy(),
         )
         self.reset()
         m, d, smap, ctrl = self.model, self.data, self.smap, self.controller
@@ -316,6 +326,7 @@ class Simulator:
             if tau is None:
                 rec.qp_failures += 1
                 rec.termination_reason = "qp_failure"
+                rec.qp_failure_detail = ctrl.last_failure
                 last = k + 1
                 break
             d.ctrl[smap.mj_ctrl] = tau
@@ -323,6 +334,7 @@ class Simulator:
                 mujoco.mj_step(m, d)
             t_phys += time.perf_counter() - t1
         wall = time.perf_counter() - start
+        rec.joint_limit_relaxations = ctrl.joint_limit_relaxations
         if last < n:
             _truncate(rec, last)
         rec.wall_time = wall
