@@ -33,31 +33,39 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mtof_gym.controller import ControllerConfig  # noqa: E402
-from mtof_gym.episode import EpisodeRunner  # noqa: E402
+from mtof_gym.controller import CONTROLLER_VARIANTS, ControllerConfig  # noqa: E402
+from mtof_gym.episode import EpisodeRunner, torso_margins  # noqa: E402
 from mtof_gym.robot import CONTACT_FRAMES, HAND_FRAMES, assets, build_placo_robot  # noqa: E402
 from mtof_gym.scenario import load_scenario  # noqa: E402
 
-#: Candidate joint-space regularisations (SPEC section 3), the same for every scenario.
-REGULARISATIONS = {
-    "damping": {"regularisation": "damping", "joint_kd": 10.0, "regularisation_weight": 1e-3},
-    "damping_w1e-2": {"regularisation": "damping", "joint_kd": 10.0, "regularisation_weight": 1e-2},
-    "weak_posture_kp1": {
-        "regularisation": "posture",
-        "posture_kp": 1.0,
-        "joint_kd": 10.0,
-        "regularisation_weight": 1e-3,
-    },
-    "posture_kp50": {
-        "regularisation": "posture",
-        "posture_kp": 50.0,
-        "regularisation_weight": 1e-3,
-        "joint_kd": 2.0 * float(np.sqrt(50.0)),  # critically damped attractor
-    },
-    "torque_only": {"regularisation": "torque"},
-}
+#: Candidate controllers (named variants of the package), the same for every scenario.
+REGULARISATIONS = CONTROLLER_VARIANTS
 
 GRIDS = {
+    # Round 2 (torque-rate controller): left goals in front, right goals behind, inside the region
+    # where a single hand reaches with its torso off the stops.
+    "configuration_v2": {
+        "base": "MTOF-Configuration-v0",
+        "left": [
+            (x, y, z)
+            for x in (0.30, 0.34, 0.38)
+            for y in (-0.05, 0.05, 0.15)
+            for z in (0.65, 0.75, 0.85)
+        ],
+        "right": [
+            (x, y, z)
+            for x in (-0.02, -0.08, -0.14)
+            for y in (-0.10, -0.18, -0.26)
+            for z in (0.60, 0.70, 0.80)
+        ],
+    },
+    "workspace_v2": {
+        "base": "MTOF-Workspace-v0",
+        "left": [(x, y, z) for x in (0.0, 0.08) for y in (0.36, 0.40, 0.44, 0.48) for z in (0.6, 0.7)],
+        "right": [
+            (x, -y, z) for x in (0.0, 0.08) for y in (0.36, 0.40, 0.44, 0.48) for z in (0.6, 0.7)
+        ],
+    },
     "configuration": {
         "base": "MTOF-Configuration-v0",
         "left": [
@@ -144,18 +152,33 @@ def _episode(args):
         "fell": res.fell,
         "cost": res.cost.total,
         "torso_final": res.recording.torso[-1].tolist(),
+        "torso_mid": res.recording.torso[
+            min(int(np.searchsorted(res.recording.t, 2.0)), res.recording.n_ticks - 1)
+        ].tolist(),
         "peak_torso_roll": m["peak_torso_roll"],
         "peak_torso_yaw": m["peak_torso_yaw"],
         "foot_slip": m["foot_slip"],
+        **torso_margins(res.recording),
     }
 
 
+#: A single task must end with every torso joint at least this far from its stops [rad] and the
+#: torso still (its largest change over the last second below HOLD_DRIFT [rad]).
+END_MARGIN = 0.05
+HOLD_DRIFT = 0.02
+
+
 def _reached_alone(singles: list[dict], task: str) -> list:
-    """Goals of the single-task runs of ``task`` that ended < 2 cm from the goal, standing."""
+    """Goals of the single-task runs of ``task`` that ended < 2 cm from the goal, standing, with
+    the torso off its stops and still at the end."""
     return [
         r["goals"][0]
         for r in singles
-        if r["tasks"] == [task] and r["final_errors"][task] < 0.02 and not r["fell"]
+        if r["tasks"] == [task]
+        and r["final_errors"][task] < 0.02
+        and not r["fell"]
+        and r.get("torso_end_margin", 1.0) >= END_MARGIN
+        and r.get("hold_drift", 0.0) < HOLD_DRIFT
     ]
 
 
@@ -218,10 +241,11 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--scenario", choices=sorted(GRIDS), required=True)
     p.add_argument(
-        "--regularisations", nargs="+", default=list(REGULARISATIONS), choices=list(REGULARISATIONS)
+        "--regularisations", nargs="+", default=["shipped"], choices=list(REGULARISATIONS)
     )
     p.add_argument("--pairs", type=int, default=60, help="pairs sampled per regularisation")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--ik", type=int, default=5, help="static IK checks of the best pairs")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = p.parse_args(argv)
@@ -261,12 +285,15 @@ def main(argv=None) -> int:
                     "torso_final_right_alone": sr["torso_final"],
                     "torso_final_together": r["torso_final"],
                 }
+                cand["torso_end_margin_alone"] = [sl["torso_end_margin"], sr["torso_end_margin"]]
+                cand["torso_mid_left_alone"] = sl.get("torso_mid")
+                cand["torso_mid_right_alone"] = sr.get("torso_mid")
                 if args.scenario.startswith("configuration"):
                     cand["interferes"] = max(el, er) > 0.05 and not r["fell"]
                 else:
                     cand["interferes"] = min(el, er) > 0.05 and not r["fell"]
                 candidates.append(cand)
-            for cand in sorted(candidates, key=lambda c: -max(c["together"]))[:5]:
+            for cand in sorted(candidates, key=lambda c: -max(c["together"]))[: args.ik]:
                 if cand["interferes"] or args.scenario.startswith("configuration"):
                     cand["static_ik"] = static_ik(
                         np.array(cand["left_goal"]), np.array(cand["right_goal"])

@@ -79,6 +79,14 @@ class ControllerConfig:
             acceleration (the contact constraint itself) and no position feedback.
         friction: friction coefficient of the foot contacts in the QP.
         deactivation_ramp: time over which a deactivated hand task's weight ramps to 0 [s].
+        limit_band: joint-limit avoidance acts on a joint of ``limit_joints`` only within this
+            distance of one of its stops [rad] (0 disables it).
+        limit_weight: weight of the avoidance at the stop; it rises as the square of the depth
+            into the band, from 0 at its edge, so that the term is silent elsewhere.
+        limit_kp: stiffness pulling a joint inside the band back to the band's edge [1/s^2]
+            (kd critical).
+        limit_joints: joints with limit avoidance (the torso by default: the other joints
+            are left to the QP's hard joint-limit constraints).
         relax_joint_limits: when the QP is infeasible only because of placo's joint-limit
             constraints (a joint too fast to brake before its stop with ``qdd_safe``), solve it
             again without them and let the simulator's joint stop act, as a real controller
@@ -98,7 +106,7 @@ class ControllerConfig:
     regularisation_weight: float = 1e-3
     posture_kp: float = 50.0
     joint_kd: float = 10.0
-    torque_cost: float = 1e-3
+    torque_cost: float = 1e-2
     torque_reference: str = "previous"
     contact_regularisation: float = 1e-8
     feet_kp: float = 0.0
@@ -109,6 +117,10 @@ class ControllerConfig:
     torque_limits: bool = True
     qdd_safe: float = 1.0
     relax_joint_limits: bool = True
+    limit_band: float = 0.15
+    limit_weight: float = 1.0
+    limit_kp: float = 50.0
+    limit_joints: tuple[str, ...] = ("torso_pitch", "torso_roll", "torso_yaw")
 
     def __post_init__(self) -> None:
         if self.regularisation not in REGULARISATIONS:
@@ -161,6 +173,10 @@ CONTROLLER_VARIANTS: dict[str, dict] = {
     "torque_rate_posture_kp2": {"regularisation": "posture", "posture_kp": 2.0},
     # Torque-rate cost with three times the joint damping.
     "torque_rate_kd30": {"joint_kd": 30.0},
+    # Torque-rate cost at the weight of placo's default torque cost.
+    "torque_rate_1e-3": {"torque_cost": 1e-3},
+    # The shipped controller without its joint-limit avoidance on the torso.
+    "no_limit_avoidance": {"limit_band": 0.0},
     # A posture attractor (path-independent end states): the reference SPEC warns against.
     "posture_kp50": {
         "regularisation": "posture",
@@ -257,6 +273,23 @@ class WholeBodyController:
                 task.kd = config.hand_kd
             self._hand_tasks[side] = task
         self._weights = dict.fromkeys(self.hands, config.hand_weight)
+        self._limits = []  # (name, v index, lower, upper, task)
+        if config.limit_band > 0 and config.limit_weight > 0:
+            model = self.robot.model
+            for name in config.limit_joints:
+                if name not in robot.joint_names:
+                    raise ValueError(
+                        f"limit_joints: unknown joint {name!r}; expected names among "
+                        f"{list(robot.joint_names)}"
+                    )
+                i = robot.joint_names.index(name)
+                task = solver.add_joints_task()
+                task.set_joint(name, float(robot.q0[7 + i]))
+                task.configure(f"limit_{name}", "soft", 0.0)
+                task.kp = config.limit_kp
+                lo = float(model.lowerPositionLimit[7 + i])
+                hi = float(model.upperPositionLimit[7 + i])
+                self._limits.append([name, 7 + i, lo, hi, task, 0.0])
         #: Constraint families whose relaxation alone made the last failed QP feasible.
         self.last_failure: tuple[str, ...] = ()
         #: QPs solved without joint limits since the last reset (see ``relax_joint_limits``).
@@ -269,6 +302,9 @@ class WholeBodyController:
         the midpoint of the two foot contact frames; the feet are held in place.
         """
         self._set_state(q, v)
+        for entry in self._limits:
+            entry[4].configure(f"limit_{entry[0]}", "soft", 0.0)
+            entry[5] = 0.0
         robot = self.robot
         for side, (task, _) in self._feet.items():
             task.T_world_frame = robot.get_T_world_frame(CONTACT_FRAMES[side])
@@ -348,6 +384,8 @@ class WholeBodyController:
         self._set_state(q, v)
         if self._torque_task is not None:
             self._set_torque_reference(self._tau_prev)
+        if self._limits:
+            self._update_limit_avoidance(q)
         result = self.solver.solve(False)
         if not result.success:
             self.last_failure = self.diagnose_failure()
@@ -358,6 +396,25 @@ class WholeBodyController:
         tau = np.asarray(result.tau)[6:]
         self._tau_prev[:] = tau
         return tau
+
+    def _update_limit_avoidance(self, q: np.ndarray) -> None:
+        band, w_max = self.config.limit_band, self.config.limit_weight
+        for entry in self._limits:
+            name, iq, lo, hi, task, weight = entry
+            value = q[iq]
+            depth_lo, depth_hi = lo + band - value, value - (hi - band)
+            if depth_lo > 0:
+                target, depth = lo + band, depth_lo
+            elif depth_hi > 0:
+                target, depth = hi - band, depth_hi
+            else:
+                target, depth = value, 0.0
+            new = w_max * min(depth / band, 1.0) ** 2
+            if new != weight:
+                task.configure(f"limit_{name}", "soft", new)
+                entry[5] = new
+            if new > 0:
+                task.set_joint(name, target)
 
     def _solve_relaxed(self, family: str):
         """Solve once with one constraint family relaxed, then put it back."""
