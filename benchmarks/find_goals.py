@@ -59,11 +59,33 @@ GRIDS = {
             for z in (0.60, 0.70, 0.80)
         ],
     },
+    # Round 2, wider: left goals high or across the body, right goals low or high behind on
+    # either side, to look for torso demands that go opposite ways (paper Fig. 4).
+    "configuration_v2_cross": {
+        "base": "MTOF-Configuration-v0",
+        "left": [
+            (x, y, z)
+            for x in (0.30, 0.36)
+            for y in (-0.15, -0.05, 0.05, 0.15, 0.25)
+            for z in (0.70, 0.85, 0.95)
+        ],
+        "right": [
+            (x, y, z)
+            for x in (-0.05, -0.12)
+            for y in (-0.30, -0.20, -0.10, 0.0)
+            for z in (0.55, 0.70, 0.85)
+        ],
+    },
     "workspace_v2": {
         "base": "MTOF-Workspace-v0",
-        "left": [(x, y, z) for x in (0.0, 0.08) for y in (0.36, 0.40, 0.44, 0.48) for z in (0.6, 0.7)],
+        "left": [
+            (x, y, z) for x in (0.0, 0.04, 0.08) for y in (0.46, 0.49, 0.52) for z in (0.6, 0.65, 0.7)
+        ],
         "right": [
-            (x, -y, z) for x in (0.0, 0.08) for y in (0.36, 0.40, 0.44, 0.48) for z in (0.6, 0.7)
+            (x, -y, z)
+            for x in (0.0, 0.04, 0.08)
+            for y in (0.46, 0.49, 0.52)
+            for z in (0.6, 0.65, 0.7)
         ],
     },
     "configuration": {
@@ -150,6 +172,7 @@ def _episode(args):
         "final_errors": res.final_errors,
         "errors_at_end_time": res.errors_at_end_time,
         "fell": res.fell,
+        "termination_reason": res.recording.termination_reason,
         "cost": res.cost.total,
         "torso_final": res.recording.torso[-1].tolist(),
         "torso_mid": res.recording.torso[
@@ -176,7 +199,7 @@ def _reached_alone(singles: list[dict], task: str) -> list:
         for r in singles
         if r["tasks"] == [task]
         and r["final_errors"][task] < 0.02
-        and not r["fell"]
+        and r.get("termination_reason") is None
         and r.get("torso_end_margin", 1.0) >= END_MARGIN
         and r.get("hold_drift", 0.0) < HOLD_DRIFT
     ]
@@ -281,6 +304,7 @@ def main(argv=None) -> int:
                     "alone": [sl["final_errors"]["left_hand"], sr["final_errors"]["right_hand"]],
                     "together": [el, er],
                     "together_fell": r["fell"],
+                    "together_reason": r["termination_reason"],
                     "torso_final_left_alone": sl["torso_final"],
                     "torso_final_right_alone": sr["torso_final"],
                     "torso_final_together": r["torso_final"],
@@ -289,9 +313,11 @@ def main(argv=None) -> int:
                 cand["torso_mid_left_alone"] = sl.get("torso_mid")
                 cand["torso_mid_right_alone"] = sr.get("torso_mid")
                 if args.scenario.startswith("configuration"):
-                    cand["interferes"] = max(el, er) > 0.05 and not r["fell"]
+                    cand["interferes"] = max(el, er) > 0.05
                 else:
-                    cand["interferes"] = min(el, er) > 0.05 and not r["fell"]
+                    cand["interferes"] = min(el, er) > 0.05
+                # Interference is an end state of a complete episode, not a fall or a failed QP.
+                cand["interferes"] = bool(cand["interferes"] and r["termination_reason"] is None)
                 candidates.append(cand)
             for cand in sorted(candidates, key=lambda c: -max(c["together"]))[: args.ik]:
                 if cand["interferes"] or args.scenario.startswith("configuration"):
@@ -323,7 +349,7 @@ def main(argv=None) -> int:
                     f"    L {cand['left_goal']} R {cand['right_goal']}: alone "
                     f"{cand['alone'][0] * 100:.1f}/{cand['alone'][1] * 100:.1f} together "
                     f"{cand['together'][0] * 100:.1f}/{cand['together'][1] * 100:.1f} cm"
-                    f"{' FELL' if cand['together_fell'] else ''}{ik_s}",
+                    f" {cand['together_reason'] or ''}{ik_s}",
                     flush=True,
                 )
     args.out.mkdir(parents=True, exist_ok=True)

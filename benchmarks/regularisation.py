@@ -1,76 +1,168 @@
-"""Trade-off of the joint-space regularisation (SPEC section 3): how well the robot stands.
+"""Trade-off of each candidate controller: how well it stands, and what it leaves to the tasks.
 
-For each candidate regularisation of ``find_goals.REGULARISATIONS``, runs 10 s of the standing
-task alone (no hand task) and 10 s with both palms held where they start, and reports the waist
-height error, foot slip, and the torso angles at the end (drift of the free joints). Whether
-configuration interference exists under each choice is what ``find_goals.py`` measures.
+For each named variant of ``mtof_gym.controller.CONTROLLER_VARIANTS`` (the shipped controller
+and the candidates it was chosen against), in one run:
 
-    python benchmarks/regularisation.py [--duration 10] [--json]
+- ``standing``: 10 s of the standing task alone (no hand task), from the standing pose;
+- ``hands_held``: 10 s with both palms held where they start;
+- ``single_hand``: each hand task of test case 1 alone (the shipped goals): final error, the
+  fraction of ticks with a torso joint within 0.02 rad of a stop, the torso's smallest margin to
+  its stops at the end, its drift over the last second, QP failures;
+- ``interference``: both hands of test case 1 together: whether at least one ends > 5 cm away.
+
+Each case reports ``fell``, ``waist_height_error`` [m], ``foot_slip`` [m] and
+``torso_max_drift`` [rad] (the largest |torso joint(t) - torso joint(0)| over the run).
+
+    python benchmarks/regularisation.py [--json] [--duration 10] [--workers 2]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing as mp
 import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))
+from mtof_gym.controller import CONTROLLER_VARIANTS, ControllerConfig
+from mtof_gym.episode import EpisodeRunner, torso_margins
+from mtof_gym.robot import assets
+from mtof_gym.scenario import load_scenario
+from mtof_gym.simulation import SimulationConfig, Simulator
 
-from find_goals import REGULARISATIONS, controller_config  # noqa: E402
-
-from mtof_gym.robot import assets  # noqa: E402
-from mtof_gym.simulation import SimulationConfig, Simulator  # noqa: E402
+SHIPPED = "shipped"
+NOT_REACHED = 0.05  # [m]
 
 
-def stand(reg: str, hands: tuple[str, ...], duration: float) -> dict:
+def _posture_metrics(rec) -> dict:
+    return {
+        "fell": bool(rec.fell),
+        "termination_reason": rec.termination_reason,
+        "waist_height_error": float(np.abs(rec.waist[:, 2] - rec.waist[0, 2]).max()),
+        "foot_slip": float(np.linalg.norm(rec.feet[:, :, :2] - rec.feet[:, :1, :2], axis=2).max()),
+        "torso_max_drift": float(np.abs(rec.torso - rec.torso[0]).max()),
+        "torso_final": dict(
+            zip(("pitch", "roll", "yaw"), rec.torso[-1].round(4).tolist(), strict=True)
+        ),
+    }
+
+
+def stand(variant: str, hands: tuple[str, ...], duration: float) -> dict:
+    """The standing task for ``duration`` [s], with the given palms held where they start."""
     sim = Simulator(
-        assets(), hands, controller=controller_config(reg), config=SimulationConfig(settle=0.0)
+        assets(),
+        hands,
+        controller=ControllerConfig(**CONTROLLER_VARIANTS[variant]),
+        config=SimulationConfig(settle=0.0),
     )
     n = sim.n_ticks(duration)
     refs = np.zeros((len(hands), n, 3, 3))
     refs[:, :, 0, :] = sim.hand_start[:, None, :]
     rec = sim.rollout(refs)
+    out = _posture_metrics(rec)
+    out["hand_drift"] = [
+        float(np.linalg.norm(rec.position[i, -1] - sim.hand_start[i])) for i in range(len(hands))
+    ]
+    return out
+
+
+def tasks(variant: str, names: tuple[str, ...]) -> dict:
+    """Test case 1's hand tasks ``names`` (straight-line reaches) under a variant."""
+    sc = load_scenario("MTOF-Configuration-v0").with_tasks(list(names))
+    res = EpisodeRunner(sc, controller=ControllerConfig(**CONTROLLER_VARIANTS[variant])).run()
+    rec = res.recording
     return {
-        "fell": rec.fell,
-        "waist_height_error": float(np.abs(rec.waist[:, 2] - rec.waist[0, 2]).max()),
-        "foot_slip": float(np.linalg.norm(rec.feet[:, :, :2] - rec.feet[:, :1, :2], axis=2).max()),
-        "torso_final": dict(
-            zip(("pitch", "roll", "yaw"), rec.torso[-1].round(4).tolist(), strict=True)
-        ),
-        "hand_drift": [
-            float(np.linalg.norm(rec.position[i, -1] - sim.hand_start[i]))
-            for i in range(len(hands))
-        ],
+        **_posture_metrics(rec),
+        **torso_margins(rec),
+        "final_errors": res.final_errors,
+        "qp_failure_detail": list(rec.qp_failure_detail),
+        "joint_limit_relaxations": rec.joint_limit_relaxations,
     }
+
+
+def _job(args):
+    kind, variant, arg = args
+    if kind == "stand":
+        return stand(variant, arg[0], arg[1])
+    return tasks(variant, arg)
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--duration", type=float, default=10.0)
+    p.add_argument("--duration", type=float, default=10.0, help="standing runs [s]")
+    p.add_argument("--variants", nargs="+", default=list(CONTROLLER_VARIANTS))
+    p.add_argument("--workers", type=int, default=2)
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    out = {
-        reg: {
-            "standing": stand(reg, (), args.duration),
-            "hands_held": stand(reg, ("left", "right"), args.duration),
-        }
-        for reg in REGULARISATIONS
+    unknown = sorted(set(args.variants) - set(CONTROLLER_VARIANTS))
+    if unknown:
+        p.error(f"unknown variant(s) {unknown}; expected among {list(CONTROLLER_VARIANTS)}")
+    cases = {
+        "standing": ("stand", ((), args.duration)),
+        "hands_held": ("stand", (("left", "right"), args.duration)),
+        "left_alone": ("tasks", ("left_hand",)),
+        "right_alone": ("tasks", ("right_hand",)),
+        "both": ("tasks", ("left_hand", "right_hand")),
     }
+    jobs = [(kind, v, arg) for v in args.variants for kind, arg in cases.values()]
+    with mp.get_context("spawn").Pool(args.workers) as pool:
+        results = iter(pool.map(_job, jobs))
+    out: dict = {}
+    for v in args.variants:
+        r = {case: next(results) for case in cases}
+        singles = [r["left_alone"], r["right_alone"]]
+        out[v] = {
+            "config": CONTROLLER_VARIANTS[v],
+            "standing": r["standing"],
+            "hands_held": r["hands_held"],
+            "single_hand": {"left": r["left_alone"], "right": r["right_alone"]},
+            "single_hand_torso_limit_fraction": max(s["torso_limit_fraction"] for s in singles),
+            "interference": {
+                "both": r["both"],
+                "exists": bool(
+                    all(s["termination_reason"] is None for s in singles)
+                    and r["left_alone"]["final_errors"]["left_hand"] < 0.02
+                    and r["right_alone"]["final_errors"]["right_hand"] < 0.02
+                    and not r["both"]["fell"]
+                    and max(r["both"]["final_errors"].values()) > NOT_REACHED
+                ),
+            },
+        }
+        holds = all(
+            not out[v][c]["fell"]
+            and out[v][c]["torso_max_drift"] < 0.1
+            and out[v][c]["waist_height_error"] < 0.01
+            and out[v][c]["foot_slip"] < 0.005
+            for c in ("standing", "hands_held")
+        )
+        out[v]["stands_still"] = bool(holds)
+    out["shipped"] = SHIPPED
     if args.json:
         print(json.dumps(out, indent=1))
         return 0
-    for reg, res in out.items():
-        for case, r in res.items():
+    for v in args.variants:
+        res = out[v]
+        for case in ("standing", "hands_held"):
+            c = res[case]
             print(
-                f"{reg:18s} {case:10s} fell={r['fell']!s:5s} waist "
-                f"{r['waist_height_error'] * 1000:5.1f} mm slip {r['foot_slip'] * 1000:4.1f} mm"
-                f" torso {r['torso_final']}"
+                f"{v:26s} {case:10s} fell={c['fell']!s:5s} waist "
+                f"{c['waist_height_error'] * 1000:5.2f} mm slip {c['foot_slip'] * 1000:4.2f} mm"
+                f" torso drift {c['torso_max_drift']:.3f} rad"
             )
+        for side, c in res["single_hand"].items():
+            print(
+                f"{'':26s} {side:10s} error {max(c['final_errors'].values()) * 100:5.1f} cm "
+                f"at stops {c['torso_limit_fraction']:.2f} end margin "
+                f"{c['torso_end_margin']:.3f} rad hold drift {c['hold_drift']:.3f} "
+                f"{c['termination_reason'] or ''}"
+            )
+        both = res["interference"]["both"]["final_errors"]
+        print(
+            f"{'':26s} both       "
+            + " / ".join(f"{e * 100:.1f}" for e in both.values())
+            + f" cm, interference {res['interference']['exists']}"
+        )
     return 0
 
 

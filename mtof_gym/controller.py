@@ -160,12 +160,15 @@ class ControllerConfig:
 #: are the candidates it was chosen against, kept so that the comparison can be re-run.
 CONTROLLER_VARIANTS: dict[str, dict] = {
     "shipped": {},
-    # The controller of the first releases: placo's ||tau||^2 cost, stiff feet, no wrench term.
+    # The controller of the first releases: placo's ||tau||^2 cost, stiff feet, no wrench term,
+    # no limit avoidance, failed QPs never relaxed (the standing pose is the balanced one).
     "torque_cost_stiff_feet": {
         "torque_reference": "zero",
         "torque_cost": 1e-3,
         "feet_kp": 1e3,
         "contact_regularisation": 0.0,
+        "limit_band": 0.0,
+        "relax_joint_limits": False,
     },
     # Absolute torque cost made small, heavy joint damping against gravity instead.
     "torque_cost_1e-5_kd50": {"torque_reference": "zero", "torque_cost": 1e-5, "joint_kd": 50.0},
@@ -321,6 +324,9 @@ class WholeBodyController:
             )
         for side in self.hands:
             self.set_hand_weight(side, self.config.hand_weight)
+            # Hold the palm where it is until the first reference arrives: the static torque
+            # below must not see the previous episode's last targets.
+            self.set_hand_reference(side, self.hand_position(side), np.zeros(3), np.zeros(3))
         if self._torque_task is not None:
             self._tau_prev[:] = self._static_torque()
         self.last_failure = ()

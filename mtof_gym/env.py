@@ -121,6 +121,16 @@ class MultiTaskEnv(gym.Env):
         self.last_wall_time = 0.0
         self._renderer = None
 
+    @property
+    def recommended_sigma(self) -> float:
+        """The Gaussian step an optimiser should start with, in action units.
+
+        The largest scale at which at least 90 % of Gaussian actions around 0 still give a
+        complete episode (no fall, no failed QP), measured for each shipped scenario by
+        ``benchmarks/action_scale.py`` and declared in its file (``recommended_sigma``).
+        """
+        return self.scenario.recommended_sigma
+
     # ------------------------------------------------------------------ parameter map
     def _build_space(self) -> None:
         dmps = [self.runner.dmps[i] for i in self._optimised]

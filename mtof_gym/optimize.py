@@ -572,7 +572,9 @@ def run_optimization(
     base = env.unwrapped
     labels = base.parameters.labels
     dim = int(base.parameters.dim)
-    sigma_vec = sigma_vector(labels, sigma)
+    # The default start scale is the env's own (measured per scenario: the largest sigma at which
+    # nine in ten Gaussian actions around 0 still complete), the same for every entry.
+    sigma_vec = sigma_vector(labels, base.recommended_sigma if sigma is None else sigma)
     task_names = [t.name for t in base.base_scenario.tasks]
     run = _Run(out, settings, base.base_scenario.id, task_names)
     if checkpoint is None:

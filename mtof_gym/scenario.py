@@ -90,6 +90,9 @@ class Scenario:
         deactivation: remove a hand task from the QP once its duration is over and its palm is
             within ``deactivation_margin`` of the goal (test case 2, second variant).
         deactivation_margin: see ``deactivation`` [m].
+        recommended_sigma: the Gaussian step (in action units) an optimiser should start with:
+            the largest scale at which most episodes around action 0 still complete, measured
+            by ``benchmarks/action_scale.py`` for the shipped scenarios.
         source: the file it was loaded from, if any.
     """
 
@@ -100,6 +103,7 @@ class Scenario:
     hold: float = 1.0
     deactivation: bool = False
     deactivation_margin: float = 0.02
+    recommended_sigma: float = 0.1
     source: str | None = None
 
     @property
@@ -173,7 +177,7 @@ def parse_scenario(data: dict, source: str | None = None) -> Scenario:
     _check_keys(
         data,
         {"id", "tasks"},
-        {"description", "robot", "hold", "deactivation", "deactivation_margin"},
+        {"description", "robot", "hold", "deactivation", "deactivation_margin", "recommended_sigma"},
         where,
     )
     raw_tasks = data["tasks"]
@@ -226,6 +230,9 @@ def parse_scenario(data: dict, source: str | None = None) -> Scenario:
         deactivation=deactivation,
         deactivation_margin=_positive(
             data.get("deactivation_margin", 0.02), f"{where}: deactivation_margin"
+        ),
+        recommended_sigma=_positive(
+            data.get("recommended_sigma", 0.1), f"{where}: recommended_sigma"
         ),
         source=source,
     )
