@@ -76,6 +76,23 @@ GRIDS = {
             for z in (0.55, 0.70, 0.85)
         ],
     },
+    # Round 2, fine: around the cross stage's interfering pairs (left high across the body,
+    # right high behind), where the right hand alone was at the edge of its reach (2.0 cm).
+    "configuration_v2_fine": {
+        "base": "MTOF-Configuration-v0",
+        "left": [
+            (x, y, z)
+            for x in (0.33, 0.36, 0.39)
+            for y in (-0.20, -0.15, -0.10)
+            for z in (0.80, 0.85, 0.90)
+        ],
+        "right": [
+            (x, y, z)
+            for x in (-0.02, -0.05, -0.08)
+            for y in (-0.15, -0.10, -0.05, 0.0)
+            for z in (0.78, 0.82, 0.86)
+        ],
+    },
     "workspace_v2": {
         "base": "MTOF-Workspace-v0",
         "left": [

@@ -1,12 +1,15 @@
-"""Interference check of the shipped scenarios, without any optimisation (issue: physics loop).
+"""Interference check of the shipped scenarios, without any optimisation.
 
 For each scenario and each combination (standing alone; standing + left; standing + right;
 standing + both) it runs the straight-line minimum-jerk reaches and reports the final palm-to-goal
-distance of each hand, its mean tracking error, the peak torso roll and yaw, the foot slip, the
-waist height error and whether the robot fell; then it evaluates the criteria of SPEC section 7:
+distance of each hand, its mean tracking error, the peak torso roll and yaw, the fraction of ticks with a torso
+joint within 0.02 rad of a stop (``torso_limit_fraction``), the torso's change over the last second
+(``hold_drift``) and its smallest margin to a stop at the end (``torso_end_margin``), the foot slip,
+the waist height error and whether the robot fell; then it evaluates the criteria of SPEC section 7:
 
 - the robot never falls; standing alone keeps the waist within 1 cm of its height;
-- each single hand reaches its goal (< 2 cm);
+- each single hand reaches its goal (< 2 cm), with its torso off the stops at the end (every
+  torso joint >= 0.05 rad from a stop) and still over the last second (< 0.02 rad);
 - both together do not (configuration: at least one hand > 5 cm; workspace: both > 5 cm);
 - configuration: both goals are jointly reachable (static whole-body IK, see find_goals.py).
 
@@ -26,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mtof_gym import ENV_IDS  # noqa: E402
-from mtof_gym.episode import REACHED, EpisodeRunner  # noqa: E402
+from mtof_gym.episode import REACHED, EpisodeRunner, torso_margins  # noqa: E402
 from mtof_gym.robot import assets  # noqa: E402
 from mtof_gym.scenario import load_scenario  # noqa: E402
 from mtof_gym.simulation import Simulator  # noqa: E402
@@ -49,6 +52,8 @@ def standing_alone(duration: float) -> dict:
         "foot_slip": float(np.linalg.norm(rec.feet[:, :, :2] - feet0, axis=2).max()),
         "peak_torso_roll": float(np.abs(rec.torso[motion, 1]).max()),
         "peak_torso_yaw": float(np.abs(rec.torso[motion, 2]).max()),
+        "torso_max_drift": float(np.abs(rec.torso - rec.torso[0]).max()),
+        **torso_margins(rec),
         "hands": {},
     }
 
@@ -67,6 +72,11 @@ def combination(scenario, names: list[str]) -> dict:
             "peak_torso_roll",
             "peak_torso_yaw",
             "cost",
+            "torso_limit_fraction",
+            "hold_drift",
+            "torso_end_margin",
+            "qp_failure_detail",
+            "joint_limit_relaxations",
         )
     }
     out["hands"] = {
@@ -101,6 +111,11 @@ def run_scenario(env_id: str) -> dict:
         "standing_waist_within_1cm": res["standing"]["waist_height_error"] < 0.01,
         "left_alone_reaches": res["left"]["hands"]["left"]["final_error"] < REACHED,
         "right_alone_reaches": res["right"]["hands"]["right"]["final_error"] < REACHED,
+        # A single task alone must not need a saturated torso, and must end with it still.
+        "singles_hold_drift_below_0.02": all(res[c]["hold_drift"] < 0.02 for c in ("left", "right")),
+        "singles_torso_end_margin_at_least_0.05": all(
+            res[c]["torso_end_margin"] >= 0.05 for c in ("left", "right")
+        ),
     }
     if env_id == "MTOF-Configuration-v0":
         crit["both_at_least_one_not_reached"] = max(both) > NOT_REACHED

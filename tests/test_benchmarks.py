@@ -54,8 +54,20 @@ def test_static_ik_reaches_reachable_goals():
 def test_regularisation_stand_short():
     import regularisation
 
-    r = regularisation.stand("damping", (), 0.3)
+    r = regularisation.stand("shipped", ("left", "right"), 0.5)
     assert not r["fell"] and set(r["torso_final"]) == {"pitch", "roll", "yaw"}
+    assert r["torso_max_drift"] < 0.01 and r["waist_height_error"] < 0.005
+    assert len(r["hand_drift"]) == 2 and max(r["hand_drift"]) < 0.005
+
+
+def test_action_scale_counts_completed_episodes():
+    import action_scale
+
+    summary = action_scale.measure(["MTOF-Configuration-v0"], "shipped", [0.05], 2, 0, 1)
+    cell = summary["MTOF-Configuration-v0"]["0.05"]
+    assert cell["samples"] == 2 and sum(cell["reasons"].values()) == 2
+    assert cell["completed_fraction"] == cell["reasons"].get("complete", 0) / 2
+    assert action_scale.recommended(summary["MTOF-Configuration-v0"], 0.0) == 0.05
 
 
 def test_compare_optimizers_smoke(tmp_path):

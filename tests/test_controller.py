@@ -1,0 +1,160 @@
+"""The whole-body controller: it holds the idle robot still, explains its failures, avoids the
+torso's stops only near them, and rejects bad options with the valid choices."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mtof_gym.controller import (
+    CONSTRAINT_FAMILIES,
+    CONTROLLER_VARIANTS,
+    ControllerConfig,
+    WholeBodyController,
+)
+from mtof_gym.episode import AT_STOP, torso_margins
+from mtof_gym.simulation import Recording, SimulationConfig, Simulator
+
+NO_SETTLE = SimulationConfig(settle=0.0)
+
+
+def _hold(sim: Simulator, duration: float) -> Recording:
+    n = sim.n_ticks(duration)
+    refs = np.zeros((len(sim.hands), n, 3, 3))
+    refs[:, :, 0, :] = sim.hand_start[:, None, :]
+    return sim.rollout(refs)
+
+
+@pytest.fixture(scope="module")
+def standing_rec(robot_assets):
+    return _hold(Simulator(robot_assets, hands=(), config=NO_SETTLE), 10.0)
+
+
+@pytest.fixture(scope="module")
+def held_rec(robot_assets):
+    return _hold(Simulator(robot_assets, hands=("left", "right"), config=NO_SETTLE), 10.0)
+
+
+@pytest.mark.parametrize("case", ["standing_rec", "held_rec"])
+def test_idle_robot_holds_its_posture_10s(case, request):
+    """No task asks for motion: no fall, torso within 0.1 rad, waist within 1 cm, slip < 5 mm."""
+    rec = request.getfixturevalue(case)
+    assert rec.termination_reason is None and not rec.fell
+    assert np.abs(rec.torso - rec.torso[0]).max() < 0.1
+    assert np.abs(rec.waist[:, 2] - rec.waist[0, 2]).max() < 0.01
+    assert np.linalg.norm(rec.feet[:, :, :2] - rec.feet[:, :1, :2], axis=2).max() < 5e-3
+    assert rec.joint_limit_relaxations == 0
+
+
+def test_held_palms_stay_where_they_start(held_rec):
+    start = held_rec.position[:, 0]
+    assert np.linalg.norm(held_rec.position[:, -1] - start, axis=1).max() < 5e-3
+
+
+def test_first_release_controller_folds_the_idle_torso(robot_assets):
+    """The comparison the shipped controller was chosen by: placo's ||tau||^2 cost with stiff
+    feet lets gravity fold the idle torso (> 0.3 rad within 2 s); the shipped one does not."""
+    old = ControllerConfig(**CONTROLLER_VARIANTS["torque_cost_stiff_feet"])
+    rec = _hold(Simulator(robot_assets, hands=(), controller=old, config=NO_SETTLE), 2.0)
+    assert np.abs(rec.torso[:, 0] - rec.torso[0, 0]).max() > 0.3
+
+
+def test_standing_pose_puts_the_com_over_the_middle_of_the_feet(robot_assets):
+    from mtof_gym.robot import build_placo_robot
+
+    robot = build_placo_robot(robot_assets.urdf)
+    robot.state.q = robot_assets.q0
+    robot.update_kinematics()
+    feet = [robot.get_T_world_frame(c.frame)[:3, 3] for c in robot_assets.contacts.values()]
+    np.testing.assert_allclose(robot.com_world()[:2], np.mean(feet, axis=0)[:2], atol=1e-4)
+    for foot in feet:
+        assert abs(foot[2]) < 1e-4  # the URDF's two soles differ in height by 27 um
+
+
+def test_failed_qp_is_explained(robot_assets, min_jerk_references):
+    """An impossible reach ends in a failed QP whose cause names constraint families."""
+    sim = Simulator(robot_assets, hands=("left",), config=SimulationConfig(settle=0.2))
+    refs = min_jerk_references(sim, [[1.5, 0.0, 0.6]], [0.5], 1.0)
+    rec = sim.rollout(refs)
+    assert rec.termination_reason in ("qp_failure", "fall")
+    if rec.termination_reason == "qp_failure":
+        assert rec.qp_failure_detail
+        valid = (*CONSTRAINT_FAMILIES, "combined", "unknown")
+        assert set(rec.qp_failure_detail) <= set(valid)
+        assert rec.qp_failure_detail != ("joint_limits",)  # that one is relaxed, not a failure
+    # The next episode on the same simulator is not affected by the failed one.
+    near = min_jerk_references(sim, [[0.26, 0.20, 0.70]], [0.5], 0.6)
+    first = sim.rollout(near)
+    sim.rollout(refs)
+    again = sim.rollout(near)
+    np.testing.assert_array_equal(again.position, first.position)
+    assert first.termination_reason is None
+
+
+def test_diagnosis_of_a_feasible_qp_names_every_family(robot_assets):
+    """Relaxing any family of a feasible QP leaves it feasible (the diagnosis is a re-solve)."""
+    ctrl = WholeBodyController(robot_assets, ControllerConfig(), ("left",), 2e-3)
+    q, v = robot_assets.q0.copy(), np.zeros(ctrl.robot.model.nv)
+    ctrl.reset(q, v)
+    assert ctrl.diagnose_failure() == CONSTRAINT_FAMILIES
+    assert ctrl.solve(q, v) is not None  # and the relaxations were put back
+
+
+def test_limit_avoidance_is_silent_away_from_the_stops(robot_assets):
+    ctrl = WholeBodyController(robot_assets, ControllerConfig(), (), 2e-3)
+    q = robot_assets.q0.copy()
+    ctrl.reset(q, np.zeros(ctrl.robot.model.nv))
+    ctrl._update_limit_avoidance(q)
+    assert [e[5] for e in ctrl._limits] == [0.0, 0.0, 0.0]
+    name, iq, lo, hi, _, _ = ctrl._limits[2]  # torso yaw
+    band = ctrl.config.limit_band
+    q[iq] = hi - band / 2
+    ctrl._update_limit_avoidance(q)
+    assert ctrl._limits[2][5] == pytest.approx(ctrl.config.limit_weight / 4)
+    q[iq] = hi + 0.01
+    ctrl._update_limit_avoidance(q)
+    assert ctrl._limits[2][5] == pytest.approx(ctrl.config.limit_weight)
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"torque_reference": "gravity"}, r"torque_reference='gravity'.*\['zero', 'previous'\]"),
+        ({"limit_joints": ("torso_twist",)}, r"limit_joints: unknown joint 'torso_twist'"),
+        ({"contact_regularisation": -1.0}, r"contact_regularisation=-1.0 must be >= 0"),
+    ],
+)
+def test_bad_controller_options_raise(robot_assets, options, match):
+    with pytest.raises(ValueError, match=match):
+        WholeBodyController(robot_assets, ControllerConfig(**options), (), 2e-3)
+
+
+def test_every_variant_is_a_valid_config():
+    for name, options in CONTROLLER_VARIANTS.items():
+        assert isinstance(ControllerConfig(**options), ControllerConfig), name
+
+
+def test_torso_margins_of_a_known_recording():
+    t = np.arange(0.0, 3.0, 0.5)  # 6 ticks
+    torso = np.zeros((6, 3))
+    torso[:, 2] = [0.0, 0.1, 0.86, 0.86, 0.80, 0.75]  # yaw reaches its stop (0.8727), comes back
+    rec = Recording(
+        t=t,
+        hands=(),
+        position=np.zeros((0, 6, 3)),
+        reference=np.zeros((0, 6, 3)),
+        active=np.zeros((0, 6), bool),
+        deactivated_at={},
+        torso=torso,
+        com=np.zeros((6, 3)),
+        waist=np.zeros((6, 3)),
+        feet=np.zeros((2, 6, 3)),
+        contact_force=np.zeros((6, 2)),
+        qpos=np.zeros((6, 1)),
+        torso_range=np.array([[-0.35, 1.22], [-0.52, 0.52], [-0.8727, 0.8727]]),
+    )
+    m = torso_margins(rec, hold=1.0)
+    assert m["torso_limit_fraction"] == pytest.approx(2 / 6)  # within AT_STOP of the stop
+    assert 0.8727 - 0.86 < AT_STOP
+    assert m["torso_end_margin"] == pytest.approx(0.8727 - 0.75)
+    assert m["hold_drift"] == pytest.approx(0.86 - 0.75)  # last 1 s: ticks at 1.5, 2.0, 2.5 s
