@@ -96,7 +96,10 @@ GRIDS = {
     "workspace_v2": {
         "base": "MTOF-Workspace-v0",
         "left": [
-            (x, y, z) for x in (0.0, 0.04, 0.08) for y in (0.46, 0.49, 0.52) for z in (0.6, 0.65, 0.7)
+            (x, y, z)
+            for x in (0.0, 0.04, 0.08)
+            for y in (0.46, 0.49, 0.52)
+            for z in (0.6, 0.65, 0.7)
         ],
         "right": [
             (x, -y, z)

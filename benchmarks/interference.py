@@ -2,10 +2,10 @@
 
 For each scenario and each combination (standing alone; standing + left; standing + right;
 standing + both) it runs the straight-line minimum-jerk reaches and reports the final palm-to-goal
-distance of each hand, its mean tracking error, the peak torso roll and yaw, the fraction of ticks with a torso
-joint within 0.02 rad of a stop (``torso_limit_fraction``), the torso's change over the last second
-(``hold_drift``) and its smallest margin to a stop at the end (``torso_end_margin``), the foot slip,
-the waist height error and whether the robot fell; then it evaluates the criteria of SPEC section 7:
+distance of each hand, its mean tracking error, the peak torso roll and yaw, the fraction of
+ticks with a torso joint within 0.02 rad of a stop (``torso_limit_fraction``), the torso's
+change over the last second (``hold_drift``) and its smallest margin to a stop at the end
+(``torso_end_margin``), the foot slip, the waist height error and whether the robot fell; then it evaluates the criteria of SPEC section 7:
 
 - the robot never falls; standing alone keeps the waist within 1 cm of its height;
 - each single hand reaches its goal (< 2 cm), with its torso off the stops at the end (every
@@ -112,7 +112,9 @@ def run_scenario(env_id: str) -> dict:
         "left_alone_reaches": res["left"]["hands"]["left"]["final_error"] < REACHED,
         "right_alone_reaches": res["right"]["hands"]["right"]["final_error"] < REACHED,
         # A single task alone must not need a saturated torso, and must end with it still.
-        "singles_hold_drift_below_0.02": all(res[c]["hold_drift"] < 0.02 for c in ("left", "right")),
+        "singles_hold_drift_below_0.02": all(
+            res[c]["hold_drift"] < 0.02 for c in ("left", "right")
+        ),
         "singles_torso_end_margin_at_least_0.05": all(
             res[c]["torso_end_margin"] >= 0.05 for c in ("left", "right")
         ),

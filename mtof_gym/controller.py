@@ -13,17 +13,21 @@ Tasks, all soft (weighted) except the feet:
 - a low-weight joint-space regularisation (footnote 3 of the paper; not part of the cost);
 - both feet: hard frame tasks holding the initial contact poses, each carrying a planar contact.
 
-What holds the idle robot up (measured by ``benchmarks/regularisation.py``): every low-weight term
-of the QP must have its optimum at rest, or the joints that no task constrains (torso, arms) drift
-in proportion to its gradient. placo's default torque cost ``||tau||^2`` does not (an idle robot
-lowers its joint torques by folding the torso onto a stop), nor do foot tasks with stiffness (MuJoCo's
-soft floor lets the soles sink a fraction of a millimetre, and a stiff foot task turns that into a
-persistent acceleration demand). So the shipped controller penalises the *change* of torque from
-one tick to the next (``torque_reference="previous"``: zero at any static equilibrium, and it
-spreads new accelerations by inertia, as a torque cost does), damps the joints without an attractor
-(path dependence, as in the paper), holds the feet with zero-acceleration (damping-only) contact
-tasks, and regularises the contact wrenches with a tiny weight so that the QP stays strictly
-convex.
+What holds the idle robot up (measured by ``benchmarks/regularisation.py``): every low-weight
+term of the QP must have its optimum at rest, or the joints that no task constrains (torso, arms)
+drift in proportion to its gradient. placo's default torque cost ``||tau||^2`` does not (an idle
+robot lowers its joint torques by folding the torso onto a stop); nor do stiff foot tasks
+(MuJoCo's soft floor lets the soles sink a fraction of a millimetre, and a stiff foot task turns
+that into a persistent acceleration demand); nor does a contact-force regularisation heavier
+than about 1e-7 (it asks the CoM to sink). So the shipped controller:
+
+- penalises the *change* of torque from one tick to the next (``torque_reference="previous"``):
+  zero at any static equilibrium, and it spreads new accelerations by inertia, as a torque cost
+  does;
+- damps the joints without an attractor (path dependence, as in the paper);
+- holds the feet with zero-acceleration (damping-only) contact tasks;
+- regularises the contact wrenches with a tiny weight, so that the QP stays strictly convex;
+- pushes the torso joints away from their stops, only within 0.15 rad of them.
 """
 
 from __future__ import annotations
@@ -87,11 +91,12 @@ class ControllerConfig:
             (kd critical).
         limit_joints: joints with limit avoidance (the torso by default: the other joints
             are left to the QP's hard joint-limit constraints).
-        relax_joint_limits: when the QP is infeasible only because of placo's joint-limit
-            constraints (a joint too fast to brake before its stop with ``qdd_safe``), solve it
-            again without them and let the simulator's joint stop act, as a real controller
-            with soft joint limits would; counted in ``joint_limit_relaxations``. Failures of
-            any other cause stay failures (they stand for a fall that has not happened yet).
+        relax_joint_limits: when the QP is infeasible and dropping placo's joint-limit
+            constraints alone makes it feasible (a joint too fast to brake before its stop with
+            ``qdd_safe`` and the torque limits), solve it again without them and let the
+            simulator's joint stop act, as a real controller with soft joint limits would;
+            counted in ``joint_limit_relaxations``. Failures that need more than that stay
+            failures (they stand for a fall that has not happened yet).
         feet_weight: None for hard foot tasks, else the weight of soft ones.
     """
 
@@ -180,6 +185,8 @@ CONTROLLER_VARIANTS: dict[str, dict] = {
     "torque_rate_1e-3": {"torque_cost": 1e-3},
     # The shipped controller without its joint-limit avoidance on the torso.
     "no_limit_avoidance": {"limit_band": 0.0},
+    # Soft feet: the contact tasks weighted instead of hard (the QP may predict a foot moving).
+    "soft_feet": {"feet_weight": 1e3},
     # A posture attractor (path-independent end states): the reference SPEC warns against.
     "posture_kp50": {
         "regularisation": "posture",
@@ -395,7 +402,7 @@ class WholeBodyController:
         result = self.solver.solve(False)
         if not result.success:
             self.last_failure = self.diagnose_failure()
-            if not (self.config.relax_joint_limits and self.last_failure == ("joint_limits",)):
+            if not (self.config.relax_joint_limits and "joint_limits" in self.last_failure):
                 return None
             result = self._solve_relaxed("joint_limits")
             self.joint_limit_relaxations += 1
@@ -448,8 +455,9 @@ class WholeBodyController:
             finally:
                 for (_, patch), values in zip(self._feet.values(), saved, strict=True):
                     patch.mu, patch.length, patch.width, patch.unilateral = values
-        raise ValueError(f"unknown constraint family {family!r}; expected one of "
-                         f"{list(CONSTRAINT_FAMILIES)}")
+        raise ValueError(
+            f"unknown constraint family {family!r}; expected one of {list(CONSTRAINT_FAMILIES)}"
+        )
 
     def diagnose_failure(self) -> tuple[str, ...]:
         """Which constraint families make the current QP infeasible.

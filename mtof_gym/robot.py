@@ -368,7 +368,7 @@ def _assets(name: str) -> RobotAssets:
 
 
 def _placed_pose(robot, contacts, joint_names, lean: float) -> np.ndarray:
-    """The standing pose leaned by ``lean`` [rad], base yawed by pi, soles' midpoint at the origin."""
+    """The standing pose leaned by ``lean`` [rad], base yawed by pi, soles' midpoint at origin."""
     q = np.array(robot.state.q, dtype=float)
     q[:] = 0.0
     q[5] = 1.0  # quaternion (x, y, z, w) = (0, 0, 1, 0): yaw pi

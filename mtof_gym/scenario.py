@@ -177,7 +177,14 @@ def parse_scenario(data: dict, source: str | None = None) -> Scenario:
     _check_keys(
         data,
         {"id", "tasks"},
-        {"description", "robot", "hold", "deactivation", "deactivation_margin", "recommended_sigma"},
+        {
+            "description",
+            "robot",
+            "hold",
+            "deactivation",
+            "deactivation_margin",
+            "recommended_sigma",
+        },
         where,
     )
     raw_tasks = data["tasks"]

@@ -81,7 +81,7 @@ def test_failed_qp_is_explained(robot_assets, min_jerk_references):
         assert rec.qp_failure_detail
         valid = (*CONSTRAINT_FAMILIES, "combined", "unknown")
         assert set(rec.qp_failure_detail) <= set(valid)
-        assert rec.qp_failure_detail != ("joint_limits",)  # that one is relaxed, not a failure
+        assert "joint_limits" not in rec.qp_failure_detail  # that one is relaxed, not a failure
     # The next episode on the same simulator is not affected by the failed one.
     near = min_jerk_references(sim, [[0.26, 0.20, 0.70]], [0.5], 0.6)
     first = sim.rollout(near)
@@ -106,7 +106,7 @@ def test_limit_avoidance_is_silent_away_from_the_stops(robot_assets):
     ctrl.reset(q, np.zeros(ctrl.robot.model.nv))
     ctrl._update_limit_avoidance(q)
     assert [e[5] for e in ctrl._limits] == [0.0, 0.0, 0.0]
-    name, iq, lo, hi, _, _ = ctrl._limits[2]  # torso yaw
+    _, iq, _, hi, _, _ = ctrl._limits[2]  # torso yaw
     band = ctrl.config.limit_band
     q[iq] = hi - band / 2
     ctrl._update_limit_avoidance(q)
