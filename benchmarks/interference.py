@@ -5,7 +5,8 @@ standing + both) it runs the straight-line minimum-jerk reaches and reports the 
 distance of each hand, its mean tracking error, the peak torso roll and yaw, the fraction of
 ticks with a torso joint within 0.02 rad of a stop (``torso_limit_fraction``), the torso's
 change over the last second (``hold_drift``) and its smallest margin to a stop at the end
-(``torso_end_margin``), the foot slip, the waist height error and whether the robot fell; then it evaluates the criteria of SPEC section 7:
+(``torso_end_margin``), the foot slip, the waist height error and whether the robot fell; then
+it evaluates the criteria of the scenarios:
 
 - the robot never falls; standing alone keeps the waist within 1 cm of its height;
 - each single hand reaches its goal (< 2 cm), with its torso off the stops at the end (every
