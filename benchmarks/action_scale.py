@@ -25,7 +25,7 @@ import mtof_gym
 try:
     from mtof_gym.controller import CONTROLLER_VARIANTS
 except ImportError:  # a release before the named variants: measure its own controller
-    CONTROLLER_VARIANTS = {"shipped": {}}
+    CONTROLLER_VARIANTS = {"torque_rate": {}}
 
 SIGMAS = (0.05, 0.1, 0.2, 0.3, 0.5)
 _ENVS: dict = {}
@@ -91,7 +91,7 @@ def recommended(summary_env: dict, target: float) -> float | None:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--scenarios", nargs="+", default=list(mtof_gym.ENV_IDS))
-    p.add_argument("--variant", default="shipped", choices=list(CONTROLLER_VARIANTS))
+    p.add_argument("--variant", default="torque_rate", choices=list(CONTROLLER_VARIANTS))
     p.add_argument("--sigmas", nargs="+", type=float, default=list(SIGMAS))
     p.add_argument("--samples", type=int, default=50)
     p.add_argument("--target", type=float, default=0.9)

@@ -33,9 +33,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from mtof_gym.analysis import static_ik  # noqa: E402
 from mtof_gym.controller import CONTROLLER_VARIANTS, ControllerConfig  # noqa: E402
 from mtof_gym.episode import EpisodeRunner, torso_margins  # noqa: E402
-from mtof_gym.robot import CONTACT_FRAMES, HAND_FRAMES, assets, build_placo_robot  # noqa: E402
 from mtof_gym.scenario import load_scenario  # noqa: E402
 
 #: Candidate controllers (named variants of the package), the same for every scenario.
@@ -225,66 +225,11 @@ def _reached_alone(singles: list[dict], task: str) -> list:
     ]
 
 
-def static_ik(left: np.ndarray, right: np.ndarray, iterations: int = 400) -> dict:
-    """Whole-body IK from the standing pose: feet fixed, CoM x-y over the feet, palms on goals."""
-    import placo
-
-    a = assets()
-    robot = build_placo_robot(a.urdf)
-    robot.state.q = a.q0
-    robot.update_kinematics()
-    solver = placo.KinematicsSolver(robot)
-    solver.enable_joint_limits(True)
-    solver.enable_velocity_limits(False)
-    feet = []
-    for frame in CONTACT_FRAMES.values():
-        task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
-        # Soft but stiff: hard feet plus joint limits can make the IK's QP infeasible.
-        task.configure(frame, "soft", 1e3, 1e3)
-        feet.append(robot.get_T_world_frame(frame)[:3, 3])
-    com = robot.com_world()
-    com[:2] = np.mean(feet, axis=0)[:2]
-    com_task = solver.add_com_task(com)
-    com_task.configure("com", "soft", 1.0)
-    waist = solver.add_position_task("root_link", robot.get_T_world_frame("root_link")[:3, 3])
-    waist.mask.set_axises("z")
-    waist.configure("waist", "soft", 1.0)
-    hands = {}
-    for side, goal in (("left", left), ("right", right)):
-        hands[side] = solver.add_position_task(HAND_FRAMES[side], np.asarray(goal, float))
-        hands[side].configure(side, "soft", 1.0)
-    solver.add_regularization_task(1e-4)
-    failed = None
-    for i in range(iterations):
-        try:
-            solver.solve(True)
-        except RuntimeError as exc:  # placo raises QPError as RuntimeError
-            failed = f"iteration {i}: {exc}"
-            break
-        robot.update_kinematics()
-    out = {
-        side: float(np.linalg.norm(robot.get_T_world_frame(HAND_FRAMES[side])[:3, 3] - g))
-        for side, g in (("left", left), ("right", right))
-    }
-    names = list(robot.joint_names())
-    out["torso"] = [float(robot.get_joint(n)) for n in ("torso_pitch", "torso_roll", "torso_yaw")]
-    out["com_error_xy"] = float(np.linalg.norm(robot.com_world()[:2] - com[:2]))
-    out["n_joints"] = len(names)
-    out["foot_drift"] = float(
-        max(
-            np.linalg.norm(robot.get_T_world_frame(f)[:3, 3] - p)
-            for f, p in zip(CONTACT_FRAMES.values(), feet, strict=True)
-        )
-    )
-    out["qp_error"] = failed
-    return out
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--scenario", choices=sorted(GRIDS), required=True)
     p.add_argument(
-        "--regularisations", nargs="+", default=["shipped"], choices=list(REGULARISATIONS)
+        "--regularisations", nargs="+", default=["torque_rate"], choices=list(REGULARISATIONS)
     )
     p.add_argument("--pairs", type=int, default=60, help="pairs sampled per regularisation")
     p.add_argument("--seed", type=int, default=0)
@@ -341,9 +286,9 @@ def main(argv=None) -> int:
                 candidates.append(cand)
             for cand in sorted(candidates, key=lambda c: -max(c["together"]))[: args.ik]:
                 if cand["interferes"] or args.scenario.startswith("configuration"):
-                    cand["static_ik"] = static_ik(
-                        np.array(cand["left_goal"]), np.array(cand["right_goal"])
-                    )
+                    goals = np.array(cand["left_goal"]), np.array(cand["right_goal"])
+                    cand["static_ik"] = static_ik(*goals)
+                    cand["static_ik_torso_margin"] = static_ik(*goals, torso_margin=END_MARGIN)
             results["regularisations"][reg] = {
                 "config": REGULARISATIONS[reg],
                 "singles": singles,

@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mtof_gym import ENV_IDS  # noqa: E402
+from mtof_gym.analysis import static_ik  # noqa: E402
 from mtof_gym.episode import REACHED, EpisodeRunner, torso_margins  # noqa: E402
 from mtof_gym.robot import assets  # noqa: E402
 from mtof_gym.scenario import load_scenario  # noqa: E402
@@ -122,13 +123,14 @@ def run_scenario(env_id: str) -> dict:
     }
     if env_id == "MTOF-Configuration-v0":
         crit["both_at_least_one_not_reached"] = max(both) > NOT_REACHED
-        sys.path.insert(0, str(ROOT / "benchmarks"))
-        from find_goals import static_ik
-
         goals = {t.name: np.array(t.goal) for t in sc.tasks}
         ik = static_ik(goals["left_hand"], goals["right_hand"])
         res["joint_reachability"] = {"method": "static whole-body IK (placo)", **ik}
         crit["jointly_reachable"] = max(ik["left"], ik["right"]) < 0.01
+        # ... and without a saturated torso (the margin the single tasks keep).
+        ik_m = static_ik(goals["left_hand"], goals["right_hand"], torso_margin=0.05)
+        res["joint_reachability_torso_margin_0.05"] = ik_m
+        crit["jointly_reachable_torso_off_stops"] = max(ik_m["left"], ik_m["right"]) < 0.01
         # Paper Fig. 4: the single-hand runs pull the torso roll / yaw in opposite directions,
         # read at mid-motion (the demand while the hands move); the final angles are reported too.
         lt, rt = res["left"]["torso_mid_motion"], res["right"]["torso_mid_motion"]

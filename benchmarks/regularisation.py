@@ -25,13 +25,12 @@ import sys
 
 import numpy as np
 
-from mtof_gym.controller import CONTROLLER_VARIANTS, ControllerConfig
+from mtof_gym.controller import CONTROLLER_VARIANTS, SHIPPED_VARIANT, ControllerConfig
 from mtof_gym.episode import EpisodeRunner, torso_margins
 from mtof_gym.robot import assets
 from mtof_gym.scenario import load_scenario
 from mtof_gym.simulation import SimulationConfig, Simulator
 
-SHIPPED = "shipped"
 NOT_REACHED = 0.05  # [m]
 
 
@@ -137,7 +136,7 @@ def main(argv=None) -> int:
             for c in ("standing", "hands_held")
         )
         out[v]["stands_still"] = bool(holds)
-    out["shipped"] = SHIPPED
+    out["shipped"] = SHIPPED_VARIANT
     if args.json:
         print(json.dumps(out, indent=1))
         return 0

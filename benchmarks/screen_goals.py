@@ -4,10 +4,10 @@ interference?
 Reads the candidate pairs of ``find_goals.py`` result files, keeps those that meet every
 criterion that needs no optimisation (each hand alone < 2 cm with the torso >= 0.05 rad from its
 stops and still at the end, both together: at least one > 5 cm in a complete episode, jointly
-reachable by static IK within 1 cm), ranks them by their margins, and for the best ``--top`` runs
-PI^BB (the package's optimisation loop, the scenario's recommended sigma, popsize 8) for
-``--updates`` updates. A pair is *solved* when the final mean reaches both goals. Every pair's
-numbers go to the output JSON, solved or not.
+reachable by static IK within 1 cm with the torso 0.05 rad from its stops), ranks them by
+their margins, and for the best ``--top`` runs PI^BB (the package's optimisation loop, the
+scenario's recommended sigma, popsize 8) for ``--updates`` updates. A pair is *solved* when the
+final mean reaches both goals. Every pair's numbers go to the output JSON, solved or not.
 
     python benchmarks/screen_goals.py benchmarks/results/find_goals_configuration_v2_fine.json \\
         --top 6 --updates 25 --out benchmarks/results/screen_goals_configuration.json
@@ -27,28 +27,39 @@ from mtof_gym.scenario import load_scenario
 CRITERIA = {"alone": 0.02, "together": 0.05, "ik": 0.01, "margin": 0.05}
 
 
-def qualifying(paths: list[Path]) -> list[dict]:
-    """Candidates meeting every criterion that needs no optimisation, best margins first."""
+def qualifying(paths: list[Path], torso_margin: float) -> list[dict]:
+    """Candidates meeting every criterion that needs no optimisation, best margins first.
+
+    Joint reachability is checked by the static IK with the torso kept ``torso_margin`` [rad]
+    from its stops (computed here where the search did not), as the single tasks must be.
+    """
+    import numpy as np
+
+    from mtof_gym.analysis import static_ik
+
     found = []
     for path in paths:
         data = json.loads(path.read_text())
         for reg in data["regularisations"].values():
             for c in reg["candidates"]:
-                ik = c.get("static_ik")
-                if (
+                if not (
                     c["interferes"]
                     and max(c["alone"]) < CRITERIA["alone"]
                     and min(c.get("torso_end_margin_alone", [1.0])) >= CRITERIA["margin"]
-                    and ik is not None
-                    and max(ik["left"], ik["right"]) < CRITERIA["ik"]
                 ):
-                    c = dict(c, source=path.name)
-                    # Margins: how far below 2 cm alone, how far above 5 cm together.
-                    c["score"] = min(
-                        CRITERIA["alone"] - max(c["alone"]),
-                        max(c["together"]) - CRITERIA["together"],
-                    )
-                    found.append(c)
+                    continue
+                ik = static_ik(
+                    np.array(c["left_goal"]), np.array(c["right_goal"]), torso_margin=torso_margin
+                )
+                if max(ik["left"], ik["right"]) >= CRITERIA["ik"]:
+                    continue
+                c = dict(c, source=path.name, static_ik_torso_margin=ik)
+                # Margins: how far below 2 cm alone, how far above 5 cm together.
+                c["score"] = min(
+                    CRITERIA["alone"] - max(c["alone"]),
+                    max(c["together"]) - CRITERIA["together"],
+                )
+                found.append(c)
     unique = {(tuple(c["left_goal"]), tuple(c["right_goal"])): c for c in found}
     return sorted(unique.values(), key=lambda c: -c["score"])
 
@@ -80,9 +91,10 @@ def main(argv=None) -> int:
     p.add_argument("--popsize", type=int, default=8)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--torso-margin", type=float, default=CRITERIA["margin"])
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
-    candidates = qualifying(args.results)
+    candidates = qualifying(args.results, args.torso_margin)
     print(f"{len(candidates)} qualifying pairs; screening the best {args.top}", flush=True)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -107,7 +119,10 @@ def main(argv=None) -> int:
                 "source": c["source"],
                 "alone": c["alone"],
                 "together": c["together"],
-                "static_ik": [c["static_ik"]["left"], c["static_ik"]["right"]],
+                "static_ik_torso_margin": [
+                    c["static_ik_torso_margin"]["left"],
+                    c["static_ik_torso_margin"]["right"],
+                ],
                 "torso_end_margin_alone": c["torso_end_margin_alone"],
                 "cost_before": res.initial_cost,
                 "cost_after": res.cost_of_mean,

@@ -42,6 +42,7 @@ __all__ = [
     "CONSTRAINT_FAMILIES",
     "CONTROLLER_VARIANTS",
     "REGULARISATIONS",
+    "SHIPPED_VARIANT",
     "TORQUE_REFERENCES",
     "ControllerConfig",
     "WholeBodyController",
@@ -161,10 +162,11 @@ class ControllerConfig:
 
 
 #: Named controller variants compared by ``benchmarks/regularisation.py`` (options of
-#: :class:`ControllerConfig` that differ from the defaults). "shipped" is the default; the others
+#: :class:`ControllerConfig` that differ from the defaults). :data:`SHIPPED_VARIANT` is the default;
+#: the others
 #: are the candidates it was chosen against, kept so that the comparison can be re-run.
 CONTROLLER_VARIANTS: dict[str, dict] = {
-    "shipped": {},
+    "torque_rate": {},
     # The controller of the first releases: placo's ||tau||^2 cost, stiff feet, no wrench term,
     # no limit avoidance, failed QPs never relaxed (the standing pose is the balanced one).
     "torque_cost_stiff_feet": {
@@ -194,6 +196,10 @@ CONTROLLER_VARIANTS: dict[str, dict] = {
         "joint_kd": 2.0 * float(np.sqrt(50.0)),
     },
 }
+
+
+#: The variant whose options are :class:`ControllerConfig`'s defaults.
+SHIPPED_VARIANT = "torque_rate"
 
 
 class WholeBodyController:

@@ -103,7 +103,7 @@ class Scenario:
     hold: float = 1.0
     deactivation: bool = False
     deactivation_margin: float = 0.02
-    recommended_sigma: float = 0.1
+    recommended_sigma: float = 0.05
     source: str | None = None
 
     @property
@@ -239,7 +239,7 @@ def parse_scenario(data: dict, source: str | None = None) -> Scenario:
             data.get("deactivation_margin", 0.02), f"{where}: deactivation_margin"
         ),
         recommended_sigma=_positive(
-            data.get("recommended_sigma", 0.1), f"{where}: recommended_sigma"
+            data.get("recommended_sigma", 0.05), f"{where}: recommended_sigma"
         ),
         source=source,
     )

@@ -45,16 +45,32 @@ def test_interference_one_scenario():
 
 
 def test_static_ik_reaches_reachable_goals():
-    from find_goals import static_ik
+    from mtof_gym.analysis import static_ik
 
     ik = static_ik(np.array([0.30, 0.15, 0.70]), np.array([0.30, -0.15, 0.70]), iterations=200)
     assert ik["qp_error"] is None and max(ik["left"], ik["right"]) < 0.01
 
 
+def test_static_ik_torso_margin_keeps_the_torso_off_its_stops():
+    """A pair that the IK reaches only with the torso on its stops: with a margin the torso
+    stays 0.05 rad inside them."""
+    from mtof_gym.analysis import static_ik
+
+    left, right = np.array([0.36, -0.20, 0.90]), np.array([-0.05, -0.15, 0.78])
+    free = static_ik(left, right, iterations=200)
+    kept = static_ik(left, right, iterations=200, torso_margin=0.05)
+    limits = np.array([[-0.3491, 1.2217], [-0.5236, 0.5236], [-0.8727, 0.8727]])
+    torso = np.array(kept["torso"])
+    assert np.all(torso >= limits[:, 0] + 0.05 - 1e-6) and np.all(
+        torso <= limits[:, 1] - 0.05 + 1e-6
+    )
+    assert np.min(np.abs(np.array(free["torso"])[:, None] - limits)) < 1e-3  # free: on a stop
+
+
 def test_regularisation_stand_short():
     import regularisation
 
-    r = regularisation.stand("shipped", ("left", "right"), 0.5)
+    r = regularisation.stand("torque_rate", ("left", "right"), 0.5)
     assert not r["fell"] and set(r["torso_final"]) == {"pitch", "roll", "yaw"}
     assert r["torso_max_drift"] < 0.01 and r["waist_height_error"] < 0.005
     assert len(r["hand_drift"]) == 2 and max(r["hand_drift"]) < 0.005
@@ -63,7 +79,7 @@ def test_regularisation_stand_short():
 def test_action_scale_counts_completed_episodes():
     import action_scale
 
-    summary = action_scale.measure(["MTOF-Configuration-v0"], "shipped", [0.05], 2, 0, 1)
+    summary = action_scale.measure(["MTOF-Configuration-v0"], "torque_rate", [0.05], 2, 0, 1)
     cell = summary["MTOF-Configuration-v0"]["0.05"]
     assert cell["samples"] == 2 and sum(cell["reasons"].values()) == 2
     assert cell["completed_fraction"] == cell["reasons"].get("complete", 0) / 2
