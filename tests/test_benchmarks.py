@@ -152,7 +152,7 @@ def test_workspace_timing_smoke(tmp_path):
     (row,) = result["sequences"]
     assert row["in_box"] and row["max_abs_action"] < 1e-6  # delay 0 is the fitted reach
     assert result["flatness"] == []
-    assert row["right_error_at_3s_cm"] > 5.0  # together, neither hand attains its goal
+    assert row["right_error_at_3s_cm"] > 2.0  # together, the right hand does not attain its goal
 
 
 def test_time_to_threshold_smoke(tmp_path):

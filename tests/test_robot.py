@@ -307,9 +307,18 @@ def standing(models, robot_assets):
 
 
 def test_standing_pose_joint_values(robot_assets):
+    """The standing pose, leaned over the ankles (equal hip and ankle pitch changes, a few
+    hundredths of a radian) so that the CoM is over the middle of the feet."""
+    from mtof_gym.robot import LEAN_JOINTS
+
     q0 = robot_assets.q0
+    leans = []
     for i, name in enumerate(robot_assets.joint_names):
-        assert q0[7 + i] == STANDING_POSE.get(name, 0.0), name
+        if name in LEAN_JOINTS:
+            leans.append(q0[7 + i] - STANDING_POSE.get(name, 0.0))
+        else:
+            assert q0[7 + i] == STANDING_POSE.get(name, 0.0), name
+    assert len(leans) == 4 and np.ptp(leans) < 1e-12 and 0 < abs(leans[0]) < 0.1
     # Base yawed by pi: the robot faces world +x (root_link's x points backwards).
     np.testing.assert_allclose(q0[3:7], [0.0, 0.0, 1.0, 0.0], atol=1e-15)
 
@@ -328,8 +337,8 @@ def test_standing_pose_geometry(standing):
     for frame in CONTACT_FRAMES.values():  # soles level
         rot = data.site_xmat[model.site(frame).id].reshape(3, 3)
         assert rot[2, 2] == pytest.approx(1.0, abs=1e-6)
-    np.testing.assert_allclose(site(HAND_FRAMES["left"]), [0.22, 0.16, 0.65], atol=0.01)
-    np.testing.assert_allclose(site(HAND_FRAMES["right"]), [0.22, -0.16, 0.65], atol=0.01)
+    np.testing.assert_allclose(site(HAND_FRAMES["left"]), [0.24, 0.16, 0.65], atol=0.01)
+    np.testing.assert_allclose(site(HAND_FRAMES["right"]), [0.24, -0.16, 0.65], atol=0.01)
     waist_x_axis = data.site_xmat[model.site("root_link").id].reshape(3, 3)[:, 0]
     np.testing.assert_allclose(waist_x_axis, [-1.0, 0.0, 0.0], atol=1e-12)
     # CoM over the support polygon, between the feet.
