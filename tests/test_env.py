@@ -568,3 +568,12 @@ def test_render_large_frame(short_kwargs):
         assert env.render().shape == (600, 800, 3)
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("env_id", mtof_gym.ENV_IDS)
+def test_shipped_envs_publish_the_measured_start_scale(env_id):
+    """0.05: the largest sigma at which >= 90 % of Gaussian actions complete
+    (benchmarks/results/action_scale.json)."""
+    import gymnasium as gym
+
+    assert gym.make(env_id).unwrapped.recommended_sigma == 0.05

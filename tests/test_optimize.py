@@ -321,3 +321,15 @@ def test_ray_backend_matches_serial_and_survives_actor_death(serial_run, tiny_kw
     a = _deterministic(pd.read_csv(result.results_path))
     b = _deterministic(pd.read_csv(serial_run.results_path))
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_default_sigma_is_the_env_recommended_sigma(serial_run, tiny_kwargs):
+    """Without ``sigma`` the loop starts at the scenario's ``recommended_sigma`` everywhere."""
+    import gymnasium as gym
+
+    env = gym.make(ID, **tiny_kwargs)
+    recommended = env.unwrapped.recommended_sigma
+    assert isinstance(recommended, float) and recommended > 0
+    first = serial_run.history.iloc[0]
+    assert first["sigma_min"] == pytest.approx(recommended)
+    assert first["sigma_max"] == pytest.approx(recommended)
