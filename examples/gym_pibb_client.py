@@ -47,10 +47,21 @@ def main(argv=None) -> int:
             pad = args.workers - len(batch)
             full = np.concatenate([batch, np.zeros((pad, dim))]) if pad else batch
             _, reward, _, _, info = vec.step(full)
+            # Same-step autoreset: each sub-env's episode info is under "final_info".
+            info = info["final_info"]
             costs += list(-reward[: len(batch)])
             infos += [
                 {
-                    "goals_reached": {k: bool(v[i]) for k, v in info["goals_reached"].items()},
+                    "goals_reached": {
+                        k: bool(v[i])
+                        for k, v in info["goals_reached"].items()
+                        if not k.startswith("_")  # Gymnasium's "is set" masks
+                    },
+                    "final_errors": {
+                        k: float(v[i])
+                        for k, v in info["final_errors"].items()
+                        if not k.startswith("_")
+                    },
                     "termination_reason": info["termination_reason"][i],
                 }
                 for i in range(len(batch))
@@ -84,6 +95,7 @@ def main(argv=None) -> int:
         "cost_of_mean_after": float(end_cost),
         "goals_reached_before": start_info["goals_reached"],
         "goals_reached_after": end_info["goals_reached"],
+        "final_errors_after": end_info["final_errors"],  # [m]
         "termination_reason_after": end_info["termination_reason"],
     }
     if args.json:
