@@ -131,3 +131,10 @@ def tiny_scenario_file(tmp_path_factory) -> str:
     path = tmp_path_factory.mktemp("scenario") / "tiny.toml"
     path.write_text(TINY_SCENARIO)
     return str(path)
+
+
+@pytest.fixture(autouse=True)
+def _hermetic_cwd(tmp_path, monkeypatch):
+    """Every test runs in its own empty working directory: what a user's earlier commands left
+    in the checkout (e.g. the main job's ``runs/``) cannot change a test's outcome."""
+    monkeypatch.chdir(tmp_path)
