@@ -583,7 +583,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--threshold", type=_threshold, help="stop at this cost, or 'auto'")
     p.add_argument("--margin", type=float, default=0.1, help="margin of --threshold auto (0.1)")
-    p.add_argument("--sigma", type=_sigma, help="initial sigma: X or a=X,b=X,c=X,sigma2=X")
+    p.add_argument(
+        "--sigma",
+        type=_sigma,
+        help="initial sigma: X or a=X,b=X,c=X,sigma2=X (default: the env's recommended_sigma)",
+    )
     p.add_argument("--ray-address", help="Ray cluster address (--backend ray; default local)")
     p.add_argument("--no-render", action="store_true", help="skip the render at the end")
     p.add_argument(

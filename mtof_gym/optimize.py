@@ -497,7 +497,7 @@ def run_optimization(
             the run stops once the cost of the mean is <= the threshold.
         threshold_margin: margin of the "auto" threshold.
         sigma: initial standard deviation in action units (see :func:`sigma_vector`; None:
-            :data:`DEFAULT_SIGMA`).
+            the env's ``recommended_sigma`` for every entry).
         env_kwargs: options of :class:`~mtof_gym.env.MultiTaskEnv` (JSON data).
         optimizer_options: further options of the optimiser (e.g. ``{"covariance": "adapt"}`` for
             PI^BB); ``mean``, ``sigma``, ``popsize``, ``seed`` and ``bounds`` are set by the loop.
