@@ -41,66 +41,37 @@ from mtof_gym.scenario import load_scenario  # noqa: E402
 #: Candidate controllers (named variants of the package), the same for every scenario.
 REGULARISATIONS = CONTROLLER_VARIANTS
 
+
+def _grid(xs, ys, zs) -> list[tuple[float, float, float]]:
+    """Every (x, y, z) goal of a box grid [m], x slowest."""
+    return list(itertools.product(xs, ys, zs))
+
+
 GRIDS = {
     # Round 2 (torque-rate controller): left goals in front, right goals behind, inside the region
     # where a single hand reaches with its torso off the stops.
     "configuration_v2": {
         "base": "MTOF-Configuration-v0",
-        "left": [
-            (x, y, z)
-            for x in (0.30, 0.34, 0.38)
-            for y in (-0.05, 0.05, 0.15)
-            for z in (0.65, 0.75, 0.85)
-        ],
-        "right": [
-            (x, y, z)
-            for x in (-0.02, -0.08, -0.14)
-            for y in (-0.10, -0.18, -0.26)
-            for z in (0.60, 0.70, 0.80)
-        ],
+        "left": _grid((0.30, 0.34, 0.38), (-0.05, 0.05, 0.15), (0.65, 0.75, 0.85)),
+        "right": _grid((-0.02, -0.08, -0.14), (-0.10, -0.18, -0.26), (0.60, 0.70, 0.80)),
     },
     # Round 2, wider: left goals high or across the body, right goals low or high behind on
     # either side, to look for torso demands that go opposite ways (paper Fig. 4).
     "configuration_v2_cross": {
         "base": "MTOF-Configuration-v0",
-        "left": [
-            (x, y, z)
-            for x in (0.30, 0.36)
-            for y in (-0.15, -0.05, 0.05, 0.15, 0.25)
-            for z in (0.70, 0.85, 0.95)
-        ],
-        "right": [
-            (x, y, z)
-            for x in (-0.05, -0.12)
-            for y in (-0.30, -0.20, -0.10, 0.0)
-            for z in (0.55, 0.70, 0.85)
-        ],
+        "left": _grid((0.30, 0.36), (-0.15, -0.05, 0.05, 0.15, 0.25), (0.70, 0.85, 0.95)),
+        "right": _grid((-0.05, -0.12), (-0.30, -0.20, -0.10, 0.0), (0.55, 0.70, 0.85)),
     },
     # Round 2, fine: around the cross stage's interfering pairs (left high across the body,
     # right high behind), where the right hand alone was at the edge of its reach (2.0 cm).
     "configuration_v2_fine": {
         "base": "MTOF-Configuration-v0",
-        "left": [
-            (x, y, z)
-            for x in (0.33, 0.36, 0.39)
-            for y in (-0.20, -0.15, -0.10)
-            for z in (0.80, 0.85, 0.90)
-        ],
-        "right": [
-            (x, y, z)
-            for x in (-0.02, -0.05, -0.08)
-            for y in (-0.15, -0.10, -0.05, 0.0)
-            for z in (0.78, 0.82, 0.86)
-        ],
+        "left": _grid((0.33, 0.36, 0.39), (-0.20, -0.15, -0.10), (0.80, 0.85, 0.90)),
+        "right": _grid((-0.02, -0.05, -0.08), (-0.15, -0.10, -0.05, 0.0), (0.78, 0.82, 0.86)),
     },
     "workspace_v2": {
         "base": "MTOF-Workspace-v0",
-        "left": [
-            (x, y, z)
-            for x in (0.0, 0.04, 0.08)
-            for y in (0.46, 0.49, 0.52)
-            for z in (0.6, 0.65, 0.7)
-        ],
+        "left": _grid((0.0, 0.04, 0.08), (0.46, 0.49, 0.52), (0.6, 0.65, 0.7)),
         "right": [
             (x, -y, z)
             for x in (0.0, 0.04, 0.08)
@@ -110,49 +81,22 @@ GRIDS = {
     },
     "configuration": {
         "base": "MTOF-Configuration-v0",
-        "left": [
-            (x, y, z)
-            for x in (0.35, 0.40, 0.45)
-            for y in (-0.05, 0.0, 0.05, 0.10)
-            for z in (0.70, 0.81, 0.90)
-        ],
-        "right": [
-            (x, y, z)
-            for x in (-0.10, -0.15, -0.20)
-            for y in (-0.12, -0.18, -0.24)
-            for z in (0.65, 0.80)
-        ],
+        "left": _grid((0.35, 0.40, 0.45), (-0.05, 0.0, 0.05, 0.10), (0.70, 0.81, 0.90)),
+        "right": _grid((-0.10, -0.15, -0.20), (-0.12, -0.18, -0.24), (0.65, 0.80)),
     },
     # Stage 2: a finer grid around the coarse stage's best near-misses (left high in front,
     # right low behind), where the damping-only controller came closest (4.1 / 4.5 cm together).
     "configuration_fine": {
         "base": "MTOF-Configuration-v0",
-        "left": [
-            (x, y, z)
-            for x in (0.38, 0.40, 0.42, 0.44)
-            for y in (-0.10, -0.075, -0.05, -0.025)
-            for z in (0.86, 0.90, 0.94)
-        ],
-        "right": [
-            (x, y, z)
-            for x in (-0.18, -0.20, -0.22)
-            for y in (-0.08, -0.10, -0.12, -0.14)
-            for z in (0.60, 0.65, 0.70)
-        ],
+        "left": _grid((0.38, 0.40, 0.42, 0.44), (-0.10, -0.075, -0.05, -0.025), (0.86, 0.90, 0.94)),
+        "right": _grid((-0.18, -0.20, -0.22), (-0.08, -0.10, -0.12, -0.14), (0.60, 0.65, 0.70)),
     },
     # Stage 3: right goals behind on either side and left goals across the front, to look for
     # single-hand runs whose torso roll / yaw go opposite ways (paper Fig. 4).
     "configuration_cross": {
         "base": "MTOF-Configuration-v0",
-        "left": [
-            (x, y, z) for x in (0.38, 0.42) for y in (-0.10, 0.0, 0.10, 0.20) for z in (0.75, 0.90)
-        ],
-        "right": [
-            (x, y, z)
-            for x in (-0.15, -0.22)
-            for y in (-0.20, -0.10, 0.0, 0.10)
-            for z in (0.65, 0.80)
-        ],
+        "left": _grid((0.38, 0.42), (-0.10, 0.0, 0.10, 0.20), (0.75, 0.90)),
+        "right": _grid((-0.15, -0.22), (-0.20, -0.10, 0.0, 0.10), (0.65, 0.80)),
     },
     "workspace": {
         "base": "MTOF-Workspace-v0",

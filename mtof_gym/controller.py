@@ -438,18 +438,17 @@ class WholeBodyController:
     def _solve_relaxed(self, family: str):
         """Solve once with one constraint family relaxed, then put it back."""
         solver, cfg = self.solver, self.config
-        if family == "joint_limits":
-            solver.enable_joint_limits(False)
+        limits = {
+            "joint_limits": (solver.enable_joint_limits, cfg.joint_limits),
+            "torque_limits": (solver.enable_torque_limits, cfg.torque_limits),
+        }
+        if family in limits:
+            enable, configured = limits[family]
+            enable(False)
             try:
                 return solver.solve(False)
             finally:
-                solver.enable_joint_limits(cfg.joint_limits)
-        if family == "torque_limits":
-            solver.enable_torque_limits(False)
-            try:
-                return solver.solve(False)
-            finally:
-                solver.enable_torque_limits(cfg.torque_limits)
+                enable(configured)
         if family == "contacts":
             # Friction cones and centre-of-pressure bounds made loose, normal force signed.
             saved = [(p.mu, p.length, p.width, p.unilateral) for _, p in self._feet.values()]
