@@ -32,6 +32,7 @@ than about 1e-7 (it asks the CoM to sink). So the shipped controller:
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -367,8 +368,8 @@ class WholeBodyController:
 
     def _set_torque_reference(self, tau: np.ndarray) -> None:
         task = self._torque_task
-        for name, value in zip(self._joint_names, tau, strict=True):
-            task.set_torque(name, float(value), 0.0, 0.0)
+        for name, value in zip(self._joint_names, tau.tolist(), strict=True):
+            task.set_torque(name, value, 0.0, 0.0)
 
     def set_hand_reference(
         self, side: str, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray
@@ -435,34 +436,37 @@ class WholeBodyController:
             if new > 0:
                 task.set_joint(name, target)
 
-    def _solve_relaxed(self, family: str):
-        """Solve once with one constraint family relaxed, then put it back."""
+    @contextmanager
+    def _relaxed(self, families: tuple[str, ...]):
+        """Relax constraint families of the QP for the ``with`` block, then put them back."""
+        unknown = sorted(set(families) - set(CONSTRAINT_FAMILIES))
+        if unknown:
+            raise ValueError(
+                f"unknown constraint family {unknown}; expected among {list(CONSTRAINT_FAMILIES)}"
+            )
         solver, cfg = self.solver, self.config
-        limits = {
-            "joint_limits": (solver.enable_joint_limits, cfg.joint_limits),
-            "torque_limits": (solver.enable_torque_limits, cfg.torque_limits),
-        }
-        if family in limits:
-            enable, configured = limits[family]
-            enable(False)
-            try:
-                return solver.solve(False)
-            finally:
-                enable(configured)
-        if family == "contacts":
+        saved = [(p.mu, p.length, p.width, p.unilateral) for _, p in self._feet.values()]
+        if "joint_limits" in families:
+            solver.enable_joint_limits(False)
+        if "torque_limits" in families:
+            solver.enable_torque_limits(False)
+        if "contacts" in families:
             # Friction cones and centre-of-pressure bounds made loose, normal force signed.
-            saved = [(p.mu, p.length, p.width, p.unilateral) for _, p in self._feet.values()]
             for _, patch in self._feet.values():
                 patch.mu, patch.length, patch.width = 1e3, 1e2, 1e2
                 patch.unilateral = False
-            try:
-                return solver.solve(False)
-            finally:
-                for (_, patch), values in zip(self._feet.values(), saved, strict=True):
-                    patch.mu, patch.length, patch.width, patch.unilateral = values
-        raise ValueError(
-            f"unknown constraint family {family!r}; expected one of {list(CONSTRAINT_FAMILIES)}"
-        )
+        try:
+            yield
+        finally:
+            solver.enable_joint_limits(cfg.joint_limits)
+            solver.enable_torque_limits(cfg.torque_limits)
+            for (_, patch), values in zip(self._feet.values(), saved, strict=True):
+                patch.mu, patch.length, patch.width, patch.unilateral = values
+
+    def _solve_relaxed(self, *families: str):
+        """Solve once with the given constraint families relaxed."""
+        with self._relaxed(families):
+            return self.solver.solve(False)
 
     def diagnose_failure(self) -> tuple[str, ...]:
         """Which constraint families make the current QP infeasible.
@@ -475,15 +479,7 @@ class WholeBodyController:
         alone = tuple(f for f in CONSTRAINT_FAMILIES if self._solve_relaxed(f).success)
         if alone:
             return alone
-        solver, cfg = self.solver, self.config
-        solver.enable_joint_limits(False)
-        solver.enable_torque_limits(False)
-        try:
-            ok = self._solve_relaxed("contacts").success
-        finally:
-            solver.enable_joint_limits(cfg.joint_limits)
-            solver.enable_torque_limits(cfg.torque_limits)
-        return ("combined",) if ok else ("unknown",)
+        return ("combined",) if self._solve_relaxed(*CONSTRAINT_FAMILIES).success else ("unknown",)
 
     def hand_position(self, side: str) -> np.ndarray:
         """Palm position (3,) [m] in the controller's model at the last state set."""
