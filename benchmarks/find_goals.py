@@ -128,7 +128,7 @@ def _episode(args):
     )
     runner.set_scenario(sc)
     res = runner.run()
-    m = res.metrics()
+    m = res.to_record()
     return {
         "regularisation": reg,
         "tasks": list(names),

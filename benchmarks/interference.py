@@ -63,7 +63,7 @@ def standing_alone(duration: float) -> dict:
 def combination(scenario, names: list[str]) -> dict:
     runner = EpisodeRunner(scenario.with_tasks(names))
     result = runner.run()
-    m = result.metrics()
+    m = result.to_record()
     out = {
         k: m[k]
         for k in (

@@ -204,32 +204,14 @@ class MultiTaskEnv(gym.Env):
             dmps[i] = dmp
         result = self.runner.run(dmps)
         self.last_result = result
-        rec = result.recording
-        cost = result.cost
-        info = {
-            "cost": cost.total,
-            "trajectory_cost": cost.trajectory,
-            "goal_cost": cost.goal,
-            "penalty": cost.penalty,
-            "final_errors": result.final_errors,
-            "errors_at_end_time": result.errors_at_end_time,
-            "goals_reached": result.goals_reached,
-            "mean_tracking_errors": result.mean_tracking_errors,
-            "deactivated": result.deactivated,
-            "fell": rec.fell,
-            "qp_failures": rec.qp_failures,
-            "termination_reason": rec.termination_reason,
-            "qp_failure_detail": list(rec.qp_failure_detail),
-            "joint_limit_relaxations": rec.joint_limit_relaxations,
-            "action_clipped": clipped,
-        }
+        info = {**result.to_record(), "action_clipped": clipped}
         self.last_wall_time = time.perf_counter() - start
         if self.record:
             # Timings differ run to run, so they only come with the recording: the default info
             # is a pure function of (seed, action), as Gymnasium's determinism check requires.
-            info["recording"] = rec
+            info["recording"] = result.recording
             info["wall_time"] = self.last_wall_time
-        return self._observation(), -float(cost.total), True, False, info
+        return self._observation(), -float(result.cost.total), True, False, info
 
     def render(self):
         if self.render_mode != "rgb_array":

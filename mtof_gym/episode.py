@@ -18,7 +18,14 @@ from .robot import assets
 from .scenario import Scenario
 from .simulation import Recording, SimulationConfig, Simulator
 
-__all__ = ["AT_STOP", "REACHED", "EpisodeResult", "EpisodeRunner", "torso_margins"]
+__all__ = [
+    "AT_STOP",
+    "REACHED",
+    "EpisodeResult",
+    "EpisodeRunner",
+    "flatten_record",
+    "torso_margins",
+]
 
 #: A goal is reached when the palm is within this distance of it [m] (SPEC section 7).
 REACHED = 0.02
@@ -52,8 +59,16 @@ class EpisodeResult:
     def fell(self) -> bool:
         return self.recording.fell
 
-    def metrics(self) -> dict:
-        """Flat summary: peak torso roll/yaw, waist height error, foot slip, per-task errors."""
+    def to_record(self) -> dict:
+        """The episode as JSON data, the one record every consumer reads.
+
+        The env's ``info``, the evaluators' results, ``results.csv`` (flattened by
+        :func:`flatten_record`) and the benchmarks all use these keys: the cost and its parts,
+        how the episode ended, balance (waist height error, foot slip [m]), the torso (peak
+        |pitch|, |roll|, |yaw| [rad] over the motion, :func:`torso_margins`), and per task
+        (dicts keyed by task name) ``final_errors``, ``errors_at_end_time``,
+        ``mean_tracking_errors`` [m], ``goals_reached`` and ``deactivated`` [s or None].
+        """
         rec = self.recording
         motion = rec.t >= 0
         feet0 = rec.feet[:, :1, :2]
@@ -61,6 +76,7 @@ class EpisodeResult:
             "cost": self.cost.total,
             "trajectory_cost": self.cost.trajectory,
             "goal_cost": self.cost.goal,
+            "penalty": self.cost.penalty,
             "fell": rec.fell,
             "termination_reason": rec.termination_reason,
             "qp_failures": rec.qp_failures,
@@ -77,8 +93,23 @@ class EpisodeResult:
             "qp_failure_detail": list(rec.qp_failure_detail),
             "joint_limit_relaxations": rec.joint_limit_relaxations,
             **torso_margins(rec),
-            "wall_time": rec.wall_time,
         }
+
+
+def flatten_record(record: dict) -> dict:
+    """One level of keys: a per-task dict ``{"final_errors": {"left_hand": e}}`` becomes
+    ``{"final_errors.left_hand": e}`` (pandas' ``json_normalize`` naming); lists are kept.
+
+    The flat form is the one of ``results.csv`` and of data frames of records.
+    """
+    flat: dict = {}
+    for key, value in record.items():
+        if isinstance(value, dict):
+            for sub, v in value.items():
+                flat[f"{key}.{sub}"] = v
+        else:
+            flat[key] = value
+    return flat
 
 
 #: A torso joint within this distance of a stop counts as at the stop [rad].
