@@ -8,7 +8,7 @@ Example:
     >>> import numpy as np, optimizers
     >>> opt = optimizers.make("pibb", mean=np.full(5, 3.0), sigma=1.0, seed=0)
     >>> history = optimizers.minimize(lambda x: float(x @ x), opt, updates=50)
-    >>> bool(history["cost_at_mean"].iloc[-1] < 1.0)
+    >>> bool(history["cost_of_mean"].iloc[-1] < 1.0)
     True
 """
 
@@ -21,6 +21,7 @@ from optimizers.errors import (
     UnknownOptimizerError,
     UnknownOptionError,
 )
+from optimizers.driver import Callback, History, Step, StopAtCost, drive, history_row
 from optimizers.minimize import HISTORY_COLUMNS, minimize
 from optimizers.pibb import COVARIANCE_UPDATES, PIBB, floor_covariance, pibb_update, pibb_weights
 from optimizers.random_search import RandomSearch
@@ -32,16 +33,22 @@ __all__ = [
     "HISTORY_COLUMNS",
     "PIBB",
     "Best",
+    "Callback",
+    "History",
     "InvalidTellError",
     "NonFiniteCostError",
     "Optimizer",
     "OptimizerError",
     "RandomSearch",
     "Seed",
+    "Step",
+    "StopAtCost",
     "UnknownOptimizerError",
     "UnknownOptionError",
+    "drive",
     "floor_covariance",
     "from_state_dict",
+    "history_row",
     "make",
     "minimize",
     "names",

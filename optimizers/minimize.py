@@ -1,4 +1,4 @@
-"""An optimisation loop built from ``ask``, ``tell`` and ``stop`` alone, recording a history."""
+"""``minimize(f, optimizer)``: the loop of :mod:`optimizers.driver` for a plain cost function."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from optimizers.base import Optimizer, check_finite_costs
+from optimizers.base import Optimizer
+from optimizers.driver import HISTORY_COLUMNS, Callback, History, Step, drive
 from optimizers.errors import OptimizerError
 
 __all__ = ["HISTORY_COLUMNS", "Evaluate", "minimize"]
@@ -20,19 +21,6 @@ CostFunction = Callable[[NDArray[np.float64]], Any]
 
 Evaluate = Callable[[CostFunction, Sequence[NDArray[np.float64]]], Iterable[Any]]
 """Map-like ``evaluate(f, xs)`` returning ``f(x)`` for every ``x`` in ``xs``, in order."""
-
-HISTORY_COLUMNS = (
-    "update",
-    "evaluations",
-    "cost_best_sample",
-    "cost_mean_sample",
-    "cost_best",
-    "cost_at_mean",
-    "sigma_mean",
-    "sigma_min",
-    "sigma_max",
-)
-"""The fixed columns of the history, in order (cost parts follow them)."""
 
 
 def minimize(
@@ -68,21 +56,22 @@ def minimize(
             ``ray.util.multiprocessing.Pool().map``.
         callback: ``callback(optimizer, row)`` after each update, with ``row`` the history row as a
             dict; returning True stops the loop (after that row is recorded).
-        eval_mean: evaluate ``f`` at the mean after every update (column ``cost_at_mean``, NaN
-            when False). That evaluation is not counted in ``evaluations``.
+        eval_mean: evaluate ``f`` at the mean after every update (column ``cost_of_mean``, NaN
+            when False).
 
     Returns:
         The history, one row per update, columns :data:`HISTORY_COLUMNS` then parts:
 
         - ``update``: ``optimizer.n_updates`` after this update (continues across calls).
-        - ``evaluations``: ``optimizer.n_evaluations``, samples told so far.
+        - ``evaluations``: evaluations of ``f`` so far, samples and means (continues across
+          calls, counting one mean per earlier update when ``eval_mean``).
+        - ``cost_of_mean``: ``f(optimizer.mean)`` after the update, or NaN.
         - ``cost_best_sample``, ``cost_mean_sample``: best and average cost of this population.
         - ``cost_best``: best cost told so far (``optimizer.best.cost``).
-        - ``cost_at_mean``: ``f(optimizer.mean)`` after the update, or NaN.
         - ``sigma_mean``, ``sigma_min``, ``sigma_max``: summary of ``optimizer.sigma`` after the
           update.
-        - ``cost_best_sample_<part>`` and ``cost_at_mean_<part>`` for every part ``f`` returns
-          (NaN in rows where a part is missing).
+        - ``<part>_best_sample`` and ``<part>_of_mean`` for every part ``f`` returns (NaN in
+          rows where a part is missing).
 
     Raises:
         NonFiniteCostError: if ``f`` returns a non-finite cost (also at the mean).
@@ -91,64 +80,60 @@ def minimize(
     """
     if isinstance(updates, bool) or not isinstance(updates, int | np.integer) or updates < 0:
         raise OptimizerError(f"updates must be a non-negative integer, got {updates!r}")
-    rows: list[dict[str, Any]] = []
-    for _ in range(int(updates)):
-        if optimizer.stop():
-            break
-        samples = optimizer.ask()
-        costs, parts = _evaluate(f, evaluate, samples)
-        optimizer.tell(samples, costs)
 
-        i_best = int(np.argmin(costs))
-        best = optimizer.best
-        sigma = optimizer.sigma
-        row: dict[str, Any] = {
-            "update": optimizer.n_updates,
-            "evaluations": optimizer.n_evaluations,
-            "cost_best_sample": float(costs[i_best]),
-            "cost_mean_sample": float(np.mean(costs)),
-            "cost_best": math.nan if best is None else best.cost,
-            "cost_at_mean": math.nan,
-            "sigma_mean": float(np.mean(sigma)),
-            "sigma_min": float(np.min(sigma)),
-            "sigma_max": float(np.max(sigma)),
-        }
-        row.update({f"cost_best_sample_{k}": v for k, v in parts[i_best].items()})
-        if eval_mean:
-            mean_costs, mean_parts = _evaluate(f, evaluate, optimizer.mean[None, :])
-            row["cost_at_mean"] = float(mean_costs[0])
-            row.update({f"cost_at_mean_{k}": v for k, v in mean_parts[0].items()})
-        rows.append(row)
-        if callback is not None and callback(optimizer, dict(row)):
-            break
-    if not rows:
+    def batch(xs: Sequence[NDArray[np.float64]]) -> list[dict[str, Any]]:
+        return [_split_result(r) for r in evaluate(f, list(xs))]
+
+    history = History(extra=_parts_columns)
+    callbacks: list[Callback] = [history]
+    if callback is not None:
+        callbacks.append(_UserCallback(callback, history))
+    done = optimizer.n_updates
+    start = None
+    if done:
+        evaluations = optimizer.n_evaluations + (done if eval_mean else 0)
+        start = Step(done, evaluations, None, None, None, 0.0)
+    drive(
+        optimizer,
+        batch,
+        done + int(updates),
+        callbacks=callbacks,
+        eval_mean=eval_mean,
+        start=start,
+    )
+    if not history.rows:
         return pd.DataFrame(columns=list(HISTORY_COLUMNS))
-    history = pd.DataFrame(rows)
-    extra = [c for c in history.columns if c not in HISTORY_COLUMNS]
-    return history[[*HISTORY_COLUMNS, *extra]]
+    frame = pd.DataFrame(history.rows).fillna(value=math.nan)
+    extra = [c for c in frame.columns if c not in HISTORY_COLUMNS]
+    return frame[[*HISTORY_COLUMNS, *extra]].astype({c: float for c in HISTORY_COLUMNS[2:]})
 
 
-def _evaluate(
-    f: CostFunction, evaluate: Evaluate, samples: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], list[dict[str, float]]]:
-    """Evaluate every row; return the costs (n,) and each row's parts."""
-    results = list(evaluate(f, [row.copy() for row in samples]))
-    if len(results) != len(samples):
-        raise OptimizerError(
-            f"evaluate returned {len(results)} results for {len(samples)} samples "
-            "(it must be map-like: one result per sample, in order)"
-        )
-    costs = np.empty(len(results))
-    parts: list[dict[str, float]] = []
-    for i, result in enumerate(results):
-        costs[i], part = _split_result(result)
-        parts.append(part)
-    check_finite_costs(costs)
-    return costs, parts
+class _UserCallback(Callback):
+    """``callback(optimizer, row)`` after each row; True stops ("callback")."""
+
+    def __init__(self, fn: Callable[[Optimizer, dict[str, Any]], bool | None], history: History):
+        self.fn, self.history, self.stopped = fn, history, False
+
+    def on_step(self, optimizer: Optimizer, step: Step) -> None:
+        self.stopped = bool(self.fn(optimizer, dict(self.history.rows[-1])))
+
+    def stop(self, optimizer: Optimizer, step: Step) -> str | None:
+        return "callback" if self.stopped else None
 
 
-def _split_result(result: Any) -> tuple[float, dict[str, float]]:
-    """``cost`` or ``(cost, parts)`` -> ``(cost, parts)``."""
+def _parts_columns(step: Step) -> dict[str, float]:
+    """``<part>_best_sample`` and ``<part>_of_mean`` of a step."""
+    row: dict[str, float] = {}
+    if step.results:
+        best = min(step.results, key=lambda r: r["cost"])
+        row.update({f"{k}_best_sample": v for k, v in best["parts"].items()})
+    if step.mean_result is not None:
+        row.update({f"{k}_of_mean": v for k, v in step.mean_result["parts"].items()})
+    return row
+
+
+def _split_result(result: Any) -> dict[str, Any]:
+    """``cost`` or ``(cost, parts)`` -> ``{"cost": cost, "parts": parts}``."""
     parts: Mapping[str, Any] = {}
     cost = result
     if isinstance(result, tuple):
@@ -165,4 +150,4 @@ def _split_result(result: Any) -> tuple[float, dict[str, float]]:
         raise OptimizerError(
             f"f must return a float or a (float, dict of named float parts) tuple, got {result!r}"
         ) from exc
-    return cost_value, part_values
+    return {"cost": cost_value, "parts": part_values}

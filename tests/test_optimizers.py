@@ -193,7 +193,7 @@ def test_improves_10d_sphere(name: str) -> None:
     start = sphere(opt.mean)  # 90
     history = optimizers.minimize(sphere, opt, updates=100)
     assert sphere(opt.mean) < start
-    assert history["cost_at_mean"].iloc[-1] == sphere(opt.mean)
+    assert history["cost_of_mean"].iloc[-1] == sphere(opt.mean)
     if name != "random":  # random search only keeps its best sample
         assert sphere(opt.mean) < 1e-2 * start
 
@@ -322,18 +322,18 @@ def test_minimize_history_columns_and_parts() -> None:
     assert list(history.columns[: len(HISTORY_COLUMNS)]) == list(HISTORY_COLUMNS)
     extra = set(history.columns) - set(HISTORY_COLUMNS)
     assert extra == {
-        "cost_best_sample_head",
-        "cost_best_sample_tail",
-        "cost_at_mean_head",
-        "cost_at_mean_tail",
+        "head_best_sample",
+        "tail_best_sample",
+        "head_of_mean",
+        "tail_of_mean",
     }
     assert history["update"].tolist() == [1, 2, 3, 4, 5]
-    assert history["evaluations"].tolist() == [6, 12, 18, 24, 30]
+    assert history["evaluations"].tolist() == [7, 14, 21, 28, 35]  # samples and means
     np.testing.assert_allclose(
-        history["cost_at_mean_head"] + history["cost_at_mean_tail"], history["cost_at_mean"]
+        history["head_of_mean"] + history["tail_of_mean"], history["cost_of_mean"]
     )
     np.testing.assert_allclose(
-        history["cost_best_sample_head"] + history["cost_best_sample_tail"],
+        history["head_best_sample"] + history["tail_best_sample"],
         history["cost_best_sample"],
     )
     assert (history["cost_best_sample"] <= history["cost_mean_sample"]).all()
@@ -350,7 +350,7 @@ def test_minimize_eval_mean_flag_and_callback() -> None:
         return sphere(x)
 
     history = optimizers.minimize(counted, build("random", popsize=4), updates=3, eval_mean=False)
-    assert len(calls) == 12 and history["cost_at_mean"].isna().all()
+    assert len(calls) == 12 and history["cost_of_mean"].isna().all()
     calls.clear()
     optimizers.minimize(counted, build("random", popsize=4), updates=3)
     assert len(calls) == 15

@@ -1,0 +1,31 @@
+"""The errors of the env package, in one place (the optimiser package has its own)."""
+
+from __future__ import annotations
+
+__all__ = [
+    "BackendUnavailable",
+    "OptimizationError",
+    "RenderUnavailable",
+    "RunDirectoryBusy",
+    "WorkerError",
+]
+
+
+class OptimizationError(ValueError):
+    """An invalid setting, file or run directory; the message names the valid choices."""
+
+
+class BackendUnavailable(OptimizationError):
+    """A backend whose optional dependency is not installed (the message says what to install)."""
+
+
+class RunDirectoryBusy(OptimizationError):
+    """Another process holds the run directory (a run or a resume in progress)."""
+
+
+class WorkerError(RuntimeError):
+    """Workers kept dying while evaluating the same batch (more than ``max_restarts`` times)."""
+
+
+class RenderUnavailable(RuntimeError):
+    """Offscreen rendering does not work here (the message says what to install or set)."""

@@ -1,0 +1,270 @@
+"""The one ask/evaluate/tell loop; what else happens at each update is a callback.
+
+:func:`drive` runs an optimiser against a batch evaluator: per update it asks a population,
+evaluates it, tells the costs, evaluates the new mean (optional) and hands a :class:`Step` to the
+callbacks. Callbacks do the side jobs (history rows, CSV files, checkpoints, progress bars, stop
+rules), in the manner of nevergrad's ``register_callback``. :func:`optimizers.minimize` and the
+env package's ``run_optimization`` are both this loop with different callbacks.
+
+An evaluation result is a mapping with at least a finite ``"cost"``; anything else in it (cost
+parts, per-task errors) is carried to the callbacks untouched.
+
+Example:
+    >>> import numpy as np
+    >>> from optimizers import make
+    >>> opt = make("pibb", mean=np.ones(2), sigma=0.3, popsize=6, seed=0)
+    >>> batch = lambda xs: [{"cost": float(np.sum(x**2))} for x in xs]
+    >>> history = History()
+    >>> drive(opt, batch, budget=20, callbacks=[history]).reason
+    'budget'
+    >>> history.rows[-1]["cost_of_mean"] < 0.1
+    True
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optimizers.base import Optimizer, check_finite_costs
+from optimizers.errors import OptimizerError
+
+__all__ = [
+    "HISTORY_COLUMNS",
+    "BatchEvaluate",
+    "Callback",
+    "DriveResult",
+    "History",
+    "Step",
+    "StopAtCost",
+    "drive",
+    "history_row",
+]
+
+BatchEvaluate = Callable[[Sequence[NDArray[np.float64]]], Sequence[Mapping[str, Any]]]
+"""``evaluate(xs) -> results``: one result mapping (with a ``"cost"``) per (dim,) row, in order."""
+
+HISTORY_COLUMNS = (
+    "update",
+    "evaluations",
+    "cost_of_mean",
+    "cost_best_sample",
+    "cost_mean_sample",
+    "cost_best",
+    "sigma_mean",
+    "sigma_min",
+    "sigma_max",
+)
+"""The columns every history row has, in order (see :func:`history_row`)."""
+
+
+@dataclass
+class Step:
+    """What one update produced, as the callbacks see it.
+
+    Attributes:
+        update: ``optimizer.n_updates`` after it (0 for the evaluation of the initial mean).
+        evaluations: evaluations made so far (samples and means, across resumed runs).
+        samples: the population evaluated, or None at update 0  # (popsize, dim)
+        results: its evaluation results, or None at update 0.
+        mean_result: the evaluation of the mean after the update, or None (``eval_mean=False``).
+        elapsed: wall time of the run so far [s] (across resumed runs).
+    """
+
+    update: int
+    evaluations: int
+    samples: NDArray[np.float64] | None
+    results: list[Mapping[str, Any]] | None
+    mean_result: Mapping[str, Any] | None
+    elapsed: float
+
+
+class Callback:
+    """Base of the loop's callbacks; override what you need.
+
+    ``on_step`` is called after every update (and after update 0 when the loop evaluates the
+    initial mean) in the order the callbacks are given; then ``stop`` is asked, and the first
+    reason returned (a short string) ends the loop after that update. ``stop`` is also asked
+    once before the first update, with the step the loop starts from (if any), so that a resumed
+    run that had already met its stop rule does not continue.
+    """
+
+    def on_step(self, optimizer: Optimizer, step: Step) -> None:
+        """Side job after an update (record, write, show)."""
+
+    def stop(self, optimizer: Optimizer, step: Step) -> str | None:
+        """A reason to stop after this step, or None."""
+        return None
+
+
+@dataclass
+class DriveResult:
+    """Outcome of :func:`drive`.
+
+    Attributes:
+        reason: why the loop stopped: "budget", "optimizer" (its own ``stop()``) or the reason a
+            callback gave.
+        last: the last step (None if the loop made none and was given none).
+        evaluations: evaluations made so far (across resumes).
+        elapsed: wall time so far [s] (across resumes).
+    """
+
+    reason: str
+    last: Step | None
+    evaluations: int
+    elapsed: float
+
+
+def drive(
+    optimizer: Optimizer,
+    evaluate: BatchEvaluate,
+    budget: int,
+    *,
+    callbacks: Sequence[Callback] = (),
+    eval_mean: bool = True,
+    initial_mean: bool = False,
+    start: Step | None = None,
+) -> DriveResult:
+    """Run ``optimizer`` until its ``n_updates`` reaches ``budget``, it stops, or a callback does.
+
+    Args:
+        optimizer: any :class:`~optimizers.base.Optimizer` (updated in place).
+        evaluate: the batch evaluator, see :data:`BatchEvaluate`.
+        budget: total number of updates (``optimizer.n_updates`` counts updates of earlier calls).
+        callbacks: side jobs and stop rules, see :class:`Callback`.
+        eval_mean: evaluate the mean after every update (one extra evaluation, counted).
+        initial_mean: before the first update, evaluate the initial mean as update 0.
+        start: the step a resumed run continues from (its counters and its stop rules); None
+            for a new run.
+
+    Returns:
+        The :class:`DriveResult`.
+
+    Raises:
+        OptimizerError: a negative budget, or an evaluator that returns the wrong number of
+            results or results without a ``"cost"``.
+        NonFiniteCostError: a non-finite cost.
+    """
+    if isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 0:
+        raise OptimizerError(f"updates must be a non-negative integer, got {budget!r}")
+    evaluations = 0 if start is None else start.evaluations
+    elapsed0 = 0.0 if start is None else start.elapsed
+    t0 = time.perf_counter()
+    last = start
+
+    def finish(reason: str) -> DriveResult:
+        return DriveResult(reason, last, evaluations, elapsed0 + time.perf_counter() - t0)
+
+    def publish(step: Step) -> str | None:
+        for cb in callbacks:
+            cb.on_step(optimizer, step)
+        return _first_reason(callbacks, optimizer, step)
+
+    if start is not None and (reason := _first_reason(callbacks, optimizer, start)):
+        return finish(reason)
+    if start is None and initial_mean:
+        mean_result = _evaluate(evaluate, optimizer.mean[None, :])[0]
+        evaluations += 1
+        last = Step(0, evaluations, None, None, mean_result, time.perf_counter() - t0)
+        if reason := publish(last):
+            return finish(reason)
+    while True:
+        if optimizer.stop():
+            return finish("optimizer")
+        if optimizer.n_updates >= budget:
+            return finish("budget")
+        samples = optimizer.ask()
+        results = _evaluate(evaluate, samples)
+        optimizer.tell(samples, np.array([r["cost"] for r in results]))
+        evaluations += len(results)
+        mean_result = None
+        if eval_mean:
+            mean_result = _evaluate(evaluate, optimizer.mean[None, :])[0]
+            evaluations += 1
+        elapsed = elapsed0 + time.perf_counter() - t0
+        last = Step(optimizer.n_updates, evaluations, samples, results, mean_result, elapsed)
+        if reason := publish(last):
+            return finish(reason)
+
+
+def _first_reason(callbacks: Sequence[Callback], optimizer: Optimizer, step: Step) -> str | None:
+    for cb in callbacks:
+        reason = cb.stop(optimizer, step)
+        if reason:
+            return str(reason)
+    return None
+
+
+def _evaluate(evaluate: BatchEvaluate, xs: NDArray[np.float64]) -> list[Mapping[str, Any]]:
+    results = list(evaluate([row.copy() for row in xs]))
+    if len(results) != len(xs):
+        raise OptimizerError(
+            f"evaluate returned {len(results)} results for {len(xs)} samples "
+            "(it must be map-like: one result per sample, in order)"
+        )
+    for r in results:
+        if not isinstance(r, Mapping) or "cost" not in r:
+            raise OptimizerError(f"an evaluation result must be a mapping with a 'cost', got {r!r}")
+    check_finite_costs(np.array([float(r["cost"]) for r in results]))
+    return results
+
+
+def history_row(optimizer: Optimizer, step: Step) -> dict[str, Any]:
+    """The :data:`HISTORY_COLUMNS` of a step (JSON data; None for what does not exist yet).
+
+    ``cost_of_mean`` is the cost of the mean after the update, ``cost_best_sample`` and
+    ``cost_mean_sample`` the best and average cost of its population, ``cost_best`` the best
+    cost told so far, the sigma columns summarise ``optimizer.sigma`` after the update. (Wall
+    time is not a column: rows are a pure function of the seed; ``step.elapsed`` has it.)
+    """
+    costs = None if step.results is None else np.array([r["cost"] for r in step.results])
+    best = optimizer.best
+    sigma = optimizer.sigma
+    return {
+        "update": step.update,
+        "evaluations": step.evaluations,
+        "cost_of_mean": None if step.mean_result is None else float(step.mean_result["cost"]),
+        "cost_best_sample": None if costs is None else float(costs.min()),
+        "cost_mean_sample": None if costs is None else float(costs.mean()),
+        "cost_best": None if best is None or not math.isfinite(best.cost) else float(best.cost),
+        "sigma_mean": float(np.mean(sigma)),
+        "sigma_min": float(np.min(sigma)),
+        "sigma_max": float(np.max(sigma)),
+    }
+
+
+@dataclass
+class History(Callback):
+    """Records one row per step: :func:`history_row` plus ``extra(step)``.
+
+    Attributes:
+        extra: further columns of a step (e.g. cost parts of the mean), or None.
+        rows: the rows so far (JSON data).
+    """
+
+    extra: Callable[[Step], Mapping[str, Any]] | None = None
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+    def on_step(self, optimizer: Optimizer, step: Step) -> None:
+        row = history_row(optimizer, step)
+        if self.extra is not None:
+            row.update(self.extra(step))
+        self.rows.append(row)
+
+
+@dataclass
+class StopAtCost(Callback):
+    """Stops (reason "threshold") once the cost of the mean is at or below ``threshold``."""
+
+    threshold: float
+
+    def stop(self, optimizer: Optimizer, step: Step) -> str | None:
+        if step.mean_result is not None and step.mean_result["cost"] <= self.threshold:
+            return "threshold"
+        return None
