@@ -48,6 +48,10 @@ ALLOWED = {
 }
 
 
+#: This script's columns -> the episode record's keys (flattened as ``<key>.<task>``).
+RECORD_KEYS = {"final_error": "final_errors", "error_at_end": "errors_at_end_time"}
+
+
 def success(row, env_id: str) -> bool:
     """Whether a row (with ``final_error_<task>`` and ``error_at_end_<task>``) reaches every goal
     the scenario allows."""
@@ -102,7 +106,7 @@ def run_all(args) -> tuple[pd.DataFrame, pd.DataFrame]:
                             "rollouts": int(r["evaluation"]),
                             "cost_of_mean": float(r["cost"]),
                             **{
-                                f"{kind}_{t}": float(r[f"{kind}_{t}"])
+                                f"{kind}_{t}": float(r[f"{RECORD_KEYS[kind]}.{t}"])
                                 for kind in ("final_error", "error_at_end")
                                 for t in HANDS
                             },
@@ -136,7 +140,7 @@ def restore(env_id: str, opt: str, seed: int, run_dir: Path, workers: int) -> di
         "cost_before": saved["initial_cost"],
         "cost": record["cost"],
         "restored": ";".join(saved["restored"]),
-        **{f"{k}_{t}": record[f"{k}_{t}"] for k in ("final_error", "error_at_end") for t in HANDS},
+        **{f"{k}_{t}": record[RECORD_KEYS[k]][t] for k in RECORD_KEYS for t in HANDS},
         "fell": record["fell"],
     }
 

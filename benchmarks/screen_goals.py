@@ -126,8 +126,8 @@ def main(argv=None) -> int:
                 "torso_end_margin_alone": c["torso_end_margin_alone"],
                 "cost_before": res.initial_cost,
                 "cost_after": res.cost_of_mean,
-                "final_errors_after": {n: rec[f"final_error_{n}"] for n in names},
-                "solved": bool(all(rec[f"reached_{n}"] for n in names)),
+                "final_errors_after": dict(rec["final_errors"]),
+                "solved": bool(all(rec["goals_reached"][n] for n in names)),
                 "rollouts": res.evaluations,
             }
             rows.append(row)

@@ -78,8 +78,8 @@ def summarise(run_dir: Path, budget_s: float) -> dict:
                 "cost_of_mean",
                 "trajectory_cost_of_mean",
                 "goal_cost_of_mean",
-                "final_error_left_hand",
-                "final_error_right_hand",
+                "final_errors.left_hand",
+                "final_errors.right_hand",
                 "sigma_mean",
             )
             if k in last

@@ -25,15 +25,25 @@ from gymnasium.envs.registration import register, registry
 
 from .scenario import Scenario, ScenarioError, load_scenario, scenario_files
 
-__all__ = ["ENV_IDS", "Scenario", "ScenarioError", "load_scenario", "scenario_files"]
+__all__ = [
+    "ENV_IDS",
+    "ENV_ID_CHOICES",
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "scenario_files",
+]
 __version__ = "0.1.0"
 
 #: The paper's scenarios, one file each in ``mtof_gym/envs/``.
 ENV_IDS = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
 
+#: Every registered id: the paper's and "MTOF-Scenario-v0", which takes ``scenario=`` a file.
+ENV_ID_CHOICES = (*ENV_IDS, "MTOF-Scenario-v0")
+
 
 def _register() -> None:
-    for env_id in (*ENV_IDS, "MTOF-Scenario-v0"):
+    for env_id in ENV_ID_CHOICES:
         if env_id in registry:
             continue
         kwargs = {} if env_id == "MTOF-Scenario-v0" else {"scenario": env_id}

@@ -27,18 +27,13 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-__all__ = ["ENV_ID_CHOICES", "main", "plot_results", "render_run"]
+import optimizers
 
-ENV_ID_CHOICES = (
-    "MTOF-Configuration-v0",
-    "MTOF-Workspace-v0",
-    "MTOF-WorkspaceDeactivation-v0",
-    "MTOF-Scenario-v0",
-)
-"""The env ids the command takes ("MTOF-Scenario-v0" needs ``--scenario FILE``)."""
+from . import ENV_ID_CHOICES
+from .defaults import BACKENDS, DEFAULT_MARGIN, DEFAULT_TOLERANCE
+from .errors import RenderUnavailable, WorkerError
 
-_OPTIMIZERS = ("cmaes", "pibb", "random")  # = optimizers.names(), without importing it for --help
-_BACKENDS = ("serial", "process", "ray")  # = mtof_gym.optimize.BACKENDS
+__all__ = ["main"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -169,12 +164,11 @@ def _add_env_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _make_env(env_id: str, kwargs: dict[str, Any], **extra: Any):
-    from .optimize import EnvSpec, _check_env_id, _check_env_kwargs
+def _spec(env_id: str, kwargs: dict[str, Any]):
+    from .optimize import EnvSpec, check_env_id, check_env_kwargs
 
-    _check_env_id(env_id)
-    spec = EnvSpec(env_id, {**_check_env_kwargs(kwargs), **extra})
-    return spec.make()
+    check_env_id(env_id)
+    return EnvSpec(env_id, check_env_kwargs(kwargs))
 
 
 def _cm(value: Any) -> str:
@@ -190,168 +184,7 @@ def _yes_no(value: Any) -> str:
 
 
 def _task_names(record: dict[str, Any]) -> list[str]:
-    return [k.removeprefix("final_error_") for k in record if k.startswith("final_error_")]
-
-
-# ------------------------------------------------------------------------------------------------
-# plot and render (also used by `mtof optimize`)
-
-
-def plot_results(results: str | os.PathLike, png: str | os.PathLike | None = None) -> Path:
-    """Plot the cost curve of a run from its ``results.csv`` alone.
-
-    Draws, per update against the rollouts done, the cost of the mean, the best sample of the
-    update and the best sample so far (log scale), and the threshold when the run had one.
-
-    Args:
-        results: the run directory or its ``results.csv``.
-        png: output file (default: ``cost.png`` next to ``results.csv``).
-
-    Returns:
-        The PNG's path.
-
-    Raises:
-        OptimizationError: no results file, or not one written by :func:`run_optimization`.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import pandas as pd
-
-    from .optimize import RESULTS, OptimizationError
-
-    path = Path(results)
-    csv_path = path / RESULTS if path.is_dir() else path
-    if not csv_path.is_file():
-        raise OptimizationError(f"{path}: no results file (expected a run directory or {RESULTS})")
-    try:
-        df = pd.read_csv(csv_path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise OptimizationError(f"{csv_path}: not a readable CSV file ({exc})") from None
-    needed = {"update", "evaluation", "is_mean", "cost"}
-    missing = sorted(needed - set(df.columns))
-    if missing or df.empty:
-        raise OptimizationError(
-            f"{csv_path}: not an mtof results file (missing columns {missing})"
-            if missing
-            else f"{csv_path}: no rows yet"
-        )
-    is_mean = df["is_mean"].astype(str).str.lower() == "true"
-    rollouts = df.groupby("update")["evaluation"].max()
-    mean_cost = df[is_mean].groupby("update")["cost"].last()
-    samples = df[~is_mean]
-    best_sample = samples.groupby("update")["cost"].min()
-    best_so_far = best_sample.cummin()
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
-    ax.plot(rollouts[mean_cost.index], mean_cost, "o-", label="cost of the mean")
-    if not best_sample.empty:
-        ax.plot(rollouts[best_sample.index], best_sample, ".", alpha=0.6, label="best sample")
-        ax.plot(rollouts[best_so_far.index], best_so_far, "-", label="best so far")
-    if "threshold" in df.columns and df["threshold"].notna().any():
-        ax.axhline(
-            float(df["threshold"].dropna().iloc[0]), color="k", ls="--", lw=1, label="threshold"
-        )
-    if (df["cost"] > 0).all():
-        ax.set_yscale("log")
-    scenario = df["scenario"].iloc[0] if "scenario" in df.columns else ""
-    optimizer = df["optimizer"].iloc[0] if "optimizer" in df.columns else ""
-    ax.set(xlabel="rollouts", ylabel="cost J (eq. 10)", title=f"{scenario} {optimizer}".strip())
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    out = Path(png) if png is not None else csv_path.with_name("cost.png")
-    fig.savefig(out)
-    plt.close(fig)
-    return out
-
-
-def render_run(
-    run: str | os.PathLike,
-    png: str | os.PathLike | None = None,
-    *,
-    frames: int = 5,
-    size: tuple[int, int] = (320, 240),
-    video: bool = True,
-    after_label: str = "optimised",
-) -> list[Path]:
-    """Time-lapse of a run's execution before (action 0) and after optimisation (paper Fig. 6).
-
-    Replays both episodes with recording on, draws ``frames`` evenly spaced configurations of the
-    motion (after the settle) side by side, the fitted tasks above the optimised ones, with the
-    goals as markers; with ``video`` and ffmpeg on the PATH also an mp4 of the optimised one.
-
-    Args:
-        run: run directory (or its checkpoint / params JSON).
-        png: output image (default ``render.png`` in the run directory).
-        frames: configurations per row.
-        size: (width, height) of one frame [px].
-        video: also write ``render.mp4`` (skipped without ffmpeg).
-        after_label: title of the second row.
-
-    Returns:
-        The files written.
-
-    Raises:
-        RenderUnavailable: no offscreen OpenGL.
-        OptimizationError: no parameters in ``run``.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .optimize import OptimizationError, load_params
-    from .render import Renderer, timelapse, write_video
-
-    action, meta = load_params(run)
-    if "env_id" not in meta:
-        raise OptimizationError(f"{run}: the parameters do not say which env they are for")
-    base_dir = Path(run) if Path(run).is_dir() else Path(run).parent
-    env = _make_env(meta["env_id"], meta.get("env_kwargs", {}), record=True)
-    try:
-        scenario = env.unwrapped.scenario
-        rows = []
-        for label, act in (("fitted tasks", np.zeros_like(action)), (after_label, action)):
-            _, _, _, _, info = env.step(act)
-            rows.append((label, info))
-        renderer = Renderer(
-            env.unwrapped.runner.simulator, *size, goals={t.name: t.goal for t in scenario.tasks}
-        )
-        strips = []
-        for _, info in rows:
-            rec = info["recording"]
-            motion = rec.t >= 0
-            strips.append(timelapse(renderer, rec.qpos[motion], frames))
-        times = np.linspace(0.0, float(rows[-1][1]["recording"].t[-1]), frames)
-        written = []
-        width, height = size
-        fig, axes = plt.subplots(
-            2, 1, figsize=(frames * width / 100, 2 * height / 100 + 0.9), dpi=100
-        )
-        for ax, (label, info), strip in zip(axes, rows, strips, strict=True):
-            ax.imshow(strip)
-            ax.set_axis_off()
-            errors = ", ".join(f"{n} {_cm(e)} cm" for n, e in info["final_errors"].items())
-            ax.set_title(f"{label}: cost {info['cost']:.4g}; final errors {errors}", fontsize=9)
-        fig.suptitle(
-            f"{scenario.id}: t = " + ", ".join(f"{t:.1f}" for t in times) + " s", fontsize=10
-        )
-        fig.tight_layout()
-        out = Path(png) if png is not None else base_dir / "render.png"
-        fig.savefig(out)
-        plt.close(fig)
-        written.append(out)
-        if video:
-            rec = rows[-1][1]["recording"]
-            mp4 = write_video(renderer, rec.qpos, rec.t, out.with_suffix(".mp4"))
-            if mp4 is not None:
-                written.append(Path(mp4))
-        renderer.close()
-        return written
-    finally:
-        env.close()
+    return list(record["final_errors"])
 
 
 # ------------------------------------------------------------------------------------------------
@@ -360,7 +193,8 @@ def render_run(
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
     from .optimize import default_out, run_optimization
-    from .render import RenderUnavailable
+    from .plotting import plot_results
+    from .render import render_run
 
     kwargs = _env_kwargs(args)
     out = Path(args.out) if args.out else default_out(args.id, args.optimizer, args.seed)
@@ -383,7 +217,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         ray_address=args.ray_address,
     )
     reached = ", ".join(
-        f"{n} {_yes_no(result.mean_record[f'reached_{n}'])}"
+        f"{n} {_yes_no(result.mean_record['goals_reached'][n])}"
         for n in _task_names(result.mean_record)
     )
     threshold = "" if result.threshold is None else f" (threshold {result.threshold:.4g})"
@@ -425,7 +259,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         update = f", update {meta['update']}" if "update" in meta else ""
         title += f" vs {args.params}{update}"
     kwargs = _env_kwargs(args, meta.get("env_kwargs"))
-    env = _make_env(args.id, kwargs)
+    env = _spec(args.id, kwargs).make()
     try:
         dim = env.action_space.shape[0]
         records = {}
@@ -445,9 +279,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             "goal cost": f"{rec['goal_cost']:.4g}",
         }
         for n in _task_names(rec):
-            col[f"{n} final error [cm]"] = _cm(rec[f"final_error_{n}"])
-            col[f"{n} error at its end time [cm]"] = _cm(rec[f"error_at_end_{n}"])
-            col[f"{n} reached"] = _yes_no(rec[f"reached_{n}"])
+            col[f"{n} final error [cm]"] = _cm(rec["final_errors"][n])
+            col[f"{n} error at its end time [cm]"] = _cm(rec["errors_at_end_time"][n])
+            col[f"{n} reached"] = _yes_no(rec["goals_reached"][n])
         col["fell"] = _yes_no(rec["fell"])
         col["termination"] = rec["termination_reason"] or "complete"
         table[label] = col
@@ -457,12 +291,14 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
+    from .plotting import plot_results
+
     print(plot_results(args.dir, args.out))
     return 0
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from .render import RenderUnavailable
+    from .render import render_run
 
     try:
         for path in render_run(
@@ -488,7 +324,8 @@ def _restore(run, *, tolerance: float, backend: str, workers: int | None, trials
         )
     rec = result.record
     reached = ", ".join(
-        f"{n} {_yes_no(rec[f'reached_{n}'])} (at its end time {_cm(rec[f'error_at_end_{n}'])} cm)"
+        f"{n} {_yes_no(rec['goals_reached'][n])} "
+        f"(at its end time {_cm(rec['errors_at_end_time'][n])} cm)"
         for n in _task_names(rec)
     )
     restored = ", ".join(result.restored) or "none"
@@ -513,18 +350,10 @@ def _cmd_restore(args: argparse.Namespace) -> int:
 def _cmd_diagnose(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from .optimize import (
-        EnvSpec,
-        _check_env_id,
-        _check_env_kwargs,
-        _cores,
-        interference_table,
-        make_evaluator,
-    )
+    from .compatibility import pair_verdicts
+    from .optimize import available_cores, interference_table, make_evaluator
 
-    kwargs = _env_kwargs(args)
-    _check_env_id(args.id)
-    spec = EnvSpec(args.id, _check_env_kwargs(kwargs))
+    spec = _spec(args.id, _env_kwargs(args))
     env = spec.make()
     scenario = env.unwrapped.base_scenario
     names = [t.name for t in scenario.optimised_tasks]
@@ -532,27 +361,29 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
         evaluator = make_evaluator("serial", spec, workers=args.workers, env=env)
     else:
         env.close()
-        evaluator = make_evaluator(
-            args.backend,
-            spec,
-            workers=args.workers or min(len(names) * (len(names) + 1) // 2, _cores()),
-        )
+        combos = len(names) * (len(names) + 1) // 2
+        workers = args.workers or min(combos, available_cores())
+        evaluator = make_evaluator(args.backend, spec, workers=workers)
     with evaluator:
         df = interference_table(evaluator, scenario)
     table = pd.DataFrame({"tasks (+ standing)": df["tasks"]})
     table["cost"] = df["cost"].map(lambda v: f"{v:.4g}")
     table["sum alone"] = df["sum_alone"].map(lambda v: f"{v:.4g}")
     for n in names:
-        table[f"{n} error [cm]"] = df[f"final_error_{n}"].map(_cm)
-        table[f"{n} reached"] = df[f"reached_{n}"].map(_yes_no)
-    table["fell"] = df["fell"].map(_yes_no)
+        table[f"{n} error [cm]"] = df[f"final_errors.{n}"].map(_cm)
+        table[f"{n} reached"] = df[f"goals_reached.{n}"].map(_yes_no)
+    table["end"] = df["termination_reason"].map(lambda r: r if isinstance(r, str) else "complete")
     print(f"{args.id}: each optimised task alone and each pair, fitted DMPs")
     print(table.to_string(index=False))
-    pairs = df[df["tasks"].str.contains(" + ", regex=False)]
-    for _, row in pairs.iterrows():
-        ratio = row["cost"] / row["sum_alone"] if row["sum_alone"] > 0 else math.inf
-        verdict = "interfere" if ratio > 1.5 else "compatible"
-        print(f"{row['tasks']}: cost {ratio:.2f} x the sum alone -> {verdict}")
+    for v in pair_verdicts(df):
+        if v["failing_alone"]:
+            why = "; ".join(
+                f"{f['task']} fails alone ({f['reason']}, {_cm(f['error'])} cm from its goal)"
+                for f in v["failing_alone"]
+            )
+            print(f"{v['tasks']}: not judged: {why}")
+        else:
+            print(f"{v['tasks']}: cost {v['ratio']:.2f} x the sum alone -> {v['verdict']}")
     return 0
 
 
@@ -560,8 +391,9 @@ def _add_tolerance(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--tolerance",
         type=_non_negative_float,
-        default=0.01,
-        help="restore step: relative cost increase that counts as not needed (0.01)",
+        default=DEFAULT_TOLERANCE,
+        help="restore step: relative cost increase that counts as not needed "
+        f"({DEFAULT_TOLERANCE})",
     )
 
 
@@ -573,16 +405,21 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("optimize", help="optimise the tasks of a scenario (the MTOF loop)")
     _add_env_options(p)
-    p.add_argument("--optimizer", choices=_OPTIMIZERS, default="pibb")
+    p.add_argument("--optimizer", choices=optimizers.names(), default="pibb")
     p.add_argument("--updates", type=_non_negative_int, default=15, help="update budget (15)")
     p.add_argument("--popsize", type=_positive_int, default=8, help="samples per update (8)")
     p.add_argument("--workers", type=_positive_int, help="parallel envs (default: one per core)")
-    p.add_argument("--backend", choices=_BACKENDS, default="process")
+    p.add_argument("--backend", choices=BACKENDS, default="process")
     p.add_argument("--seed", type=_non_negative_int, default=0)
     p.add_argument("--out", metavar="DIR", help="run directory (runs/<ID>-<optimizer>-s<seed>)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--threshold", type=_threshold, help="stop at this cost, or 'auto'")
-    p.add_argument("--margin", type=float, default=0.1, help="margin of --threshold auto (0.1)")
+    p.add_argument(
+        "--margin",
+        type=_non_negative_float,
+        default=DEFAULT_MARGIN,
+        help=f"margin of --threshold auto ({DEFAULT_MARGIN})",
+    )
     p.add_argument(
         "--sigma",
         type=_sigma,
@@ -618,13 +455,13 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("restore", help="put back the tasks whose optimised changes buy no cost")
     p.add_argument("run", metavar="RUN", help="run directory (or its checkpoint/params JSON)")
     _add_tolerance(p)
-    p.add_argument("--backend", choices=_BACKENDS, default="serial")
+    p.add_argument("--backend", choices=BACKENDS, default="serial")
     p.add_argument("--workers", type=_positive_int, help="parallel envs (process, ray)")
     p.set_defaults(func=_cmd_restore)
 
     p = sub.add_parser("diagnose", help="each task alone and each pair: which tasks interfere")
     _add_env_options(p)
-    p.add_argument("--backend", choices=_BACKENDS, default="process")
+    p.add_argument("--backend", choices=BACKENDS, default="process")
     p.add_argument("--workers", type=_positive_int, help="parallel envs")
     p.set_defaults(func=_cmd_diagnose)
     return parser
@@ -637,8 +474,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2), already printed
         return int(exc.code or 0)
-    from .optimize import WorkerError
-
     try:
         return int(args.func(args))
     except (ValueError, OSError) as exc:  # includes OptimizationError, ScenarioError, ...

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import signal
 import threading
 from abc import ABC, abstractmethod
 from collections import deque
@@ -29,6 +28,9 @@ from typing import Any
 
 import numpy as np
 
+from .defaults import BACKENDS
+from .errors import BackendUnavailable, OptimizationError, WorkerError
+
 __all__ = [
     "BACKENDS",
     "BackendUnavailable",
@@ -39,28 +41,15 @@ __all__ = [
     "RayEvaluator",
     "SerialEvaluator",
     "WorkerError",
+    "available_cores",
     "evaluate_action",
     "make_evaluator",
 ]
 
-BACKENDS = ("serial", "process", "ray")
-"""Evaluation backends, see the module docstring."""
 
 _START_METHODS = ("spawn", "forkserver")
 #: Thread-count variables of the math libraries, read when a worker process loads them.
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-class OptimizationError(ValueError):
-    """An invalid setting, file or run directory; the message names the valid choices."""
-
-
-class BackendUnavailable(OptimizationError):
-    """A backend whose optional dependency is not installed (the message says what to install)."""
-
-
-class WorkerError(RuntimeError):
-    """Workers kept dying while evaluating the same batch (more than ``max_restarts`` times)."""
 
 
 # ------------------------------------------------------------------------------------------------
@@ -122,62 +111,22 @@ Episode = Callable[[Any, np.ndarray], dict]
 
 
 def evaluate_action(env, action: np.ndarray) -> dict[str, Any]:
-    """Run one episode and flatten its ``info`` into a record.
+    """Run one episode; its record is the env's ``info`` plus the episode's wall time.
 
     Args:
         env: an MTOF env (wrapped or not), already reset.
         action: normalised action  # (dim,)
 
     Returns:
-        ``cost``, ``trajectory_cost``, ``goal_cost``, ``penalty``, ``fell``, ``qp_failures``,
-        ``termination_reason`` (None for a complete episode), ``action_clipped``, then per task
-        ``reached_<task>`` (bool), ``final_error_<task>`` and ``error_at_end_<task>`` [m], and
-        ``wall_time`` [s] (the only entry that is not a pure function of the action).
+        The episode record (:meth:`~mtof_gym.episode.EpisodeResult.to_record`: ``cost`` and its
+        parts, ``fell``, ``termination_reason``, per-task dicts ``final_errors``,
+        ``goals_reached``, ...), ``action_clipped``, and ``wall_time`` [s] (the only entry that
+        is not a pure function of the action).
     """
     _, _, _, _, info = env.step(np.asarray(action, dtype=float))
-    record: dict[str, Any] = {
-        "cost": float(info["cost"]),
-        "trajectory_cost": float(info["trajectory_cost"]),
-        "goal_cost": float(info["goal_cost"]),
-        "penalty": float(info.get("penalty", 0.0)),
-        "fell": bool(info["fell"]),
-        "qp_failures": int(info["qp_failures"]),
-        "termination_reason": info["termination_reason"],
-        "action_clipped": bool(info["action_clipped"]),
-    }
-    for name, reached in info["goals_reached"].items():
-        record[f"reached_{name}"] = bool(reached)
-    for name, error in info["final_errors"].items():
-        record[f"final_error_{name}"] = float(error)
-    for name, error in info["errors_at_end_time"].items():
-        record[f"error_at_end_{name}"] = float(error)
+    record = {k: v for k, v in info.items() if k not in ("recording", "wall_time")}
     record["wall_time"] = float(env.unwrapped.last_wall_time)
     return record
-
-
-class _KillWorkerOnce:
-    """Test hook: an episode function that kills its own process once, mid-batch.
-
-    The first call with a non-zero action anywhere (marked by creating ``marker`` atomically; the
-    zero action of update 0 is spared so that the kill hits a population, with other
-    evaluations in flight) sends SIGKILL to the calling process, as if the worker had crashed;
-    every other call is :func:`evaluate_action`. Only for worker backends (it would kill a serial
-    caller).
-    """
-
-    def __init__(self, marker: str | os.PathLike) -> None:
-        self.marker = str(marker)
-
-    def __call__(self, env, action: np.ndarray) -> dict[str, Any]:
-        if not np.any(action):
-            return evaluate_action(env, action)
-        try:
-            fd = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            return evaluate_action(env, action)
-        os.close(fd)
-        os.kill(os.getpid(), signal.SIGKILL)
-        raise AssertionError("unreachable")  # pragma: no cover
 
 
 Job = tuple[EnvSpec | None, np.ndarray | None]
@@ -487,13 +436,14 @@ def _unknown_backend(backend: Any) -> str:
 
 def _check_workers(workers: int | None) -> int:
     if workers is None:
-        return _cores()
+        return available_cores()
     if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
         raise OptimizationError(f"workers must be a positive integer or None, got {workers!r}")
     return int(workers)
 
 
-def _cores() -> int:
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity; the CPU count elsewhere)."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux

@@ -26,6 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from .defaults import DEFAULT_TOLERANCE
+from .errors import OptimizationError
+
 __all__ = [
     "DEFAULT_TOLERANCE",
     "RESTORED",
@@ -39,8 +42,6 @@ __all__ = [
 #: File written by :func:`restore_run` in the run directory (loadable by ``load_params``).
 RESTORED = "restored.json"
 
-#: A task's change is "needed" if undoing it raises the cost by more than this fraction.
-DEFAULT_TOLERANCE = 0.01
 
 Evaluate = Callable[[Sequence[np.ndarray]], list[dict[str, Any]]]
 
@@ -190,13 +191,14 @@ def restore_run(
     Raises:
         OptimizationError: unreadable parameters or parameters that do not name their env.
     """
-    from .evaluators import EnvSpec, OptimizationError, make_evaluator
-    from .optimize import _atomic_write_json, _check_env_kwargs, load_params
+    from .evaluators import EnvSpec, make_evaluator
+    from .optimize import check_env_kwargs
+    from .rundir import load_params, write_json_atomic
 
     action, meta = load_params(run)
     if "env_id" not in meta:
         raise OptimizationError(f"{run}: the parameters do not say which env they are for")
-    spec = EnvSpec(meta["env_id"], _check_env_kwargs(meta.get("env_kwargs", {})))
+    spec = EnvSpec(meta["env_id"], check_env_kwargs(meta.get("env_kwargs", {})))
     env = spec.make()
     slices = task_slices(env)
     if backend != "serial":  # the workers build their own
@@ -207,7 +209,7 @@ def restore_run(
         result = restore_unneeded(evaluator.map, action, slices, tolerance=tolerance)
     base = Path(run) if Path(run).is_dir() else Path(run).parent
     path = Path(out) if out is not None else base / RESTORED
-    _atomic_write_json(
+    write_json_atomic(
         path,
         {
             "env_id": meta["env_id"],
@@ -241,7 +243,7 @@ def load_or_restore(
     Returns:
         The file's contents (see :func:`restore_run`).
     """
-    from .optimize import load_params
+    from .rundir import load_params
 
     action, _ = load_params(run)
     base = Path(run) if Path(run).is_dir() else Path(run).parent

@@ -14,6 +14,15 @@ Example:
 
 from optimizers.base import Best, Optimizer, Seed, from_state_dict, register
 from optimizers.cmaes import CMAES
+from optimizers.driver import (
+    HISTORY_COLUMNS,
+    Callback,
+    History,
+    Step,
+    StopAtCost,
+    drive,
+    history_row,
+)
 from optimizers.errors import (
     InvalidTellError,
     NonFiniteCostError,
@@ -21,8 +30,6 @@ from optimizers.errors import (
     UnknownOptimizerError,
     UnknownOptionError,
 )
-from optimizers.driver import Callback, History, Step, StopAtCost, drive, history_row
-from optimizers.minimize import HISTORY_COLUMNS, minimize
 from optimizers.pibb import COVARIANCE_UPDATES, PIBB, floor_covariance, pibb_update, pibb_weights
 from optimizers.random_search import RandomSearch
 from optimizers.registry import make, names, options
@@ -57,3 +64,12 @@ __all__ = [
     "pibb_weights",
     "register",
 ]
+
+
+def __getattr__(name: str):
+    # minimize returns a pandas DataFrame: pandas is imported on first use, not with the package.
+    if name == "minimize":
+        from optimizers.minimize import minimize
+
+        return minimize
+    raise AttributeError(f"module 'optimizers' has no attribute {name!r}")

@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mtof_gym.cli import ENV_ID_CHOICES, main
+from mtof_gym import ENV_ID_CHOICES
+from mtof_gym.cli import main
 
 
 @pytest.fixture(scope="module")

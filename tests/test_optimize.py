@@ -18,7 +18,7 @@ import pandas as pd
 import pytest
 
 import optimizers
-from mtof_gym.evaluators import _KillWorkerOnce
+from helpers import KillWorkerOnce
 from mtof_gym.optimize import (
     CHECKPOINT,
     DEFAULT_SIGMA,
@@ -82,8 +82,8 @@ def test_tiny_run_records_costs_and_files(serial_run):
     assert list(df["sample"]) == [-1, 0, 1, 2, -1, 0, 1, 2, -1]
     assert df["is_mean"].tolist() == [True] + ([False] * 3 + [True]) * 2
     for task in ("left_hand", "right_hand"):
-        assert df[f"reached_{task}"].dtype == bool
-        assert (df[f"final_error_{task}"] >= 0).all()
+        assert df[f"goals_reached.{task}"].dtype == bool
+        assert (df[f"final_errors.{task}"] >= 0).all()
     assert set(df["scenario"]) == {"Tiny-v0"} and set(df["optimizer"]) == {"pibb"}
     settings = json.loads(df["settings"].iloc[0])
     assert settings["popsize"] == 3 and settings["env_kwargs"]["settle"] == 0.1
@@ -196,7 +196,7 @@ def test_worker_killed_mid_update_is_replaced(serial_run, tiny_kwargs, tmp_path)
         workers=2,
         out=tmp_path / "run",
         progress=False,
-        episode=_KillWorkerOnce(tmp_path / "killed"),
+        episode=KillWorkerOnce(tmp_path / "killed"),
     )
     assert (tmp_path / "killed").exists() and result.worker_restarts == 1
     assert np.array_equal(result.mean, serial_run.mean)
@@ -217,7 +217,7 @@ def test_thresholds(tiny_kwargs, tmp_path):
     assert list(table["tasks"]) == ["left_hand", "right_hand", "left_hand + right_hand"]
     np.testing.assert_allclose(table["cost"][:2], [alone["left_hand"], alone["right_hand"]])
     assert table["sum_alone"].iloc[2] == pytest.approx(sum(alone.values()))
-    assert np.isnan(table["final_error_right_hand"].iloc[0])
+    assert np.isnan(table["final_errors.right_hand"].iloc[0])
 
     # A threshold above the initial cost stops before the first update.
     result = run_optimization(
@@ -314,7 +314,7 @@ def test_ray_backend_matches_serial_and_survives_actor_death(serial_run, tiny_kw
         workers=2,
         out=tmp_path / "run",
         progress=False,
-        episode=_KillWorkerOnce(tmp_path / "killed"),
+        episode=KillWorkerOnce(tmp_path / "killed"),
     )
     assert result.worker_restarts == 1
     assert np.array_equal(result.mean, serial_run.mean)

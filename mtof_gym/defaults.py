@@ -1,0 +1,17 @@
+"""The defaults and lists that several modules and the ``mtof`` command share, defined once.
+
+This module imports nothing heavy, so the command's ``--help`` stays fast.
+"""
+
+from __future__ import annotations
+
+__all__ = ["BACKENDS", "DEFAULT_MARGIN", "DEFAULT_TOLERANCE"]
+
+BACKENDS = ("serial", "process", "ray")
+"""Evaluation backends (:mod:`mtof_gym.evaluators`)."""
+
+DEFAULT_MARGIN = 0.1
+"""Margin of the "auto" compatibility threshold: sum of the tasks' costs alone times 1 + margin."""
+
+DEFAULT_TOLERANCE = 0.01
+"""Restore step: a task's change is "needed" if undoing it raises the cost by more than this."""
