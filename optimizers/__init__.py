@@ -12,12 +12,22 @@ Example:
     True
 """
 
-from optimizers.base import Best, Optimizer, Seed, from_state_dict, register
+from optimizers.base import (
+    REPAIRED_MODES,
+    Best,
+    Optimizer,
+    RepairedMode,
+    RepairSummary,
+    Seed,
+    from_state_dict,
+    register,
+)
 from optimizers.cmaes import CMAES
 from optimizers.errors import (
     InvalidTellError,
     NonFiniteCostError,
     OptimizerError,
+    RepairedSamplesWarning,
     UnknownOptimizerError,
     UnknownOptionError,
 )
@@ -31,12 +41,16 @@ __all__ = [
     "COVARIANCE_UPDATES",
     "HISTORY_COLUMNS",
     "PIBB",
+    "REPAIRED_MODES",
     "Best",
     "InvalidTellError",
     "NonFiniteCostError",
     "Optimizer",
     "OptimizerError",
     "RandomSearch",
+    "RepairSummary",
+    "RepairedMode",
+    "RepairedSamplesWarning",
     "Seed",
     "UnknownOptimizerError",
     "UnknownOptionError",

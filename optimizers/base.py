@@ -13,14 +13,25 @@ Protocol:
 
 Calling ``ask()`` again before ``tell()`` returns the same population (no new random draws), so a
 crashed evaluation can simply be retried.
+
+Repaired samples. A caller may *repair* asked samples before evaluating them (typically clip them
+into a box, as is common with pycma) and tell the repaired ones, i.e. what was actually evaluated.
+With ``repaired="accept"`` (the default) ``tell`` takes them and the optimiser updates on them in
+its own way (see each optimiser); it reports what it got in a :class:`RepairSummary` (returned, and
+kept as :attr:`Optimizer.last_repair`) and warns once per run
+(:class:`~optimizers.errors.RepairedSamplesWarning`). With ``repaired="strict"`` any difference from
+the asked population is an :class:`~optimizers.errors.InvalidTellError`. In both modes the told
+samples must have the asked shape and be finite; a repaired sample must lie inside the optimiser's
+bounds, if it has any.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from typing import Any, ClassVar, NamedTuple, TypeVar
+from typing import Any, ClassVar, Literal, NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,16 +40,32 @@ from optimizers.errors import (
     InvalidTellError,
     NonFiniteCostError,
     OptimizerError,
+    RepairedSamplesWarning,
     UnknownOptimizerError,
 )
 
-__all__ = ["Best", "Optimizer", "Seed", "from_state_dict", "register", "registered"]
+__all__ = [
+    "REPAIRED_MODES",
+    "Best",
+    "Optimizer",
+    "RepairSummary",
+    "RepairedMode",
+    "Seed",
+    "from_state_dict",
+    "register",
+    "registered",
+]
 
 Seed = int | np.random.Generator | None
 """An integer seed, an explicit generator the optimiser draws from, or None (fresh OS entropy)."""
 
 STATE_VERSION = 1
 """Version of the :meth:`Optimizer.state_dict` format."""
+
+REPAIRED_MODES = ("accept", "strict")
+"""Valid values of the ``repaired`` option of every optimiser."""
+
+RepairedMode = Literal["accept", "strict"]
 
 _REGISTRY: dict[str, type[Optimizer]] = {}
 
@@ -55,6 +82,30 @@ class Best(NamedTuple):
 
     x: NDArray[np.float64]
     cost: float
+
+
+class RepairSummary(NamedTuple):
+    """What one :meth:`Optimizer.tell` got: which told samples differ from the asked ones.
+
+    Samples are matched to the asked ones row by row, so a reordered population counts as
+    repaired rows too. An unrepaired population gives ``RepairSummary((), 0.0)``.
+
+    Attributes:
+        rows: indices of the told samples that differ from the asked ones, increasing.
+        max_distance: the largest Euclidean distance between a told sample and the asked sample
+            of its row, in parameter units (0.0 when no sample differs).
+    """
+
+    rows: tuple[int, ...]
+    max_distance: float
+
+    @property
+    def n_repaired(self) -> int:
+        """Number of told samples that differ from the asked ones."""
+        return len(self.rows)
+
+
+_NO_REPAIR = RepairSummary((), 0.0)
 
 
 def register(name: str) -> Callable[[_T], _T]:
@@ -209,9 +260,14 @@ class Optimizer(ABC):
             bounds before :meth:`ask` returns them, so the evaluated sample is exactly the sample
             that is told and updated on (subclasses may handle bounds natively instead: see
             :class:`~optimizers.cmaes.CMAES`).
+        repaired: what :meth:`tell` does with samples that differ from the asked ones (repaired
+            by the caller, e.g. clipped into a box): ``"accept"`` (default) updates on them, as
+            the subclass documents, and reports them (:attr:`last_repair`, a warning once per
+            run); ``"strict"`` refuses them with :class:`~optimizers.errors.InvalidTellError`.
 
     Raises:
-        OptimizerError: on any invalid argument, with the value and the expected shape.
+        OptimizerError: on any invalid argument, with the value and the expected shape or the
+            valid choices.
     """
 
     name: ClassVar[str] = ""
@@ -227,7 +283,13 @@ class Optimizer(ABC):
         popsize: int | None,
         seed: Seed = None,
         bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        repaired: RepairedMode = "accept",
     ) -> None:
+        if not isinstance(repaired, str) or repaired not in REPAIRED_MODES:
+            raise OptimizerError(
+                f"repaired must be one of {', '.join(map(repr, REPAIRED_MODES))}; got {repaired!r}"
+            )
+        self._repaired_mode: RepairedMode = repaired
         try:
             mean_arr = np.array(mean, dtype=float)
         except (TypeError, ValueError) as exc:
@@ -270,6 +332,8 @@ class Optimizer(ABC):
         self._best: Best | None = None
         self._pending: NDArray[np.float64] | None = None
         self._rng_before_ask: dict[str, Any] | None = None
+        self._n_repaired = 0
+        self._last_repair: RepairSummary | None = None
 
     # --- validation -----------------------------------------------------------------------------
 
@@ -323,7 +387,10 @@ class Optimizer(ABC):
         """Update the search distribution from a checked population.
 
         Args:
-            samples: exactly the last asked population (after clipping)  # (popsize, dim)
+            samples: the told population: the last asked one (after clipping) itself when the
+                caller told it unchanged; with ``repaired="accept"`` possibly a copy in which
+                some rows differ from the asked ones (the evaluated, repaired samples; finite and
+                inside the bounds, if any)  # (popsize, dim)
             costs: finite costs  # (popsize,)
         """
 
@@ -389,6 +456,21 @@ class Optimizer(ABC):
         return Best(self._best.x.copy(), self._best.cost)
 
     @property
+    def repaired(self) -> RepairedMode:
+        """The ``repaired`` option: ``"accept"`` or ``"strict"``."""
+        return self._repaired_mode
+
+    @property
+    def last_repair(self) -> RepairSummary | None:
+        """What the last :meth:`tell` got (see :class:`RepairSummary`), None before the first."""
+        return self._last_repair
+
+    @property
+    def n_repaired(self) -> int:
+        """Number of samples told so far that differed from the asked ones (all updates)."""
+        return self._n_repaired
+
+    @property
     def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
         """``(lower, upper)``, each of shape (dim,), or None when unbounded."""
         if self._lower is None or self._upper is None:
@@ -415,16 +497,34 @@ class Optimizer(ABC):
             self._pending = samples
         return self._pending.copy()
 
-    def tell(self, samples: ArrayLike, costs: ArrayLike) -> None:
+    def tell(self, samples: ArrayLike, costs: ArrayLike) -> RepairSummary:
         """Update the optimiser with the costs of the last asked population.
 
+        The told samples are matched to the asked ones row by row. When they are equal (the usual
+        case) the asked population is used as it is. When some differ (the caller repaired them,
+        e.g. clipped them into a box, before evaluating them):
+
+        - ``repaired="accept"``: the optimiser updates on the told samples, i.e. on what was
+          evaluated (how is up to each optimiser: see its docstring); :attr:`best` is a told
+          sample; the differing rows are reported in the returned :class:`RepairSummary`, in
+          :attr:`last_repair` and :attr:`n_repaired`, and the first time in a run with a
+          :class:`~optimizers.errors.RepairedSamplesWarning`.
+        - ``repaired="strict"``: :class:`~optimizers.errors.InvalidTellError`.
+
         Args:
-            samples: the population returned by the last :meth:`ask`, unchanged  # (popsize, dim)
+            samples: the evaluated population: the one returned by the last :meth:`ask`, in the
+                same order, unchanged or (with ``repaired="accept"``) repaired  # (popsize, dim)
             costs: one finite cost per sample, lower is better  # (popsize,)
 
+        Returns:
+            Which told samples differ from the asked ones, and by how much (``rows == ()`` when
+            none does).
+
         Raises:
-            InvalidTellError: if there is no pending :meth:`ask`, or the samples are not the asked
-                ones (shape or values), or costs does not have shape (popsize,).
+            InvalidTellError: if there is no pending :meth:`ask`; if samples does not have shape
+                (popsize, dim) or holds a non-finite value; if a told sample differs from the asked
+                one and ``repaired="strict"``, or it lies outside the bounds; if costs does not
+                have shape (popsize,). A refused call changes nothing: tell again.
             NonFiniteCostError: if a cost is NaN or infinite.
         """
         pending = self._pending
@@ -439,12 +539,10 @@ class Optimizer(ABC):
                 f"samples has shape {samples_arr.shape}, expected {pending.shape} "
                 "(the population returned by the last ask())"
             )
-        if not np.array_equal(samples_arr, pending):
-            i = int(np.flatnonzero((samples_arr != pending).any(axis=1))[0])
-            raise InvalidTellError(
-                f"samples differ from the population returned by the last ask() (first at row "
-                f"{i}); tell() must get the asked samples, unchanged and in the same order"
-            )
+        if np.array_equal(samples_arr, pending):
+            told, summary = pending, _NO_REPAIR  # fast path: the asked population itself
+        else:
+            told, summary = self._check_repaired(samples_arr, pending)
         try:
             costs_arr = np.asarray(costs, dtype=float)
         except (TypeError, ValueError) as exc:
@@ -456,15 +554,72 @@ class Optimizer(ABC):
             )
         check_finite_costs(costs_arr)
 
-        self._update(pending, costs_arr.copy())
+        self._update(told, costs_arr.copy())
 
+        first_repair = bool(summary.rows) and self._n_repaired == 0
         i_best = int(np.argmin(costs_arr))
         if self._best is None or costs_arr[i_best] < self._best.cost:
-            self._best = Best(pending[i_best].copy(), float(costs_arr[i_best]))
+            self._best = Best(told[i_best].copy(), float(costs_arr[i_best]))
         self._n_updates += 1
         self._n_evaluations += self._popsize
+        self._n_repaired += summary.n_repaired
+        self._last_repair = summary
         self._pending = None
         self._rng_before_ask = None
+        if first_repair:  # last, so that with warnings as errors the update is still complete
+            warnings.warn(
+                f"tell() got {summary.n_repaired} of {self._popsize} samples that differ from the "
+                f"asked ones (rows {list(summary.rows)}, up to {summary.max_distance:.3g} away) "
+                f"and updated {type(self).__name__} on them (repaired='accept'); see "
+                "opt.last_repair and opt.n_repaired. Build the optimiser with repaired='strict' "
+                "to refuse them. Warned once per run.",
+                RepairedSamplesWarning,
+                stacklevel=2,
+            )
+        return summary
+
+    def _check_repaired(
+        self, samples: NDArray[np.float64], pending: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], RepairSummary]:
+        """Check told samples that differ from the asked ones; return a private copy and summary.
+
+        Args:
+            samples: the told samples, of the asked shape  # (popsize, dim)
+            pending: the asked samples  # (popsize, dim)
+
+        Raises:
+            InvalidTellError: for a non-finite value, in strict mode, or outside the bounds.
+        """
+        finite = np.isfinite(samples)
+        if not finite.all():
+            i, j = (int(k) for k in np.argwhere(~finite)[0])
+            raise InvalidTellError(
+                f"samples[{i}, {j}] = {float(samples[i, j])!r} is not finite: tell() needs the "
+                "samples that were evaluated"
+            )
+        rows = np.flatnonzero((samples != pending).any(axis=1))
+        if self._repaired_mode == "strict":
+            raise InvalidTellError(
+                f"samples differ from the population returned by the last ask() (first at row "
+                f"{int(rows[0])}, {len(rows)} row(s) in all); with repaired='strict' tell() must "
+                "get the asked samples, unchanged and in the same order (repaired='accept', the "
+                "default, updates on repaired samples)"
+            )
+        if self._lower is not None and self._upper is not None:
+            changed = samples[rows]
+            outside = (changed < self._lower) | (changed > self._upper)
+            if outside.any():
+                k, j = (int(v) for v in np.argwhere(outside)[0])
+                i = int(rows[k])
+                raise InvalidTellError(
+                    f"repaired samples[{i}, {j}] = {float(samples[i, j])!r} lies outside the "
+                    f"bounds [{float(self._lower[j])}, {float(self._upper[j])}]: a repaired sample "
+                    "must stay inside the optimiser's bounds (e.g. np.clip(x, *opt.bounds))"
+                )
+        distances = np.linalg.norm(samples[rows] - pending[rows], axis=1)
+        told = samples.copy()
+        told.flags.writeable = False
+        return told, RepairSummary(tuple(int(i) for i in rows), float(distances.max()))
 
     def stop(self) -> bool:
         """Whether the optimiser's own termination criteria are met (never a budget)."""
@@ -481,9 +636,10 @@ class Optimizer(ABC):
     def state_dict(self) -> dict[str, Any]:
         """The complete state as plain, strict-JSON data: dicts, lists, floats, ints, str, None.
 
-        Contains the constructor options, counters, best sample, RNG state and the subclass's
-        state; no pickle. Taken between ``ask()`` and ``tell()``, it records the state before that
-        ask and re-asks on restore (so the restored optimiser has the same pending population).
+        Contains the constructor options, counters, best sample, the repair record
+        (:attr:`n_repaired`, :attr:`last_repair`), RNG state and the subclass's state; no pickle.
+        Taken between ``ask()`` and ``tell()``, it records the state before that ask and re-asks on
+        restore (so the restored optimiser has the same pending population).
 
         Returns:
             A dict for :func:`json.dumps`; restore with :meth:`from_state_dict`.
@@ -494,6 +650,7 @@ class Optimizer(ABC):
         if self._lower is not None and self._upper is not None:
             bounds = [_bound_to_json(self._lower), _bound_to_json(self._upper)]
         best = None if self._best is None else {"x": self._best.x.tolist(), "cost": self._best.cost}
+        last_repair = self._last_repair
         return {
             "name": self.name,
             "version": STATE_VERSION,
@@ -502,11 +659,16 @@ class Optimizer(ABC):
                 "sigma": self._initial_sigma.tolist(),
                 "popsize": self._popsize,
                 "bounds": bounds,
+                "repaired": self._repaired_mode,
                 **self._options(),
             },
             "n_updates": self._n_updates,
             "n_evaluations": self._n_evaluations,
             "best": best,
+            "repairs": {
+                "total": self._n_repaired,
+                "last": None if last_repair is None else last_repair._asdict(),
+            },
             "rng": rng_state,
             "pending": None if pending is None else pending.tolist(),
             "algorithm": _plain(self._algorithm_state()),
@@ -548,6 +710,14 @@ class Optimizer(ABC):
         best = state["best"]
         if best is not None:
             opt._best = Best(np.array(best["x"], dtype=float), float(best["cost"]))
+        # Absent from states saved before repaired samples were accepted: none were told then.
+        repairs = state.get("repairs") or {"total": 0, "last": None}
+        opt._n_repaired = int(repairs["total"])
+        last = repairs["last"]
+        if last is not None:
+            opt._last_repair = RepairSummary(
+                tuple(int(i) for i in last["rows"]), float(last["max_distance"])
+            )
         if state["pending"] is not None:
             asked = opt.ask()
             if not np.array_equal(asked, np.asarray(state["pending"], dtype=float)):

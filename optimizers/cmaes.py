@@ -17,12 +17,26 @@ point into the box, so every asked sample is already inside the bounds and the e
 exactly the told one; no clipping happens in the adapter. :attr:`CMAES.mean` is pycma's
 ``result.xfavorite``, the in-bound image of its internal mean.
 
+Repaired samples. With ``repaired="accept"`` (the default) samples that the caller changed before
+evaluating them (e.g. clipped into a box of its own) are handed to pycma's
+``CMAEvolutionStrategy.tell`` as they are, with ``check_points=None``, pycma's recommended
+setting: rows told unchanged are pycma's own arrays, found in its archive of sent solutions
+(``sent_solutions``, keyed by the array bytes), so their genotype is used unchanged; a repaired row
+is unknown to the archive, so pycma maps it back to its genotype (undoing its bound transformation
+and ``CMA_stds`` scaling) and applies ``repair_genotype``, which shortens a step ``x - mean`` whose
+Mahalanobis norm exceeds ``sqrt(dim) + 2 dim / (dim + 2)`` to that length, so that a far repaired
+sample cannot derail the covariance and step-size updates. The adapter re-implements none of this.
+pycma's ``best`` and this adapter's :attr:`~optimizers.base.Optimizer.best` are then a told,
+repaired sample.
+
 Checkpoints by deterministic replay. pycma's state is a large object graph and pickling is ruled
 out, so :meth:`CMAES.state_dict` stores the initial RNG state and the costs told at every update;
 restoring builds a fresh strategy from the same options and replays every ask/tell. This is exact
 (bit-identical to an uninterrupted run, checked against the saved RNG state) and independent of
 pycma's internals, at the price of a state that grows by ``popsize`` floats per update and a
 restore time linear in the number of updates (milliseconds per update for tens of parameters).
+Repaired samples are stored too (only the rows that differed, as ``[update, row, values]``) and
+told again in the replay.
 """
 
 from __future__ import annotations
@@ -35,7 +49,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optimizers.base import Optimizer, Seed, _rng_state, _set_rng_state, register
+from optimizers.base import (
+    Optimizer,
+    RepairedMode,
+    Seed,
+    _rng_state,
+    _set_rng_state,
+    register,
+)
 from optimizers.errors import OptimizerError
 
 if TYPE_CHECKING:
@@ -56,6 +77,10 @@ class CMAES(Optimizer):
         seed: int, explicit Generator, or None (see :class:`~optimizers.base.Optimizer`).
         bounds: optional ``(lower, upper)`` with lower < upper, handled by pycma's ``'bounds'``
             option (samples are inside the box by construction, see the module docstring).
+        repaired: ``"accept"`` (default): samples repaired by the caller are passed to pycma's
+            ``tell``, which handles them as described in the module docstring (long repaired
+            steps are shortened); ``"strict"``: they are refused (see
+            :meth:`~optimizers.base.Optimizer.tell`).
 
     pycma runs quietly (``verbose=-9``, no log files) with its default options otherwise;
     :meth:`stop` reports pycma's own termination criteria (see :attr:`termination`).
@@ -70,8 +95,9 @@ class CMAES(Optimizer):
         popsize: int | None = None,
         seed: Seed = None,
         bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        repaired: RepairedMode = "accept",
     ) -> None:
-        super().__init__(mean, sigma, popsize, seed=seed, bounds=bounds)
+        super().__init__(mean, sigma, popsize, seed=seed, bounds=bounds, repaired=repaired)
         if self._lower is not None and self._upper is not None:
             equal = self._lower == self._upper
             if equal.any():
@@ -82,6 +108,7 @@ class CMAES(Optimizer):
                 )
         self._initial_rng = _rng_state(self._rng)
         self._told_costs: list[list[float]] = []
+        self._told_repaired: list[tuple[int, int, list[float]]] = []  # (update, row, sample)
         self._asked: list[NDArray[np.float64]] | None = None
         self._es = self._new_strategy()
 
@@ -142,10 +169,21 @@ class CMAES(Optimizer):
         return np.array(self._asked, dtype=float)
 
     def _update(self, samples: NDArray[np.float64], costs: NDArray[np.float64]) -> None:
-        # The base class checked that samples equal the asked ones; hand pycma its own arrays so
-        # that it finds them in its archive of sent solutions.
+        # Unchanged rows: pycma's own arrays, which it finds in its archive of sent solutions (an
+        # equal copy would do too unless it differs in the bytes, e.g. -0.0 for 0.0). Repaired
+        # rows: new arrays, unknown to the archive, which pycma repairs (check_points=None).
+        asked = self._asked
+        if asked is None:  # a bug in the adapter, not in the caller
+            raise AssertionError("_update() without a pending _sample()")
+        solutions: list[NDArray[np.float64]] = []
+        for i, (told, own) in enumerate(zip(samples, asked, strict=True)):
+            if np.array_equal(told, own):
+                solutions.append(own)
+            else:
+                solutions.append(np.array(told, dtype=float))
+                self._told_repaired.append((len(self._told_costs), i, told.tolist()))
         with self._global_rng_guard(seed=True):
-            self._es.tell(self._asked, costs.tolist())
+            self._es.tell(solutions, costs.tolist(), check_points=None)
         self._asked = None
         self._told_costs.append(costs.tolist())
 
@@ -175,6 +213,7 @@ class CMAES(Optimizer):
         return {
             "initial_rng": self._initial_rng,
             "costs": [list(c) for c in self._told_costs],
+            "repaired": [[k, i, list(x)] for k, i, x in self._told_repaired],
             # Not needed to restore; checked after the replay to catch an edited state or a pycma
             # version that computes differently.
             "check": self._fingerprint(),
@@ -191,10 +230,16 @@ class CMAES(Optimizer):
         self._initial_rng = state["initial_rng"]
         _set_rng_state(self._rng, self._initial_rng)
         self._told_costs = []
+        self._told_repaired = []
         self._es = self._new_strategy()
-        for costs in state["costs"]:
-            self._sample()
-            self._update(np.empty((0, self.dim)), np.asarray(costs, dtype=float))
+        repaired: dict[int, list[tuple[int, list[float]]]] = {}
+        for k, i, x in state.get("repaired", []):  # absent from states saved before repairs
+            repaired.setdefault(int(k), []).append((int(i), x))
+        for k, costs in enumerate(state["costs"]):
+            samples = self._sample()
+            for i, x in repaired.get(k, []):
+                samples[i] = x
+            self._update(samples, np.asarray(costs, dtype=float))
         if _rng_state(self._rng) != expected_rng or self._fingerprint() != state["check"]:
             raise OptimizerError(
                 "CMAES state dict is inconsistent: replaying its told costs did not reproduce its "

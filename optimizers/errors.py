@@ -1,4 +1,4 @@
-"""Exceptions raised by the optimisers.
+"""Exceptions (and the one warning) raised by the optimisers.
 
 Every error is an :class:`OptimizerError`, itself a :class:`ValueError`, so callers can catch the
 whole family at once or one kind precisely. Messages name the offending value and list the valid
@@ -11,6 +11,7 @@ __all__ = [
     "InvalidTellError",
     "NonFiniteCostError",
     "OptimizerError",
+    "RepairedSamplesWarning",
     "UnknownOptimizerError",
     "UnknownOptionError",
 ]
@@ -37,4 +38,15 @@ class NonFiniteCostError(InvalidTellError):
 
     The mtof-gym envs return a finite, large penalty for failed rollouts (falls, simulation errors),
     so a non-finite cost always means a bug in the cost function rather than a bad sample.
+    """
+
+
+class RepairedSamplesWarning(UserWarning):
+    """``tell()`` accepted samples that differ from the asked ones (``repaired="accept"``).
+
+    Issued once per run (the first time an optimiser is told repaired samples; a run restored from
+    a checkpoint that already had some does not warn again). Silence it with
+    ``warnings.filterwarnings("ignore", category=RepairedSamplesWarning)`` when repairing is
+    intended, or build the optimiser with ``repaired="strict"`` to get an
+    :class:`InvalidTellError` instead.
     """

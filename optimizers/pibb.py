@@ -12,7 +12,14 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optimizers.base import Optimizer, Seed, as_vector, positive_vector, register
+from optimizers.base import (
+    Optimizer,
+    RepairedMode,
+    Seed,
+    as_vector,
+    positive_vector,
+    register,
+)
 from optimizers.errors import OptimizerError
 
 __all__ = ["COVARIANCE_UPDATES", "PIBB", "floor_covariance", "pibb_update", "pibb_weights"]
@@ -105,8 +112,12 @@ def pibb_update(
     ``(1 - learning_rate) Sigma_old + learning_rate Sigma_new``. Then, if ``min_sigma`` is given,
     the floor of :func:`floor_covariance`.
 
+    Nothing here assumes the samples were drawn from ``N(mean, cov)``: samples repaired after
+    sampling (e.g. clipped into a box) are used as they are, both in the mean and, for ``"adapt"``,
+    in the deviations ``theta_k - mean_old``.
+
     Args:
-        samples: the evaluated samples theta_k  # (n, dim)
+        samples: the evaluated samples theta_k (as evaluated, e.g. after clipping)  # (n, dim)
         weights: their weights p_k, summing to 1 (from :func:`pibb_weights`)  # (n,)
         mean: the mean the samples were drawn around  # (dim,)
         cov: the covariance they were drawn with  # (dim, dim)
@@ -187,6 +198,13 @@ class PIBB(Optimizer):
         seed: int, explicit Generator, or None (see :class:`~optimizers.base.Optimizer`).
         bounds: optional ``(lower, upper)``; samples are clipped into them, so the mean (a convex
             combination of samples) stays inside too.
+        repaired: ``"accept"`` (default) or ``"strict"``. With ``"accept"``, samples that the
+            caller repaired before evaluating them (e.g. clipped into a box) are told as they are
+            and the update is exactly :func:`pibb_update` on the told samples: the new mean is the
+            weighted average of the evaluated samples, and ``"adapt"`` uses their deviations from
+            the old mean. Inside a box (the optimiser's bounds or the caller's own), the mean then
+            stays inside it. ``"strict"`` refuses such samples (see
+            :meth:`~optimizers.base.Optimizer.tell`).
     """
 
     def __init__(
@@ -201,8 +219,9 @@ class PIBB(Optimizer):
         min_sigma: ArrayLike | None = None,
         seed: Seed = None,
         bounds: tuple[ArrayLike, ArrayLike] | None = None,
+        repaired: RepairedMode = "accept",
     ) -> None:
-        super().__init__(mean, sigma, popsize, seed=seed, bounds=bounds)
+        super().__init__(mean, sigma, popsize, seed=seed, bounds=bounds, repaired=repaired)
         if covariance not in COVARIANCE_UPDATES:
             raise OptimizerError(
                 f"covariance must be one of {', '.join(COVARIANCE_UPDATES)}; got {covariance!r}"
@@ -247,6 +266,7 @@ class PIBB(Optimizer):
         return self._mean + z @ self._cov_sqrt.T
 
     def _update(self, samples: NDArray[np.float64], costs: NDArray[np.float64]) -> None:
+        # samples are the told ones (repaired or not): PI^BB averages whatever was evaluated.
         weights = pibb_weights(costs, self._eliteness)
         floor = self._min_sigma if np.any(self._min_sigma > 0) else None
         self._mean, self._cov = pibb_update(
