@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
@@ -24,6 +25,8 @@ from optimizers import (
     NonFiniteCostError,
     Optimizer,
     OptimizerError,
+    RepairedSamplesWarning,
+    RepairSummary,
     UnknownOptimizerError,
     UnknownOptionError,
 )
@@ -164,12 +167,15 @@ def test_tell_errors(name: str) -> None:
     costs = np.arange(4.0)
     with pytest.raises(InvalidTellError, match=r"shape \(3, 3\), expected \(4, 3\)"):
         opt.tell(samples[:3], costs)
-    changed = samples.copy()
-    changed[2, 1] += 1e-12
-    with pytest.raises(InvalidTellError, match=r"differ from the population.*row 2"):
-        opt.tell(changed, costs)
-    with pytest.raises(InvalidTellError, match="differ"):
-        opt.tell(samples[::-1], costs)
+    with pytest.raises(InvalidTellError, match=r"shape \(4, 2\), expected \(4, 3\)"):
+        opt.tell(samples[:, :2], costs)
+    with pytest.raises(InvalidTellError, match="not a numeric array"):
+        opt.tell([["a"] * 3] * 4, costs)
+    for bad in (float("nan"), float("inf")):
+        with_bad = samples.copy()
+        with_bad[1, 2] = bad
+        with pytest.raises(InvalidTellError, match=rf"samples\[1, 2\] = {bad!r} is not finite"):
+            opt.tell(with_bad, costs)
     with pytest.raises(InvalidTellError, match=r"costs has shape \(3,\), expected \(4,\)"):
         opt.tell(samples, costs[:3])
     with pytest.raises(InvalidTellError, match=r"costs has shape \(4, 1\)"):
@@ -182,9 +188,165 @@ def test_tell_errors(name: str) -> None:
         ):
             opt.tell(samples, with_bad)
     # Nothing was updated by the rejected calls; the right tell still works.
-    assert opt.n_updates == 0
+    assert opt.n_updates == 0 and opt.last_repair is None
     opt.tell(samples, costs)
     assert opt.n_updates == 1
+
+
+# --- repaired samples -------------------------------------------------------------------------
+
+
+def clip_rows(samples: np.ndarray, lower: float, upper: float) -> np.ndarray:
+    """What a caller repairing into its own box does."""
+    return np.clip(samples, lower, upper)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_repaired_option_is_validated_and_recorded(name: str) -> None:
+    for bad in ("clip", "Strict", None, True):
+        with pytest.raises(
+            OptimizerError, match=rf"repaired must be one of 'accept', 'strict'; got {bad!r}"
+        ):
+            build(name, repaired=bad)
+    assert optimizers.options(name)["repaired"] == "accept"
+    assert build(name).repaired == "accept"
+    strict = build(name, repaired="strict")
+    assert strict.repaired == "strict"
+    assert strict.state_dict()["config"]["repaired"] == "strict"
+    assert _roundtrip(strict).repaired == "strict"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_strict_mode_refuses_repaired_samples(name: str) -> None:
+    opt = build(name, dim=3, popsize=4, repaired="strict")
+    samples = opt.ask()
+    costs = np.arange(4.0)
+    before = opt.state_dict()
+    changed = samples.copy()
+    changed[2, 1] += 1e-12
+    with pytest.raises(
+        InvalidTellError,
+        match=r"differ from the population.*first at row 2, 1 row\(s\) in all.*repaired='strict'",
+    ):
+        opt.tell(changed, costs)
+    with pytest.raises(InvalidTellError, match=r"first at row 0, 4 row\(s\)"):
+        opt.tell(samples[::-1], costs)
+    with pytest.raises(InvalidTellError, match="differ"):
+        opt.tell(clip_rows(samples, 2.5, 3.5), costs)
+    assert opt.state_dict() == before and opt.n_updates == 0
+    # The asked samples, even as a list (equal values, another object), are fine.
+    assert opt.tell(samples.tolist(), costs) == RepairSummary((), 0.0)
+    assert (opt.n_updates, opt.n_repaired) == (1, 0)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_unchanged_samples_report_no_repair(name: str) -> None:
+    opt = build(name, dim=3, popsize=4)
+    assert opt.last_repair is None and opt.n_repaired == 0
+    samples = opt.ask()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        summary = opt.tell(samples, [sphere(x) for x in samples])
+    assert summary == opt.last_repair == RepairSummary((), 0.0)
+    assert summary.n_repaired == 0 and opt.n_repaired == 0
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_clipped_samples_are_accepted_and_reported(name: str) -> None:
+    opt = build(name, dim=2, popsize=8, seed=3)
+    samples = opt.ask()
+    clipped = clip_rows(samples, 2.0, 4.0)
+    rows = np.flatnonzero((clipped != samples).any(axis=1))
+    assert 0 < len(rows) < 8  # the case under test: some rows repaired, not all
+    costs = np.array([sphere(x) for x in clipped])
+    expected_message = rf"{len(rows)} of 8 samples.*rows \[{rows[0]}[,\]].*repaired='strict'"
+    with pytest.warns(RepairedSamplesWarning, match=expected_message):
+        summary = opt.tell(clipped, costs)
+    assert summary.rows == tuple(rows.tolist())
+    assert summary.n_repaired == len(rows)
+    assert summary.max_distance == pytest.approx(
+        np.linalg.norm(clipped - samples, axis=1).max(), rel=1e-15
+    )
+    assert summary.max_distance > 0
+    assert opt.last_repair == summary and opt.n_repaired == len(rows)
+    # The best is the evaluated (clipped) sample, with its cost.
+    np.testing.assert_array_equal(opt.best.x, clipped[np.argmin(costs)])
+    assert opt.best.cost == costs.min()
+    # Warned once per run: the next repaired tell is silent, and counts add up.
+    samples = opt.ask()
+    clipped = clip_rows(samples, 2.0, 4.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        second = opt.tell(clipped, [sphere(x) for x in clipped])
+    assert opt.n_repaired == len(rows) + second.n_repaired
+    assert opt.last_repair == second
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_repaired_samples_must_stay_inside_the_bounds(name: str) -> None:
+    opt = build(name, dim=3, popsize=6, bounds=(0.0, 4.0))
+    samples = opt.ask()
+    costs = np.arange(6.0)
+    outside = samples.copy()
+    outside[4, 1] = 4.5
+    with pytest.raises(
+        InvalidTellError,
+        match=r"repaired samples\[4, 1\] = 4.5 lies outside the bounds \[0.0, 4.0\]",
+    ):
+        opt.tell(outside, costs)
+    assert opt.n_updates == 0 and opt.last_repair is None
+    # Clipped into a tighter box inside the bounds (the bound values themselves included): fine.
+    tighter = clip_rows(samples, 2.5, 4.0)
+    assert not np.array_equal(tighter, samples)
+    with pytest.warns(RepairedSamplesWarning):
+        summary = opt.tell(tighter, costs)
+    assert summary.n_repaired > 0 and opt.n_updates == 1
+    assert np.all(opt.mean >= 0.0) and np.all(opt.mean <= 4.0)
+
+
+def test_random_search_keeps_the_best_clipped_sample() -> None:
+    opt, twin = build("random", dim=3, seed=6), build("random", dim=3, seed=6)
+    samples = opt.ask()
+    np.testing.assert_array_equal(twin.ask(), samples)
+    clipped = clip_rows(samples, 2.5, 3.5)
+    costs = np.array([sphere(x) for x in clipped])
+    with pytest.warns(RepairedSamplesWarning):
+        opt.tell(clipped, costs)
+    twin.tell(samples, [sphere(x) for x in samples])
+    i = int(np.argmin(costs))
+    np.testing.assert_array_equal(opt.best.x, clipped[i])
+    np.testing.assert_array_equal(opt.mean, clipped[i])
+    assert not np.array_equal(opt.mean, twin.mean)
+    # Nothing is adapted: the next population is the same as after an unrepaired tell.
+    np.testing.assert_array_equal(opt.ask(), twin.ask())
+    np.testing.assert_array_equal(opt.sigma, twin.sigma)
+
+
+def run_clipped(opt: Optimizer, updates: int, box: tuple[float, float] = (2.5, 3.5)) -> list:
+    """Ask/tell loop that clips into ``box`` before evaluating; returns the asked populations."""
+    asked = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RepairedSamplesWarning)
+        for _ in range(updates):
+            samples = opt.ask()
+            asked.append(samples)
+            clipped = clip_rows(samples, *box)
+            opt.tell(clipped, [sphere(x) for x in clipped])
+    return asked
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_clipped_runs_are_deterministic_and_differ_from_unclipped(name: str) -> None:
+    first, second = build(name, dim=5, seed=9), build(name, dim=5, seed=9)
+    a, b = run_clipped(first, 8), run_clipped(second, 8)
+    np.testing.assert_array_equal(np.array(a), np.array(b))
+    np.testing.assert_array_equal(first.mean, second.mean)
+    assert first.state_dict() == second.state_dict()
+    assert first.n_repaired == second.n_repaired > 0
+    plain = build(name, dim=5, seed=9)
+    run(plain, 8)
+    assert not np.array_equal(plain.mean, first.mean)
+    assert np.all(first.mean >= 2.5) and np.all(first.mean <= 3.5)  # the best or a mean of them
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -268,6 +430,50 @@ def test_resume_is_bit_identical(name: str, extra: dict) -> None:
     np.testing.assert_array_equal(resumed.sigma, uninterrupted.sigma)
     assert resumed.best.cost == uninterrupted.best.cost
     assert resumed.state_dict() == uninterrupted.state_dict()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_resume_with_repaired_samples_is_bit_identical(name: str) -> None:
+    options = {"mean": np.full(4, 3.0), "sigma": [1.0, 0.5, 1.0, 2.0], "seed": 5, "popsize": 6}
+    if name == "pibb":
+        options["covariance"] = "adapt"
+    uninterrupted = optimizers.make(name, **options)
+    asked_full = run_clipped(uninterrupted, 12)
+
+    first = optimizers.make(name, **options)
+    asked = run_clipped(first, 6)
+    assert first.n_repaired > 0 and first.last_repair.n_repaired > 0
+    resumed = _roundtrip(first)
+    assert (resumed.n_repaired, resumed.last_repair) == (first.n_repaired, first.last_repair)
+    np.testing.assert_array_equal(resumed.mean, first.mean)
+    np.testing.assert_array_equal(resumed.best.x, first.best.x)
+    # A run that already had repairs does not warn again after a restore.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        samples = resumed.ask()
+        asked.append(samples)
+        clipped = clip_rows(samples, 2.5, 3.5)
+        resumed.tell(clipped, [sphere(x) for x in clipped])
+    asked += run_clipped(resumed, 5)
+
+    np.testing.assert_array_equal(np.array(asked), np.array(asked_full))
+    np.testing.assert_array_equal(resumed.mean, uninterrupted.mean)
+    np.testing.assert_array_equal(resumed.sigma, uninterrupted.sigma)
+    assert resumed.n_repaired == uninterrupted.n_repaired
+    assert resumed.state_dict() == uninterrupted.state_dict()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_state_saved_before_repairs_existed_still_loads(name: str) -> None:
+    opt = build(name, dim=3, popsize=4, seed=2)
+    run(opt, 3)
+    state = json.loads(json.dumps(opt.state_dict()))
+    del state["config"]["repaired"], state["repairs"]
+    state["algorithm"].pop("repaired", None)  # CMAES's replay record
+    restored = optimizers.from_state_dict(state)
+    assert restored.repaired == "accept"
+    assert (restored.n_repaired, restored.last_repair) == (0, None)
+    np.testing.assert_array_equal(np.array(run(restored, 2)), np.array(run(opt, 2)))
 
 
 @pytest.mark.parametrize("name", NAMES)
