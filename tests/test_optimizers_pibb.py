@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 
-from optimizers import PIBB, OptimizerError, floor_covariance, pibb_update, pibb_weights
+from optimizers import (
+    PIBB,
+    OptimizerError,
+    RepairedSamplesWarning,
+    floor_covariance,
+    pibb_update,
+    pibb_weights,
+)
 
 
 def sphere(x: np.ndarray) -> float:
@@ -183,3 +191,70 @@ def test_30d_sphere_benchmark() -> None:
     median = float(np.median(final))
     print(f"30-D sphere, PI^BB decay: median cost of the mean over 10 seeds = {median:.5f}")
     assert median <= 0.006
+
+
+# --- repaired (clipped) samples ---------------------------------------------------------------
+
+UPDATE_CASES = [
+    {"covariance": "decay"},
+    {"covariance": "adapt"},
+    {"covariance": "adapt", "learning_rate": 0.3, "min_sigma": 0.05},
+]
+
+
+@pytest.mark.parametrize("options", UPDATE_CASES, ids=["decay", "adapt", "adapt+lr+floor"])
+def test_told_clipped_samples_update_on_the_clipped_ones(options: dict) -> None:
+    """PI^BB told clipped samples updates without error, on exactly the clipped samples."""
+    opt = PIBB(np.full(3, 3.0), [1.0, 0.5, 2.0], popsize=8, seed=4, **options)
+    mean, cov = opt.mean, opt.covariance
+    samples = opt.ask()
+    clipped = np.clip(samples, 2.5, 3.5)  # the caller's own box; the optimiser has no bounds
+    assert not np.array_equal(clipped, samples)
+    costs = np.array([sphere(s) for s in clipped])
+    with pytest.warns(RepairedSamplesWarning):
+        opt.tell(clipped, costs)
+
+    floor = options.get("min_sigma", 1e-3 * np.array([1.0, 0.5, 2.0]))
+    expected_mean, expected_cov = pibb_update(
+        clipped,
+        pibb_weights(costs),
+        mean,
+        cov,
+        covariance=options["covariance"],
+        learning_rate=options.get("learning_rate", 1.0),
+        min_sigma=floor,
+    )
+    np.testing.assert_allclose(opt.mean, expected_mean, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(opt.covariance, expected_cov, rtol=1e-15, atol=1e-300)
+    # ... which is not the update on the asked samples with the same costs.
+    unclipped_mean, _ = pibb_update(samples, pibb_weights(costs), mean, cov)
+    assert np.abs(opt.mean - unclipped_mean).max() > 1e-3
+    # The mean, a convex combination of the clipped samples, is inside the caller's box.
+    assert np.all(opt.mean >= 2.5) and np.all(opt.mean <= 3.5)
+
+
+@pytest.mark.parametrize("covariance, learning_rate", [("decay", 1.0), ("adapt", 0.3)])
+def test_clipped_run_stays_in_the_box_and_positive_definite(
+    covariance: str, learning_rate: float
+) -> None:
+    opt = PIBB(
+        np.zeros(4),
+        1.0,
+        covariance=covariance,
+        learning_rate=learning_rate,
+        min_sigma=1e-2,
+        seed=0,
+    )
+    target = np.array([2.0, -2.0, 0.1, 0.0])  # outside the box in the first two coordinates
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RepairedSamplesWarning)
+        for _ in range(60):
+            x = np.clip(opt.ask(), -1.0, 1.0)
+            opt.tell(x, [float((s - target) @ (s - target)) for s in x])
+            assert np.linalg.eigvalsh(opt.covariance).min() > 0
+    assert np.all(np.abs(opt.mean) <= 1.0)
+    # The box optimum is (1, -1, 0.1, 0): the clipped coordinates sit on the box, the free ones
+    # approach the target more slowly (their share of the cost is small).
+    np.testing.assert_allclose(opt.mean[:2], [1.0, -1.0], atol=0.01)
+    np.testing.assert_allclose(opt.mean[2:], [0.1, 0.0], atol=0.15)
+    assert opt.n_repaired > 0
