@@ -650,7 +650,10 @@ class Optimizer(ABC):
         if self._lower is not None and self._upper is not None:
             bounds = [_bound_to_json(self._lower), _bound_to_json(self._upper)]
         best = None if self._best is None else {"x": self._best.x.tolist(), "cost": self._best.cost}
-        last_repair = self._last_repair
+        last_repair = None
+        if self._last_repair is not None:
+            rows, max_distance = self._last_repair
+            last_repair = {"rows": list(rows), "max_distance": max_distance}
         return {
             "name": self.name,
             "version": STATE_VERSION,
@@ -667,7 +670,7 @@ class Optimizer(ABC):
             "best": best,
             "repairs": {
                 "total": self._n_repaired,
-                "last": None if last_repair is None else last_repair._asdict(),
+                "last": last_repair,
             },
             "rng": rng_state,
             "pending": None if pending is None else pending.tolist(),

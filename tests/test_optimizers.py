@@ -443,6 +443,15 @@ def test_resume_with_repaired_samples_is_bit_identical(name: str) -> None:
     first = optimizers.make(name, **options)
     asked = run_clipped(first, 6)
     assert first.n_repaired > 0 and first.last_repair.n_repaired > 0
+    state = first.state_dict()
+    assert json.loads(json.dumps(state, allow_nan=False)) == state  # plain lists, not tuples
+    assert state["repairs"] == {
+        "total": first.n_repaired,
+        "last": {
+            "rows": list(first.last_repair.rows),
+            "max_distance": first.last_repair.max_distance,
+        },
+    }
     resumed = _roundtrip(first)
     assert (resumed.n_repaired, resumed.last_repair) == (first.n_repaired, first.last_repair)
     np.testing.assert_array_equal(resumed.mean, first.mean)
