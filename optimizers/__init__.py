@@ -12,7 +12,16 @@ Example:
     True
 """
 
-from optimizers.base import Best, Optimizer, Seed, from_state_dict, register
+from optimizers.base import (
+    REPAIRED_MODES,
+    Best,
+    Optimizer,
+    RepairedMode,
+    RepairSummary,
+    Seed,
+    from_state_dict,
+    register,
+)
 from optimizers.cmaes import CMAES
 from optimizers.driver import (
     HISTORY_COLUMNS,
@@ -27,6 +36,7 @@ from optimizers.errors import (
     InvalidTellError,
     NonFiniteCostError,
     OptimizerError,
+    RepairedSamplesWarning,
     UnknownOptimizerError,
     UnknownOptionError,
 )
@@ -39,6 +49,7 @@ __all__ = [
     "COVARIANCE_UPDATES",
     "HISTORY_COLUMNS",
     "PIBB",
+    "REPAIRED_MODES",
     "Best",
     "Callback",
     "History",
@@ -47,6 +58,9 @@ __all__ = [
     "Optimizer",
     "OptimizerError",
     "RandomSearch",
+    "RepairSummary",
+    "RepairedMode",
+    "RepairedSamplesWarning",
     "Seed",
     "Step",
     "StopAtCost",
