@@ -59,7 +59,7 @@ CONSTRAINT_FAMILIES = ("joint_limits", "torque_limits", "contacts")
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Gains and weights of the QP; the same for every scenario (SPEC section 3).
+    """Gains and weights of the QP; the same for every scenario (docs/controller.md).
 
     Attributes:
         hand_kp: hand task stiffness [1/s^2]; kd = 2 sqrt(kp) unless ``hand_kd`` is given.
@@ -190,7 +190,7 @@ CONTROLLER_VARIANTS: dict[str, dict] = {
     "no_limit_avoidance": {"limit_band": 0.0},
     # Soft feet: the contact tasks weighted instead of hard (the QP may predict a foot moving).
     "soft_feet": {"feet_weight": 1e3},
-    # A posture attractor (path-independent end states): the reference SPEC warns against.
+    # A posture attractor: end states independent of the path, unlike the paper's controller.
     "posture_kp50": {
         "regularisation": "posture",
         "posture_kp": 50.0,

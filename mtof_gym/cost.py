@@ -1,4 +1,4 @@
-"""Compatibility cost, paper eq. 10 (SPEC section 5).
+"""Compatibility cost, paper eq. 10 (docs/model.md, "Compatibility cost").
 
 For each optimised task k over its active ticks t = 1..N_k (motion time >= 0):
 ``J_k = (1/N_k) sum_t ||x_rec(t) - x_ref(t)||^2 + w ||x_rec(t_end) - x_ref(t_end)||^2`` with t_end

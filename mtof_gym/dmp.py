@@ -1,7 +1,8 @@
 """Dynamical Movement Primitive: the Kulvicius-2012 "joining" DMP (as in DmpBbo) and its LWR fit.
 
 One :class:`DMP` drives one task of ``n_dims`` output dimensions (3 for a hand position). Every
-subsystem is time-scaled by the duration ``tau`` [s] (SPEC section 2):
+subsystem is time-scaled by the duration ``tau`` [s] (docs/model.md, "Dynamical Movement
+Primitive"):
 
 - spring-damper: ``yd = z / tau``, ``zd = (K (y_g - y) - D z + v f(x)) / tau``, ``D = 20``,
   ``K = D^2 / 4`` (critical damping);
@@ -18,8 +19,9 @@ exponential, first-order hold of ``u`` between samples of an internal grid no co
 ``tau / 2000``) and runs the recursion with :func:`scipy.signal.lfilter`, so the cost per tick
 is a few C-level operations and no Python loop runs per tick.
 
-Parameters are stored per output dimension in the SPEC order ``[a, b, c, sigma2]``, each of
-``n_basis`` values; a DMP's flat vector is the concatenation over its dimensions.
+Parameter order: per output dimension the groups ``[a, b, c, sigma2]`` (:data:`PARAM_GROUPS`),
+each of ``n_basis`` values; a DMP's flat vector is the concatenation over its dimensions. Every
+flat vector of this package (a selection of groups too) uses this order.
 """
 
 from __future__ import annotations
@@ -62,7 +64,7 @@ INTERSECTION_HEIGHT: float = 0.5
 """Height at which neighbouring fitted kernels intersect."""
 DEFAULT_N_BASIS: int = 5
 PARAM_GROUPS: tuple[str, ...] = ("a", "b", "c", "sigma2")
-"""Parameter groups in SPEC order: slopes, offsets, centres, widths (variances)."""
+"""The parameter order: slopes, offsets, centres, widths (variances), per output dimension."""
 
 _V_MAX = 1.0 + GATING_D
 # Logistic growth rate (negative: decay) such that v(tau) = GATING_RATIO; times tau.
@@ -135,7 +137,7 @@ def _times(name: str, ts: ArrayLike, min_len: int = 1) -> FloatArray:
 
 
 def _check_groups(groups: str | Sequence[str]) -> tuple[str, ...]:
-    """Normalise a group selection; it must be non-empty, unique and in SPEC order."""
+    """Normalise a group selection; it must be non-empty, unique and in the parameter order."""
     sel = (groups,) if isinstance(groups, str) else tuple(groups)
     unknown = [g for g in sel if g not in PARAM_GROUPS]
     if unknown:
@@ -147,7 +149,8 @@ def _check_groups(groups: str | Sequence[str]) -> tuple[str, ...]:
     ordered = tuple(g for g in PARAM_GROUPS if g in sel)
     if sel != ordered:
         raise ValueError(
-            f"groups must be unique and in SPEC order {list(PARAM_GROUPS)}, got {list(sel)}"
+            f"groups must be unique and listed in the order {list(PARAM_GROUPS)} (slopes, "
+            f"offsets, centres, widths), got {list(sel)}"
         )
     return sel
 
@@ -334,17 +337,17 @@ class DMP:
 
     @property
     def params(self) -> FloatArray:
-        """All forcing-term parameters, SPEC order, shape (n_dims * 4 * n_basis,) (a copy)."""
+        """All forcing-term parameters, parameter order, shape (n_dims * 4 * n_basis,) (a copy)."""
         return self.get_params()
 
     def get_params(self, groups: str | Sequence[str] = PARAM_GROUPS) -> FloatArray:
         """Flat parameter vector of the chosen groups.
 
         Args:
-            groups: names among ``PARAM_GROUPS``, unique and in SPEC order.
+            groups: names among ``PARAM_GROUPS``, unique and in the same order.
 
         Returns:
-            For each dimension, the chosen groups in SPEC order, each n_basis values;
+            For each dimension, the chosen groups in the parameter order, each n_basis values;
             shape (n_dims * len(groups) * n_basis,).
         """
         sel = _check_groups(groups)

@@ -1,4 +1,4 @@
-"""The Gymnasium env: one step is one whole simulated episode of a scenario (SPEC section 8).
+"""The Gymnasium env: one step is one whole simulated episode of a scenario.
 
 ``reset(seed=...)`` returns the scenario's context (start, goal, duration of each optimised
 task); ``step(action)`` maps the normalised action to DMP parameters, simulates the episode and

@@ -1,13 +1,14 @@
 """The optimiser's parameter space: the concatenated DMP parameters and the normalised action map.
 
 theta (raw) is the concatenation over optimised DMPs, in scenario order, of each DMP's chosen
-groups (SPEC order per output dimension: a, b, c, sigma2, each n_basis values). The env's action
-lives in ``[-1, 1]^dim`` and maps to theta by a per-group affine map around the fitted values
-(action 0 = the fitted straight-line reaches):
+groups (the parameter order of :mod:`mtof_gym.dmp`: per output dimension a, b, c, sigma2, each
+n_basis values). The env's action lives in ``[-1, 1]^dim`` and maps to theta by a per-group
+affine map around the fitted values (action 0 = the fitted straight-line reaches):
 
 - slopes a and offsets b: ``fitted + action * F_d``, with F_d = 4 max(max_t |f_target_d|,
   K |g_d - y0_d|, K * 0.05 m): the forcing term can cancel the spring's pull on the whole
-  amplitude (so a hand can wait, SPEC section 8) and then some;
+  amplitude and then some, so that a hand can wait about half its duration before it moves
+  (docs/model.md, "Action map");
 - centres c: ``fitted + action * spacing`` (kernel spacing in phase), clipped to [0, 1];
 - widths sigma2: ``fitted * (1 + 0.9 action)``, i.e. within [0.1, 1.9] x fitted, always > 0.
 """

@@ -3,8 +3,9 @@
 Both models come from the same cleaned URDF string so that their kinematics and inertias agree
 to round-off (checked by the tests). Everything expensive is built once per process and cached.
 
-World frame (SPEC section 4): +x is the robot's forward direction, +y its left, +z up. The iCub's
-``root_link`` has x backward and y right, so the floating base starts yawed by pi.
+World frame (docs/model.md, "World frame"): +x is the robot's forward direction, +y its left,
++z up, the origin at the midpoint of the feet. The iCub's ``root_link`` has x backward and y
+right, so the floating base starts yawed by pi.
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ __all__ = [
 
 DEFAULT_MODEL = "iCubGazeboV2_5"
 
-#: Realistic iCub joint torque limits [N m] replacing the URDF's 5e4 placeholders (SPEC section 3).
+#: Realistic iCub joint torque limits [N m] replacing the URDF's 5e4 placeholders, applied in the
+#: QP and in MuJoCo alike (docs/model.md, "Torque limits").
 #: Keys are joint-name substrings; the legs keep the URDF's own limits.
 EFFORT_LIMITS: dict[str, float] = {
     "torso_": 36.0,
@@ -52,7 +54,8 @@ HAND_FRAMES = {"left": "l_hand", "right": "r_hand"}
 #: the sole frame). Placo's planar contacts and MuJoCo's foot boxes share them.
 CONTACT_FRAMES = {"left": "l_foot_contact", "right": "r_foot_contact"}
 
-#: Initial standing posture [rad] (SPEC section 7); every other joint starts at 0.
+#: Initial standing posture [rad], before the lean (docs/model.md, "Standing posture"); every
+#: other joint starts at 0.
 STANDING_POSE: dict[str, float] = {
     **{f"{s}_hip_pitch": 0.3 for s in "lr"},
     **{f"{s}_knee": -0.6 for s in "lr"},

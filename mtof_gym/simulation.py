@@ -1,10 +1,10 @@
 """The per-tick rollout: MuJoCo physics driven by the placo QP, recorded for the cost.
 
-Timeline of an episode (SPEC section 4): a settle period (hands hold their start, not part of the
-cost), then the motion, where motion time t = 0 is the start of every task, then a hold period
-after the longest task. Physics runs every ``physics_dt``; the QP runs every ``control_period``
-(zero-order hold of torques in between); the state is recorded at every control tick, at the
-instant the controller measures it.
+Timeline of an episode (docs/model.md, "Timeline of an episode"): a settle period (hands hold
+their start, not part of the cost), then the motion, where motion time t = 0 is the start of
+every task, then a hold period after the longest task. Physics runs every ``physics_dt``; the
+QP runs every ``control_period`` (zero-order hold of torques in between); the state is recorded
+at every control tick, at the instant the controller measures it.
 """
 
 from __future__ import annotations

@@ -278,7 +278,7 @@ def test_params_round_trip(fitted):
     again = fitted.with_params(theta)
     assert again is not fitted
     np.testing.assert_array_equal(again.params, theta)
-    # SPEC layout: per dimension, [a, b, c, sigma2], n_basis each.
+    # The parameter order: per dimension, [a, b, c, sigma2], n_basis each.
     blocks = theta.reshape(3, 4, 5)
     for k, g in enumerate(PARAM_GROUPS):
         np.testing.assert_array_equal(blocks[:, k, :], getattr(fitted, g))
@@ -344,9 +344,10 @@ def test_unknown_or_misordered_groups(fitted):
     msg = "unknown parameter group(s) ['w'], valid groups are ['a', 'b', 'c', 'sigma2']"
     with pytest.raises(ValueError, match=re.escape(msg)):
         fitted.get_params(("a", "w"))
-    with pytest.raises(ValueError, match=re.escape("in SPEC order ['a', 'b', 'c', 'sigma2']")):
+    order = "listed in the order ['a', 'b', 'c', 'sigma2'] (slopes, offsets, centres, widths)"
+    with pytest.raises(ValueError, match=re.escape(order) + r", got \['b', 'a'\]"):
         fitted.get_params(("b", "a"))
-    with pytest.raises(ValueError, match="in SPEC order"):
+    with pytest.raises(ValueError, match=re.escape(order)):
         fitted.with_params(np.zeros(30), groups=("a", "a"))
     with pytest.raises(ValueError, match="at least one"):
         fitted.get_params(())

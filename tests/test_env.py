@@ -1,5 +1,5 @@
 """Tests of mtof_gym.env over every registered id: Gymnasium conformance, determinism, the action
-map, input validation, vector envs, goal randomisation and rendering (SPEC section 8).
+map, input validation, vector envs, goal randomisation and rendering.
 
 The shipped scenarios have 5.5 s episodes (about 1 s of CPU each); most step tests use a short
 scenario file through "MTOF-Scenario-v0" (0.1 s settle, 0.8 s of motion) and the full-length

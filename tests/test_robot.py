@@ -1,7 +1,7 @@
 """Tests of mtof_gym.robot: the placo (pinocchio) and MuJoCo models of the same cleaned URDF.
 
 Both models must describe the same robot: frame poses and velocities under the state conversion,
-total mass, CoM, mass matrix and limits agree to round-off (SPEC section 4).
+total mass, CoM, mass matrix and limits agree to round-off (docs/model.md, "Robot").
 """
 
 from __future__ import annotations
