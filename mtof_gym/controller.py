@@ -164,12 +164,11 @@ class ControllerConfig:
 
 #: Named controller variants compared by ``benchmarks/regularisation.py`` (options of
 #: :class:`ControllerConfig` that differ from the defaults). :data:`SHIPPED_VARIANT` is the default;
-#: the others
-#: are the candidates it was chosen against, kept so that the comparison can be re-run.
+#: the others are the alternatives it is compared with (docs/controller.md).
 CONTROLLER_VARIANTS: dict[str, dict] = {
     "torque_rate": {},
-    # The controller of the first releases: placo's ||tau||^2 cost, stiff feet, no wrench term,
-    # no limit avoidance, failed QPs never relaxed (the standing pose is the balanced one).
+    # placo's defaults: its ||tau||^2 cost and stiff feet; no wrench term, no limit avoidance,
+    # failed QPs never relaxed (the standing pose is the leaned one, as for every variant).
     "torque_cost_stiff_feet": {
         "torque_reference": "zero",
         "torque_cost": 1e-3,
