@@ -23,9 +23,16 @@ if "MUJOCO_GL" not in os.environ:
 
 from gymnasium.envs.registration import register, registry
 
-from .scenario import Scenario, ScenarioError, load_scenario, scenario_files
+from .scenario import ReachWarning, Scenario, ScenarioError, load_scenario, scenario_files
 
-__all__ = ["ENV_IDS", "Scenario", "ScenarioError", "load_scenario", "scenario_files"]
+__all__ = [
+    "ENV_IDS",
+    "ReachWarning",
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "scenario_files",
+]
 __version__ = "0.1.0"
 
 #: The paper's scenarios, one file each in ``mtof_gym/envs/``.

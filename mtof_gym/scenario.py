@@ -5,6 +5,9 @@ its options. Every scenario also has the standing task (waist height, CoM x-y, p
 it is never optimised and is the same everywhere, so it is not declared per file. Coordinates are
 in the world frame: +x forward, +y left, +z up, the midpoint of the feet at the origin.
 
+Loading a scenario whose goal (or explicit start) lies beyond its palm's reach warns with a
+:class:`ReachWarning` (see :func:`check_reach`); it builds no model and costs microseconds.
+
 Example (``mtof_gym/envs/configuration.toml``)::
 
     id = "MTOF-Configuration-v0"
@@ -23,11 +26,14 @@ Example (``mtof_gym/envs/configuration.toml``)::
 from __future__ import annotations
 
 import sys
+import warnings
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
+from .reach import PALM_REACH
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -36,10 +42,13 @@ else:  # pragma: no cover
 
 __all__ = [
     "FRAMES",
+    "ReachWarning",
     "Scenario",
     "ScenarioError",
     "TaskSpec",
+    "check_reach",
     "load_scenario",
+    "parse_scenario",
     "scenario_files",
 ]
 
@@ -49,6 +58,10 @@ FRAMES = {"l_hand": "left", "r_hand": "right"}
 
 class ScenarioError(ValueError):
     """A scenario file or value is invalid; the message names the key and the valid choices."""
+
+
+class ReachWarning(UserWarning):
+    """A task's goal or start lies beyond its palm's reach: no episode can get the palm there."""
 
 
 @dataclass(frozen=True)
@@ -171,8 +184,73 @@ def _positive(value, key: str) -> float:
     return float(value)
 
 
+def _fmt_point(point: tuple[float, float, float] | np.ndarray) -> str:
+    return "(" + ", ".join(f"{float(v):.2f}" for v in point) + ")"
+
+
+def check_reach(scenario: Scenario) -> list[str]:
+    """Why some tasks cannot succeed: goals or explicit starts beyond their palm's reach.
+
+    A palm's reach (:data:`mtof_gym.reach.PALM_REACH`) bounds its distance from the world origin,
+    the midpoint of the feet, in any configuration that keeps a foot where it stands: the leg,
+    the torso and the arm stretched out in a line (docs/model.md, "Reach"). A point beyond it is
+    clearly unreachable; a point within it may still be out of reach. Robots without reach data
+    are not checked.
+
+    Args:
+        scenario: the scenario to check.
+
+    Returns:
+        One message per point beyond reach, naming the task, the point, its distance from the
+        midpoint of the feet, the reach and the distance from the task's start; empty if none.
+    """
+    reach = PALM_REACH.get(scenario.robot)
+    if reach is None:
+        return []
+    where = scenario.source or f"scenario {scenario.id!r}"
+    problems = []
+    for task in scenario.tasks:
+        palm = reach[task.frame]
+        start = palm.standing if task.start is None else task.start
+        points = [("goal", task.goal)] + ([] if task.start is None else [("start", task.start)])
+        for what, point in points:
+            distance = float(np.linalg.norm(point))
+            if distance <= palm.radius:
+                continue
+            message = (
+                f"{where}: task {task.name!r} ({task.frame}): its {what} {_fmt_point(point)} "
+                f"is {distance:.2f} m from the midpoint of the feet, beyond the palm's reach of "
+                f"{palm.radius:.2f} m (leg, torso and arm stretched out from a foot on the floor)"
+            )
+            if what == "goal":
+                travel = float(np.linalg.norm(np.subtract(point, start)))
+                origin = _fmt_point(start)
+                if task.start is None:
+                    origin = f"(the palm in the standing pose, {origin})"
+                message += f"; it lies {travel:.2f} m from the task's start {origin}"
+            problems.append(message + ". No episode can reach it.")
+    return problems
+
+
+def _warn_unreachable(scenario: Scenario) -> None:
+    for message in check_reach(scenario):
+        # Points at the code that asked for the scenario, past load_scenario / parse_scenario.
+        warnings.warn(message, ReachWarning, stacklevel=3)
+
+
 def parse_scenario(data: dict, source: str | None = None) -> Scenario:
-    """Validate a scenario mapping (as read from TOML) and build the :class:`Scenario`."""
+    """Validate a scenario mapping (as read from TOML) and build the :class:`Scenario`.
+
+    Warns:
+        ReachWarning: a task's goal or explicit start lies beyond its palm's reach
+            (:func:`check_reach`).
+    """
+    scenario = _parse(data, source)
+    _warn_unreachable(scenario)
+    return scenario
+
+
+def _parse(data: dict, source: str | None) -> Scenario:
     where = source or "scenario"
     _check_keys(
         data,
@@ -261,6 +339,10 @@ def load_scenario(path_or_id: str | Path) -> Scenario:
     Raises:
         ScenarioError: unknown id (the message lists the shipped ids), unreadable file, invalid
             content.
+
+    Warns:
+        ReachWarning: a task's goal or explicit start lies beyond its palm's reach
+            (:func:`check_reach`).
     """
     shipped = scenario_files()
     key = str(path_or_id)
@@ -277,4 +359,6 @@ def load_scenario(path_or_id: str | Path) -> Scenario:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    return parse_scenario(data, source=str(path))
+    scenario = _parse(data, source=str(path))
+    _warn_unreachable(scenario)
+    return scenario

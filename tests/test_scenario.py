@@ -5,17 +5,21 @@ from __future__ import annotations
 import copy
 import dataclasses
 import re
+import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import mtof_gym
+from mtof_gym.reach import PALM_REACH, measure_palm_reach
 from mtof_gym.scenario import (
     FRAMES,
+    ReachWarning,
     Scenario,
     ScenarioError,
     TaskSpec,
+    check_reach,
     load_scenario,
     parse_scenario,
     scenario_files,
@@ -362,3 +366,113 @@ def test_task_lookup():
     sc = parse_scenario(ok_data())
     assert sc.task("left_hand") is sc.tasks[0]
     assert sc.tasks[1].hand == "right"
+
+
+# ---------------------------------------------------------------------- reach
+def far_data() -> dict:
+    """ok_data with the left goal 5 m in front of the robot."""
+    data = ok_data()
+    data["tasks"][0]["goal"] = [5.0, 0.0, 0.8]
+    return data
+
+
+def test_goal_beyond_reach_warns_with_task_and_distance():
+    with pytest.warns(ReachWarning) as record:
+        sc = parse_scenario(far_data())
+    assert sc.task("left_hand").goal == (5.0, 0.0, 0.8)  # still loaded
+    assert len(record) == 1
+    message = str(record[0].message)
+    # 5.06 m from the midpoint of the feet; the palm starts at (0.24, 0.16, 0.65): 4.77 m away.
+    for fragment in ("'left_hand'", "goal (5.00, 0.00, 0.80)", "5.06 m", "reach of 1.43 m"):
+        assert fragment in message, f"{fragment!r} not in {message!r}"
+    assert "4.77 m from the task's start (the palm in the standing pose" in message
+    assert "right_hand" not in message
+    assert record[0].filename == __file__  # points at the caller
+
+
+def test_load_from_file_beyond_reach_warns_naming_the_file(tmp_path, to_toml):
+    path = tmp_path / "far.toml"
+    path.write_text(to_toml(far_data()))
+    with pytest.warns(ReachWarning, match=re.escape(str(path)) + r": task 'left_hand'"):
+        load_scenario(path)
+
+
+def test_explicit_start_beyond_reach_warns():
+    data = ok_data()
+    data["tasks"][1]["start"] = [0.2, -2.0, 0.7]
+    with pytest.warns(ReachWarning, match=r"'right_hand' \(r_hand\): its start .* 2\.13 m"):
+        parse_scenario(data)
+
+
+def test_goal_from_explicit_start_names_the_start():
+    data = far_data()
+    data["tasks"][0]["start"] = [0.3, 0.15, 0.7]
+    with pytest.warns(ReachWarning, match=r"4\.70 m from the task's start \(0\.30, 0\.15, 0\.70\)"):
+        parse_scenario(data)
+
+
+@pytest.mark.parametrize("env_id", SHIPPED)
+def test_shipped_scenarios_load_without_warnings(env_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sc = load_scenario(env_id)
+    assert check_reach(sc) == []
+
+
+def test_reachable_goals_do_not_warn():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        parse_scenario(ok_data())
+        # Out of reach in practice (about 1 m from the torso) but within the bound: only
+        # clearly unreachable points warn.
+        data = ok_data()
+        data["tasks"][0]["goal"] = [0.9, 0.3, 0.9]
+        parse_scenario(data)
+
+
+def test_robot_without_reach_data_is_not_checked():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sc = parse_scenario({**far_data(), "robot": "SomeOtherRobot"})
+    assert check_reach(sc) == []
+
+
+def test_reach_warning_is_exported_user_warning():
+    assert issubclass(ReachWarning, UserWarning)
+    assert mtof_gym.ReachWarning is ReachWarning
+
+
+def test_reach_data_matches_the_model():
+    from mtof_gym.robot import DEFAULT_MODEL, assets
+
+    robot = assets(DEFAULT_MODEL)
+    assert set(PALM_REACH[DEFAULT_MODEL]) == set(FRAMES)
+    for frame, stored in PALM_REACH[DEFAULT_MODEL].items():
+        measured = measure_palm_reach(robot, frame)
+        # Rounded up to the millimetre: still a bound, and no looser than needed.
+        assert measured.radius <= stored.radius <= measured.radius + 1e-3, frame
+        np.testing.assert_allclose(stored.standing, measured.standing, atol=6e-4)
+
+
+def test_reach_bound_holds_in_random_configurations():
+    """No configuration of the legs, torso and arms (limits ignored) puts a palm beyond reach."""
+    from mtof_gym.robot import CONTACT_FRAMES, DEFAULT_MODEL, HAND_FRAMES, assets, build_placo_robot
+
+    robot = assets(DEFAULT_MODEL)
+    wrapper = build_placo_robot(robot.urdf)
+    wrapper.state.q = robot.q0
+    wrapper.update_kinematics()
+    standing = {c: wrapper.get_T_world_frame(c)[:3, 3].copy() for c in CONTACT_FRAMES.values()}
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        q = np.array(robot.q0)
+        q[7:] = rng.uniform(-np.pi, np.pi, q.size - 7)
+        wrapper.state.q = q
+        wrapper.update_kinematics()
+        for side, frame in HAND_FRAMES.items():
+            palm = wrapper.get_T_world_frame(frame)[:3, 3]
+            for contact in CONTACT_FRAMES.values():
+                # Translate the robot so that this foot's contact frame is where it stands.
+                foot = wrapper.get_T_world_frame(contact)[:3, 3]
+                moved = palm - foot + standing[contact]
+                assert np.linalg.norm(moved) <= PALM_REACH[DEFAULT_MODEL][frame].radius, side

@@ -1,0 +1,107 @@
+"""How far a palm can get from the robot's feet: a bound cheap enough to check at scenario load.
+
+Every joint of the iCub is revolute, and each joint's origin lies on its axis. The distance
+between two consecutive joint origins along a kinematic chain (and from the last one to the palm
+frame) is therefore the same in every configuration, and by the triangle inequality the palm is
+never farther from a foot's contact frame than the sum of these distances along the chain foot,
+ankle, knee, hip, torso, shoulder, elbow, wrist, palm: the leg, torso and arm stretched out in a
+line, whatever the joint limits. While a foot stands where it starts, the palm stays within
+``|contact| + chain`` of the world origin (the midpoint of the feet); the reach of a palm is the
+larger of the two feet's values. A goal beyond it cannot be reached by any episode; goals within
+it may still be out of reach (the bound ignores joint limits and balance): docs/model.md, "Reach".
+
+The bounds are stored as data (:data:`PALM_REACH`) so that loading a scenario builds no model;
+:func:`measure_palm_reach` derives them from the model, and the tests check one against the other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .robot import RobotAssets
+
+__all__ = ["PALM_REACH", "PalmReach", "measure_palm_reach"]
+
+
+@dataclass(frozen=True)
+class PalmReach:
+    """The reach of one palm frame.
+
+    Attributes:
+        radius: the palm is never farther than this from the world origin (the midpoint of the
+            feet) while a foot stands where it starts [m].
+        standing: the palm's position in the standing pose [m], (3,): the start of a task that
+            declares none.
+    """
+
+    radius: float
+    standing: tuple[float, float, float]
+
+
+#: Per robot name, per palm frame: :func:`measure_palm_reach` of the robot's assets, the radius
+#: rounded up to the millimetre (so that the bound stays a bound) and the standing palm position
+#: rounded to the millimetre. Robots missing here are not checked.
+PALM_REACH: dict[str, dict[str, PalmReach]] = {
+    "iCubGazeboV2_5": {
+        "l_hand": PalmReach(1.430, (0.239, 0.159, 0.651)),
+        "r_hand": PalmReach(1.421, (0.239, -0.159, 0.651)),
+    },
+}
+
+
+def measure_palm_reach(robot: RobotAssets, frame: str) -> PalmReach:
+    """Derive a palm's reach from the robot model (builds a placo model: about 0.1 s).
+
+    Args:
+        robot: assets from :func:`mtof_gym.robot.assets`.
+        frame: the palm frame, e.g. "l_hand".
+
+    Returns:
+        The exact bound (not rounded) and the standing palm position.
+    """
+    from .robot import CONTACT_FRAMES, build_placo_robot
+
+    wrapper = build_placo_robot(robot.urdf)
+    wrapper.state.q = robot.q0
+    wrapper.update_kinematics()
+    model = wrapper.model
+
+    def position(name: str) -> np.ndarray:
+        return np.asarray(wrapper.get_T_world_frame(name)[:3, 3], dtype=float)
+
+    def joints_above(name: str) -> list[int]:
+        """Joint indices from the frame's parent joint up to the floating base (excluded)."""
+        out, joint = [], model.frames[model.getFrameId(name)].parentJoint
+        while joint > 1:  # 0 is the universe, 1 the floating base
+            out.append(joint)
+            joint = model.parents[joint]
+        return out
+
+    palm_chain = joints_above(frame)
+    for contact in CONTACT_FRAMES.values():
+        for joint in (*palm_chain, *joints_above(contact)):
+            if not model.joints[joint].shortname().startswith("JointModelR"):
+                raise ValueError(
+                    f"joint {model.names[joint]!r} is not revolute: the chain bound needs every "
+                    "joint's origin on its axis"
+                )
+    radius = 0.0
+    for contact in CONTACT_FRAMES.values():
+        foot_chain = joints_above(contact)
+        # Up the leg to the base, then down the torso and the arm: the two branches meet on the
+        # base body, to which the hip's and the torso's first joint origins are both fixed.
+        names = [
+            contact,
+            *(model.names[j] for j in foot_chain),
+            *(model.names[j] for j in reversed(palm_chain)),
+            frame,
+        ]
+        points = np.array([position(n) for n in names])
+        chain = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+        radius = max(radius, float(np.linalg.norm(position(contact))) + chain)
+    standing = position(frame)
+    return PalmReach(radius, (float(standing[0]), float(standing[1]), float(standing[2])))
