@@ -23,11 +23,12 @@ if "MUJOCO_GL" not in os.environ:
 
 from gymnasium.envs.registration import register, registry
 
-from .scenario import Scenario, ScenarioError, load_scenario, scenario_files
+from .scenario import ReachWarning, Scenario, ScenarioError, load_scenario, scenario_files
 
 __all__ = [
     "ENV_IDS",
     "ENV_ID_CHOICES",
+    "ReachWarning",
     "Scenario",
     "ScenarioError",
     "load_scenario",

@@ -59,7 +59,7 @@ CONSTRAINT_FAMILIES = ("joint_limits", "torque_limits", "contacts")
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Gains and weights of the QP; the same for every scenario (SPEC section 3).
+    """Gains and weights of the QP; the same for every scenario (docs/controller.md).
 
     Attributes:
         hand_kp: hand task stiffness [1/s^2]; kd = 2 sqrt(kp) unless ``hand_kd`` is given.
@@ -164,12 +164,11 @@ class ControllerConfig:
 
 #: Named controller variants compared by ``benchmarks/regularisation.py`` (options of
 #: :class:`ControllerConfig` that differ from the defaults). :data:`SHIPPED_VARIANT` is the default;
-#: the others
-#: are the candidates it was chosen against, kept so that the comparison can be re-run.
+#: the others are the alternatives it is compared with (docs/controller.md).
 CONTROLLER_VARIANTS: dict[str, dict] = {
     "torque_rate": {},
-    # The controller of the first releases: placo's ||tau||^2 cost, stiff feet, no wrench term,
-    # no limit avoidance, failed QPs never relaxed (the standing pose is the balanced one).
+    # placo's defaults: its ||tau||^2 cost and stiff feet; no wrench term, no limit avoidance,
+    # failed QPs never relaxed (the standing pose is the leaned one, as for every variant).
     "torque_cost_stiff_feet": {
         "torque_reference": "zero",
         "torque_cost": 1e-3,
@@ -190,7 +189,7 @@ CONTROLLER_VARIANTS: dict[str, dict] = {
     "no_limit_avoidance": {"limit_band": 0.0},
     # Soft feet: the contact tasks weighted instead of hard (the QP may predict a foot moving).
     "soft_feet": {"feet_weight": 1e3},
-    # A posture attractor (path-independent end states): the reference SPEC warns against.
+    # A posture attractor: end states independent of the path, unlike the paper's controller.
     "posture_kp50": {
         "regularisation": "posture",
         "posture_kp": 50.0,
