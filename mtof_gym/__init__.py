@@ -8,11 +8,15 @@ envs. Importing the package registers the envs (nothing heavy is built at import
     import mtof_gym  # noqa: F401
 
     env = gym.make("MTOF-Configuration-v0")
+
+``mtof_gym.to_dm_env(env_id, **kwargs)`` gives the same envs a ``dm_env.Environment`` face (see
+:mod:`mtof_gym.dm_env_face`; dm_env is imported on first use).
 """
 
 from __future__ import annotations
 
 import os
+from typing import Any
 
 # Offscreen rendering backend, read by MuJoCo when it is first imported. EGL where it exists,
 # else OSMesa (Debian: libegl1 / libosmesa6). An explicit MUJOCO_GL is left alone.
@@ -25,7 +29,14 @@ from gymnasium.envs.registration import register, registry
 
 from .scenario import Scenario, ScenarioError, load_scenario, scenario_files
 
-__all__ = ["ENV_IDS", "Scenario", "ScenarioError", "load_scenario", "scenario_files"]
+__all__ = [
+    "ENV_IDS",
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "scenario_files",
+    "to_dm_env",
+]
 __version__ = "0.1.0"
 
 #: The paper's scenarios, one file each in ``mtof_gym/envs/``.
@@ -42,3 +53,13 @@ def _register() -> None:
 
 
 _register()
+
+
+def __getattr__(name: str) -> Any:
+    # Lazy export: ``import mtof_gym`` stays free of dm_env until to_dm_env is asked for.
+    if name == "to_dm_env":
+        from .dm_env_face import to_dm_env
+
+        globals()["to_dm_env"] = to_dm_env  # later look-ups skip __getattr__
+        return to_dm_env
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
