@@ -27,7 +27,7 @@ __all__ = [
     "torso_margins",
 ]
 
-#: A goal is reached when the palm is within this distance of it [m] (SPEC section 7).
+#: A goal is reached when the palm is within this distance of it [m] (docs/model.md, "Outcomes").
 REACHED = 0.02
 _DEMO_DT = 1e-3  # demonstration sampling for the LWR fit [s]
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 __all__ = [
     "BackendUnavailable",
     "OptimizationError",
+    "ReachWarning",
     "RenderUnavailable",
     "RunDirectoryBusy",
+    "ScenarioError",
     "WorkerError",
 ]
 
@@ -25,6 +27,14 @@ class RunDirectoryBusy(OptimizationError):
 
 class WorkerError(RuntimeError):
     """Workers kept dying while evaluating the same batch (more than ``max_restarts`` times)."""
+
+
+class ScenarioError(ValueError):
+    """A scenario file or value is invalid; the message names the key and the valid choices."""
+
+
+class ReachWarning(UserWarning):
+    """A task's goal or start lies beyond its palm's reach: no episode can get the palm there."""
 
 
 class RenderUnavailable(RuntimeError):

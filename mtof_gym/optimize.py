@@ -262,7 +262,11 @@ def run_optimization(
     callback: Callable[[dict[str, Any]], bool | None] | None = None,
     episode: Episode = evaluate_action,
 ) -> RunResult:
-    """Optimise the tasks of an env (the MTOF loop, SPEC section 1 step 6).
+    """Optimise the tasks of an env into a :class:`RunResult` (docs/model.md, "The MTOF loop").
+
+    The optimiser gets ``bounds=(-1, 1)``, the action box: PI^BB and random search clip their
+    samples into it, CMA-ES uses pycma's boundary handling, so the evaluated action is the one
+    told. ``out`` is held by one process at a time (else :class:`RunDirectoryBusy`).
 
     Args:
         env_id: a registered id, e.g. "MTOF-Configuration-v0" ("MTOF-Scenario-v0" with
@@ -273,16 +277,13 @@ def run_optimization(
         seed: the optimiser's seed (its generator is the only RNG of the run).
         workers: parallel envs (None: one per core, at most ``popsize``).
         backend: "serial", "process" or "ray".
-        out: run directory (None: :func:`default_out`). Refused if it holds a checkpoint and
-            ``resume`` is False.
-        resume: continue the run in ``out`` from its checkpoint (or start it if there is none).
-            The settings must equal the checkpoint's, except ``updates`` (the budget may grow),
-            ``workers``, ``backend``, ``progress``, ``ray_address`` and ``callback``.
+        out: run directory (None: :func:`default_out`); one with a checkpoint needs ``resume``.
+        resume: continue ``out`` from its checkpoint (or start it): the settings must equal the
+            checkpoint's, but for ``updates``, ``workers``, ``backend``, ``progress``, ... .
         threshold: None (run the budget), a cost, or "auto" (:func:`compatibility_threshold`);
             the run stops once the cost of the mean is <= the threshold.
         threshold_margin: margin of the "auto" threshold.
-        sigma: initial standard deviation in action units (see :func:`sigma_vector`; None:
-            the env's ``recommended_sigma`` for every entry).
+        sigma: initial std in action units (:func:`sigma_vector`; None: ``recommended_sigma``).
         env_kwargs: options of :class:`~mtof_gym.env.MultiTaskEnv` (JSON data).
         optimizer_options: further options of the optimiser (e.g. ``{"covariance": "adapt"}`` for
             PI^BB); ``mean``, ``sigma``, ``popsize``, ``seed`` and ``bounds`` are set by the loop.
@@ -290,44 +291,30 @@ def run_optimization(
         ray_address: Ray cluster address for the "ray" backend (None: local Ray).
         callback: ``callback(summary)`` after each update (and update 0) is checkpointed, with the
             history row of that update; returning True stops the run (resumable).
-        episode: the evaluation function ``(env, action) -> record`` (picklable for worker
-            backends; default :func:`evaluate_action`; tests pass fault-injecting ones).
-
-    Returns:
-        The :class:`RunResult`.
+        episode: ``(env, action) -> record``, one evaluation (picklable; :func:`evaluate_action`).
 
     Raises:
-        OptimizationError: bad settings (the message names the valid choices), or a run directory
-            that does not match.
-        BackendUnavailable: "ray" without Ray.
+        OptimizationError: bad settings (the message names the valid choices) or run directory;
+            its subclasses BackendUnavailable ("ray" without Ray) and RunDirectoryBusy.
         WorkerError: workers kept dying on one batch.
     """
     settings = _settings(
-        env_id,
-        optimizer,
-        updates,
-        popsize,
-        seed,
-        threshold,
-        threshold_margin,
-        sigma,
-        env_kwargs,
-        optimizer_options,
-    )
+        env_id, optimizer, updates, popsize, seed, threshold, threshold_margin, sigma,
+        env_kwargs, optimizer_options,
+    )  # fmt: skip
     out = (Path(out) if out is not None else default_out(env_id, optimizer, int(seed))).resolve()
     spec = EnvSpec(env_id, settings["env_kwargs"])
     env = spec.make()
     base = env.unwrapped
     # The default start scale is the env's own, the same for every entry (docs/controller.md).
-    sigma_vec = sigma_vector(
-        base.parameters.labels, base.recommended_sigma if sigma is None else sigma
-    )
+    start_sigma = base.recommended_sigma if sigma is None else sigma
+    sigma_vec = sigma_vector(base.parameters.labels, start_sigma)
     run = RunDirectory(out, settings, base.base_scenario.id)
     run.acquire()
     try:
         checkpoint = _checkpoint_to_resume(run, resume)
         opt = _optimizer(settings, checkpoint, sigma_vec, int(base.parameters.dim), out)
-        if backend != "serial":
+        if backend != "serial":  # the workers build their own envs
             env.close()
             env = None
             workers = min(available_cores(), int(popsize)) if workers is None else workers
@@ -335,44 +322,53 @@ def run_optimization(
             backend, spec, workers=workers, episode=episode, ray_address=ray_address, env=env
         )
         with evaluator:
-            start, state = _start(run, checkpoint, evaluator, base.base_scenario)
-            tasks = [t.name for t in base.base_scenario.tasks]
-            history = History(
-                _mean_columns(tasks), list(checkpoint["history"]) if checkpoint else []
+            outcome, rows, state = _optimise(
+                run,
+                opt,
+                evaluator,
+                checkpoint,
+                base.base_scenario,
+                int(updates),
+                progress,
+                callback,
             )
-            callbacks: list[Callback] = [history, RunRecorder(run, history.rows, state)]
-            with _ProgressBar(int(updates), opt, base.base_scenario.id, progress) as bar:
-                callbacks.append(bar)
-                if callback is not None:
-                    callbacks.append(_UserCallback(callback, history.rows))
-                if run.threshold is not None:
-                    callbacks.append(StopAtCost(run.threshold))
-                outcome = optimizers.drive(
-                    opt,
-                    evaluator.map,
-                    int(updates),
-                    callbacks=callbacks,
-                    initial_mean=checkpoint is None,
-                    start=start,
-                )
         mean_record = dict(outcome.last.mean_result)
         run.write_params(env_id, settings["env_kwargs"], opt, float(mean_record["cost"]))
     finally:
         run.release()
     return RunResult(
-        out=out,
-        mean=opt.mean,
-        cost_of_mean=float(mean_record["cost"]),
-        initial_cost=float(state["initial_cost"]),
-        mean_record=mean_record,
-        best=opt.best,
-        updates=opt.n_updates,
-        evaluations=int(outcome.evaluations),
-        stop_reason=outcome.reason,
-        threshold=run.threshold,
-        history=pd.DataFrame(history.rows).astype({"update": int}),
-        worker_restarts=evaluator.restarts,
-    )
+        out, opt.mean, float(mean_record["cost"]), float(state["initial_cost"]), mean_record,
+        opt.best, opt.n_updates, int(outcome.evaluations), outcome.reason, run.threshold,
+        pd.DataFrame(rows).astype({"update": int}), evaluator.restarts,
+    )  # fmt: skip
+
+
+def _optimise(
+    run: RunDirectory,
+    opt: Optimizer,
+    evaluator: Evaluator,
+    checkpoint: dict | None,
+    scenario,
+    updates: int,
+    progress: bool,
+    callback: Callable[[dict[str, Any]], bool | None] | None,
+) -> tuple[optimizers.DriveResult, list[dict[str, Any]], dict[str, Any]]:
+    """The loop with the run's side jobs; returns its outcome, history rows and constants."""
+    start, state = _start(run, checkpoint, evaluator, scenario)
+    tasks = [t.name for t in scenario.tasks]
+    history = History(_mean_columns(tasks), list(checkpoint["history"]) if checkpoint else [])
+    callbacks: list[Callback] = [history, RunRecorder(run, history.rows, state)]
+    with _ProgressBar(updates, opt, scenario.id, progress) as bar:
+        callbacks.append(bar)
+        if callback is not None:
+            callbacks.append(_UserCallback(callback, history.rows))
+        if run.threshold is not None:
+            callbacks.append(StopAtCost(run.threshold))
+        outcome = optimizers.drive(
+            opt, evaluator.map, updates, callbacks=callbacks,
+            initial_mean=checkpoint is None, start=start,
+        )  # fmt: skip
+    return outcome, history.rows, state
 
 
 def _settings(

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import ReachWarning, ScenarioError
 from .reach import PALM_REACH
 
 if sys.version_info >= (3, 11):
@@ -54,14 +55,6 @@ __all__ = [
 
 #: Task frames a scenario may name, and the hand side each belongs to.
 FRAMES = {"l_hand": "left", "r_hand": "right"}
-
-
-class ScenarioError(ValueError):
-    """A scenario file or value is invalid; the message names the key and the valid choices."""
-
-
-class ReachWarning(UserWarning):
-    """A task's goal or start lies beyond its palm's reach: no episode can get the palm there."""
 
 
 @dataclass(frozen=True)

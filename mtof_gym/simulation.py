@@ -215,6 +215,46 @@ class Simulator:
         ok = (foot >= 0) & (con.efc_address >= 0)
         np.add.at(out, foot[ok], d.efc_force[con.efc_address[ok]])
 
+    def _check_references(
+        self, references: np.ndarray, deactivation: dict | None
+    ) -> tuple[np.ndarray, dict]:
+        """The references as a float array and the deactivations, checked (see :meth:`rollout`)."""
+        refs = np.asarray(references, dtype=float)
+        n_hands = len(self.hands)
+        if refs.ndim != 4 or refs.shape[0] != n_hands or refs.shape[2:] != (3, 3):
+            raise ValueError(
+                f"references have shape {refs.shape}, expected (n_hands={n_hands}, n_ticks, 3, 3)"
+            )
+        if not np.all(np.isfinite(refs)):
+            bad = np.argwhere(~np.isfinite(refs))[0]
+            raise ValueError(f"references contain a non-finite value at index {tuple(bad)}")
+        deactivation = deactivation or {}
+        unknown = sorted(set(deactivation) - set(self.hands))
+        if unknown:
+            raise ValueError(f"deactivation for unknown hand(s) {unknown}; hands: {self.hands}")
+        return refs, deactivation
+
+    def _new_recording(self, refs: np.ndarray) -> Recording:
+        """An empty recording for these references (n_hands, n_ticks, 3, 3)."""
+        n_hands, n = refs.shape[:2]
+        cfg = self.config
+        return Recording(
+            t=np.arange(n) * cfg.control_period - cfg.settle,
+            hands=self.hands,
+            position=np.zeros((n_hands, n, 3)),
+            reference=refs[:, :, 0, :].copy(),
+            active=np.ones((n_hands, n), dtype=bool),
+            deactivated_at=dict.fromkeys(self.hands),
+            torso=np.zeros((n, 3)),
+            com=np.zeros((n, 3)),
+            waist=np.zeros((n, 3)),
+            feet=np.zeros((2, n, 3)),
+            contact_force=np.zeros((n, 2)),
+            qpos=np.zeros((n, self.model.nq)),
+            n_planned=n,
+            torso_range=self.torso_range.copy(),
+        )
+
     def rollout(
         self,
         references: np.ndarray,
@@ -236,39 +276,11 @@ class Simulator:
         Raises:
             ValueError: wrong shape or non-finite references (before anything is simulated).
         """
-        refs = np.asarray(references, dtype=float)
-        n_hands = len(self.hands)
-        if refs.ndim != 4 or refs.shape[0] != n_hands or refs.shape[2:] != (3, 3):
-            raise ValueError(
-                f"references have shape {refs.shape}, expected (n_hands={n_hands}, n_ticks, 3, 3)"
-            )
-        if not np.all(np.isfinite(refs)):
-            bad = np.argwhere(~np.isfinite(refs))[0]
-            raise ValueError(f"references contain a non-finite value at index {tuple(bad)}")
-        deactivation = deactivation or {}
-        unknown = sorted(set(deactivation) - set(self.hands))
-        if unknown:
-            raise ValueError(f"deactivation for unknown hand(s) {unknown}; hands: {self.hands}")
-
+        refs, deactivation = self._check_references(references, deactivation)
+        n_hands, n = refs.shape[:2]
         cfg = self.config
-        n = refs.shape[1]
-        t = np.arange(n) * cfg.control_period - cfg.settle
-        rec = Recording(
-            t=t,
-            hands=self.hands,
-            position=np.zeros((n_hands, n, 3)),
-            reference=refs[:, :, 0, :].copy(),
-            active=np.ones((n_hands, n), dtype=bool),
-            deactivated_at=dict.fromkeys(self.hands),
-            torso=np.zeros((n, 3)),
-            com=np.zeros((n, 3)),
-            waist=np.zeros((n, 3)),
-            feet=np.zeros((2, n, 3)),
-            contact_force=np.zeros((n, 2)),
-            qpos=np.zeros((n, self.model.nq)),
-            n_planned=n,
-            torso_range=self.torso_range.copy(),
-        )
+        rec = self._new_recording(refs)
+        t = rec.t
         self.reset()
         m, d, smap, ctrl = self.model, self.data, self.smap, self.controller
         q, v = self._q, self._v

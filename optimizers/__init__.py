@@ -26,6 +26,7 @@ from optimizers.cmaes import CMAES
 from optimizers.driver import (
     HISTORY_COLUMNS,
     Callback,
+    DriveResult,
     History,
     Step,
     StopAtCost,
@@ -52,6 +53,7 @@ __all__ = [
     "REPAIRED_MODES",
     "Best",
     "Callback",
+    "DriveResult",
     "History",
     "InvalidTellError",
     "NonFiniteCostError",

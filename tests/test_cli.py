@@ -151,3 +151,16 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     assert load_or_restore(out, tolerance=0.5)["tolerance"] == 0.5  # another tolerance: redone
     assert main(["restore", str(out), "--tolerance", "-1"]) == 2
     assert "expected a number >= 0" in _error_line(capsys)
+
+
+def test_optimize_checks_its_options_before_the_run_directory(capsys):
+    # A run directory left by an earlier `mtof optimize` (the README's first command) in the
+    # working directory must not hide a bad option behind "already holds a run".
+    from mtof_gym.optimize import default_out
+
+    out = default_out("MTOF-Configuration-v0", "pibb", 0)
+    out.mkdir(parents=True)
+    (out / "checkpoint.json").write_text("{}")
+    assert main(["optimize", "MTOF-Configuration-v0", "--sigma", "d=1"]) == 2
+    assert "valid groups: a, b, c, sigma2" in _error_line(capsys)
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.json"]

@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import KillWorkerOnce
 
 import optimizers
-from helpers import KillWorkerOnce
 from mtof_gym.optimize import (
     CHECKPOINT,
     DEFAULT_SIGMA,
@@ -333,3 +333,117 @@ def test_default_sigma_is_the_env_recommended_sigma(serial_run, tiny_kwargs):
     first = serial_run.history.iloc[0]
     assert first["sigma_min"] == pytest.approx(recommended)
     assert first["sigma_max"] == pytest.approx(recommended)
+
+
+# --- one process per run directory -----------------------------------------------------------
+
+
+def _snapshot(directory: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(directory.iterdir()) if p.name != ".lock"}
+
+
+def test_second_run_on_a_held_directory_is_refused_and_changes_nothing(serial_run, tiny_kwargs):
+    import shutil
+
+    from mtof_gym.errors import RunDirectoryBusy
+    from mtof_gym.rundir import RunDirectory
+
+    out = serial_run.out.parent / "held"
+    shutil.copytree(serial_run.out, out)
+    before = _snapshot(out)
+    holder = RunDirectory(out, {}, "x")
+    holder.acquire()  # another run in progress
+    try:
+        with pytest.raises(RunDirectoryBusy, match=rf"{out} is in use by pid {os.getpid()}"):
+            run_optimization(
+                ID, env_kwargs=tiny_kwargs, popsize=3, updates=3, backend="serial", out=out,
+                resume=True, progress=False,
+            )  # fmt: skip
+    finally:
+        holder.release()
+    assert _snapshot(out) == before
+    # Free again: the resume runs (one more update).
+    result = run_optimization(
+        ID, env_kwargs=tiny_kwargs, popsize=3, updates=3, backend="serial", out=out,
+        resume=True, progress=False,
+    )  # fmt: skip
+    assert result.updates == 3
+
+
+def test_lock_of_a_killed_process_does_not_block(tmp_path):
+    import subprocess
+
+    from mtof_gym.rundir import RunDirectory
+
+    code = (
+        "import os, signal, sys; from pathlib import Path; from mtof_gym.rundir import "
+        "RunDirectory; r = RunDirectory(Path(sys.argv[1]), {}, 'x'); r.acquire(); "
+        "print('held', flush=True); os.kill(os.getpid(), signal.SIGKILL)"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "run")], capture_output=True, text=True
+    )
+    assert proc.returncode == -signal.SIGKILL and proc.stdout.strip() == "held"
+    run = RunDirectory(tmp_path / "run", {}, "x")
+    run.acquire()  # the kernel dropped the dead process's lock
+    run.release()
+
+
+def test_cli_second_optimize_on_a_held_directory_exits_2(serial_run, tiny_kwargs, capsys):
+    import shutil
+
+    from mtof_gym.cli import main
+    from mtof_gym.rundir import RunDirectory
+
+    out = serial_run.out.parent / "held-cli"
+    shutil.copytree(serial_run.out, out)
+    before = _snapshot(out)
+    holder = RunDirectory(out, {}, "x")
+    holder.acquire()
+    try:
+        argv = ["optimize", ID, "--scenario", str(tiny_kwargs["scenario"]), "--env", "settle=0.1"]
+        code = main([*argv, "--out", str(out), "--resume", "--popsize", "3", "--quiet"])
+    finally:
+        holder.release()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "is in use by pid" in err[0]
+    assert _snapshot(out) == before
+
+
+# --- pair verdicts ---------------------------------------------------------------------------
+
+
+def test_pair_verdicts_never_judge_a_task_that_fails_alone():
+    from mtof_gym.compatibility import pair_verdicts
+
+    def row(tasks, cost, sum_alone, reached, errors, end=None):
+        r = {"tasks": tasks, "cost": cost, "sum_alone": sum_alone, "termination_reason": end}
+        r.update({f"goals_reached.{k}": v for k, v in reached.items()})
+        r.update({f"final_errors.{k}": v for k, v in errors.items()})
+        return r
+
+    nan = float("nan")
+    table = pd.DataFrame(
+        [
+            row("a", 0.05, 0.05, {"a": True, "b": nan}, {"a": 0.01, "b": nan}),
+            row("b", 0.77, 0.77, {"a": nan, "b": False}, {"a": nan, "b": 0.152}),
+            row("a + b", 0.15, 0.82, {"a": False, "b": False}, {"a": 0.065, "b": 0.095}),
+        ]
+    )
+    (verdict,) = pair_verdicts(table)
+    assert verdict["verdict"] == "not judged" and verdict["ratio"] is None
+    assert verdict["failing_alone"] == [{"task": "b", "error": 0.152, "reason": "goal not reached"}]
+    table.loc[1, ["cost", "sum_alone", "goals_reached.b", "final_errors.b"]] = [
+        0.04,
+        0.04,
+        True,
+        0.01,
+    ]
+    table.loc[2, "sum_alone"] = 0.12
+    (verdict,) = pair_verdicts(table)
+    assert verdict["verdict"] == "compatible" and verdict["ratio"] == pytest.approx(0.15 / 0.12)
+    table.loc[2, "cost"] = 0.5
+    assert pair_verdicts(table)[0]["verdict"] == "interfere"
+    table.loc[0, "termination_reason"] = "fall"
+    (verdict,) = pair_verdicts(table)
+    assert verdict["verdict"] == "not judged" and verdict["failing_alone"][0]["reason"] == "fall"
