@@ -164,3 +164,19 @@ def test_optimize_checks_its_options_before_the_run_directory(capsys):
     assert main(["optimize", "MTOF-Configuration-v0", "--sigma", "d=1"]) == 2
     assert "valid groups: a, b, c, sigma2" in _error_line(capsys)
     assert sorted(p.name for p in out.iterdir()) == ["checkpoint.json"]
+
+
+def test_diagnose_reports_a_task_that_fails_alone(tmp_path, tiny_scenario_file, capsys):
+    # The right goal is 60 cm to the right of the palm's start: within the loose reach bound
+    # (no warning), beyond what the palm can do.
+    text = (
+        Path(tiny_scenario_file).read_text().replace("[0.30, -0.10, 0.70]", "[0.25, -0.75, 0.70]")
+    )
+    scenario = tmp_path / "far_right.toml"
+    scenario.write_text(text)
+    argv = ["diagnose", "MTOF-Scenario-v0", "--scenario", str(scenario), "--env", "settle=0.1"]
+    assert main([*argv, "--backend", "serial"]) == 0
+    out = capsys.readouterr().out
+    verdict = out.strip().splitlines()[-1]
+    assert verdict.startswith("left_hand + right_hand: not judged: right_hand fails alone (")
+    assert "x the sum alone" not in out and "compatible" not in out
