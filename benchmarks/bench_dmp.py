@@ -1,6 +1,6 @@
 """Time DMP rollouts: three 3-D DMPs over 5,000 control ticks of 1 ms.
 
-Run from anywhere: ``python benchmarks/bench_dmp.py [--repeats N] [--seed S]``. The DMPs are
+``python benchmarks/bench_dmp.py [--repeats N] [--seed S]``. The DMPs are
 fitted to minimum-jerk reaches (as the scenarios do) and then perturbed with seeded Gaussian noise
 of the size of their parameters, so that the timing is not that of one lucky parameter vector.
 Prints the median wall time of rolling out all three (positions, velocities, accelerations), the
@@ -11,17 +11,11 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-if str(REPO_ROOT) not in sys.path:
-    sys.path.insert(0, str(REPO_ROOT))
-
-from mtof_gym.dmp import DMP, minimum_jerk  # noqa: E402
+from mtof_gym.dmp import DMP, minimum_jerk
 
 N_TICKS = 5000
 DT = 1e-3  # [s]
@@ -33,6 +27,7 @@ REACHES = (  # (start, goal, duration [s]) of each task, metres in the world fra
 
 
 def make_dmps(rng: np.random.Generator) -> list[DMP]:
+    """One DMP per reach of ``REACHES``, fitted, then with seeded noise on its parameters."""
     dmps = []
     for y0, goal, duration in REACHES:
         ts = np.arange(round(duration / DT) + 1) * DT
@@ -47,6 +42,7 @@ def make_dmps(rng: np.random.Generator) -> list[DMP]:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Time the rollouts and print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=50, help="timed repetitions")
     parser.add_argument("--seed", type=int, default=0, help="seed of the parameter noise")

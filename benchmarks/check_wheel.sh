@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Build a wheel of the repo, install it into a fresh virtual environment, and from a directory
-# outside the repository make all three shipped ids and step each once (issue: packaging).
+# outside the repository make all three shipped ids and step each once. Exits non-zero if the
+# package is not imported from the wheel, an id cannot be made, or a step is not a terminated
+# episode with a finite reward.
 #   bash benchmarks/check_wheel.sh
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"

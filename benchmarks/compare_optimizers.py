@@ -7,15 +7,15 @@ scenario, optimiser, seed, update, rollouts, cost of the mean and its goal error
 plot (median and inter-quartile range of the cost of the mean vs rollouts) and the summary table
 (median final cost, rollouts to reach the compatibility threshold, success rate) are drawn.
 
-Success = every goal the scenario allows is reached by the final mean: both hands for the
-configuration and the deactivation scenarios (final errors under 2 cm), the right hand for the
-workspace scenario without deactivation, which must *attain* its goal, i.e. be within 2 cm of it at
-its own end time, 3 s (SPEC section 7; the paper's outcome). Each final mean then goes through the
-restore step (``mtof_gym.restore``: tasks whose optimised changes buy less than 1 % of the cost go
-back to their fitted reaches), written to the run's ``restored.json`` and to ``restore.csv``; the
-summary reports the success rate before and after it. The threshold is the "auto" one of SPEC
-section 5 (each optimised task alone with the standing task, summed, times 1.1), computed once
-per scenario.
+Success = every goal the scenario allows is reached by the final mean (``ALLOWED``): both hands
+for the configuration and the deactivation scenarios (final errors under 2 cm), the right hand for
+the workspace scenario without deactivation, which must *attain* its goal, i.e. be within 2 cm of
+it at its own end time, 3 s (the paper's outcome for that scenario: one goal attained, not both).
+Each final mean then goes through the restore step (``mtof_gym.restore``: tasks whose optimised
+changes buy less than 1 % of the cost go back to their fitted reaches), written to the run's
+``restored.json`` and to ``restore.csv``; the summary reports the success rate before and after
+it. The threshold is ``mtof_gym.optimize.compatibility_threshold`` (each optimised task alone
+with the standing task, the costs summed, times 1.1), computed once per scenario.
 
     python benchmarks/compare_optimizers.py [--budget 110] [--seeds 0 1 2 3 4] [--workers 2]
 """
@@ -30,12 +30,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from mtof_gym import ENV_IDS
+from mtof_gym.episode import REACHED  # (2 cm)
 
-import mtof_gym  # noqa: E402,F401
-from mtof_gym import ENV_IDS  # noqa: E402
-from mtof_gym.episode import REACHED  # noqa: E402  (2 cm)
+ROOT = Path(__file__).resolve().parents[1]
 
 OPTIMIZERS = ("pibb", "cmaes", "random")
 HANDS = ("left_hand", "right_hand")

@@ -1,21 +1,30 @@
 """Systematic, seeded search of scenario goals and of the controller's joint regularisation.
 
-SPEC section 7: the goals are not in the paper; they must make what the paper reports hold, and
-the regularisation task decides whether configuration interference exists at all. For each
-candidate regularisation (the same for every scenario) this script
+The paper does not give its goals. The shipped ones must make its scenarios show what it reports
+(the criteria of ``mtof_gym.analysis``), and the controller's regularisation decides whether
+configuration interference exists at all. For each candidate regularisation (a named variant of
+``mtof_gym.controller.CONTROLLER_VARIANTS``, the same for every scenario) and one grid of goals
+(``--scenario``, a key of ``GRIDS``) this script
 
-1. screens single-hand goals on a grid (each hand with the standing task alone, < 2 cm);
-2. pairs reachable left and right goals (a seeded sample) and runs both hands together;
-3. for pairs where at least one hand ends > 5 cm away (test case 1) or both do (test case 2),
-   checks joint reachability with a static whole-body IK (placo ``KinematicsSolver``: feet
-   fixed, CoM over the feet, both palms on their goals, joint limits) and records the torso
-   roll/yaw demands of each single-hand run (paper Fig. 4: opposing demands).
+1. screens single-hand goals on the grid: each hand with the standing task alone must meet the
+   single-task criteria (``mtof_gym.analysis.meets_single_task_criteria``: a complete episode
+   ending < 2 cm from the goal, with every torso joint >= 0.05 rad from its stops and the torso
+   still over the last second);
+2. pairs reachable left and right goals (a seeded sample of ``--pairs``) and runs both hands
+   together; a pair *interferes* (``mtof_gym.analysis.interferes``) when, in a complete episode,
+   at least one hand ends > 5 cm away (configuration) or both do (workspace);
+3. for the ``--ik`` pairs that end farthest off, checks joint reachability with the static
+   whole-body IK (``mtof_gym.analysis.static_ik``), with the torso free and kept 0.05 rad from
+   its stops, and keeps each single-hand run's torso angles at 2 s and at the end (whether the
+   two pull the torso roll / yaw in opposite directions, as in the paper's Fig. 4).
 
-Every candidate's numbers go to ``benchmarks/results/find_goals.json``; the summary prints the
-best candidates per scenario and regularisation. Run:
+Every run's episode record and every candidate pair go to
+``<out>/find_goals_<scenario>.json`` (rewritten after each regularisation); the summary prints
+the pairs ending farthest off per regularisation. ``benchmarks/rank_goals.py`` and
+``benchmarks/screen_goals.py`` read that file. Run:
 
-    python benchmarks/find_goals.py --scenario configuration --workers 2
-    python benchmarks/find_goals.py --scenario workspace --workers 2
+    python benchmarks/find_goals.py --scenario configuration_v2 --workers 2
+    python benchmarks/find_goals.py --scenario workspace_v2 --workers 2
 """
 
 from __future__ import annotations
@@ -30,21 +39,23 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from mtof_gym.analysis import (
+    END_MARGIN,
+    goal_grid,
+    interference_kind,
+    interferes,
+    meets_single_task_criteria,
+    static_ik,
+    torso_at,
+)
+from mtof_gym.controller import CONTROLLER_VARIANTS, ControllerConfig
+from mtof_gym.episode import EpisodeRunner
+from mtof_gym.scenario import load_scenario
 
-from mtof_gym.analysis import static_ik  # noqa: E402
-from mtof_gym.controller import CONTROLLER_VARIANTS, ControllerConfig  # noqa: E402
-from mtof_gym.episode import EpisodeRunner, torso_margins  # noqa: E402
-from mtof_gym.scenario import load_scenario  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 #: Candidate controllers (named variants of the package), the same for every scenario.
 REGULARISATIONS = CONTROLLER_VARIANTS
-
-
-def _grid(xs, ys, zs) -> list[tuple[float, float, float]]:
-    """Every (x, y, z) goal of a box grid [m], x slowest."""
-    return list(itertools.product(xs, ys, zs))
 
 
 GRIDS = {
@@ -52,69 +63,74 @@ GRIDS = {
     # where a single hand reaches with its torso off the stops.
     "configuration_v2": {
         "base": "MTOF-Configuration-v0",
-        "left": _grid((0.30, 0.34, 0.38), (-0.05, 0.05, 0.15), (0.65, 0.75, 0.85)),
-        "right": _grid((-0.02, -0.08, -0.14), (-0.10, -0.18, -0.26), (0.60, 0.70, 0.80)),
+        "left": goal_grid((0.30, 0.34, 0.38), (-0.05, 0.05, 0.15), (0.65, 0.75, 0.85)),
+        "right": goal_grid((-0.02, -0.08, -0.14), (-0.10, -0.18, -0.26), (0.60, 0.70, 0.80)),
     },
     # Round 2, wider: left goals high or across the body, right goals low or high behind on
     # either side, to look for torso demands that go opposite ways (paper Fig. 4).
     "configuration_v2_cross": {
         "base": "MTOF-Configuration-v0",
-        "left": _grid((0.30, 0.36), (-0.15, -0.05, 0.05, 0.15, 0.25), (0.70, 0.85, 0.95)),
-        "right": _grid((-0.05, -0.12), (-0.30, -0.20, -0.10, 0.0), (0.55, 0.70, 0.85)),
+        "left": goal_grid((0.30, 0.36), (-0.15, -0.05, 0.05, 0.15, 0.25), (0.70, 0.85, 0.95)),
+        "right": goal_grid((-0.05, -0.12), (-0.30, -0.20, -0.10, 0.0), (0.55, 0.70, 0.85)),
     },
     # Round 2, fine: around the cross stage's interfering pairs (left high across the body,
     # right high behind), where the right hand alone was at the edge of its reach (2.0 cm).
     "configuration_v2_fine": {
         "base": "MTOF-Configuration-v0",
-        "left": _grid((0.33, 0.36, 0.39), (-0.20, -0.15, -0.10), (0.80, 0.85, 0.90)),
-        "right": _grid((-0.02, -0.05, -0.08), (-0.15, -0.10, -0.05, 0.0), (0.78, 0.82, 0.86)),
+        "left": goal_grid((0.33, 0.36, 0.39), (-0.20, -0.15, -0.10), (0.80, 0.85, 0.90)),
+        "right": goal_grid((-0.02, -0.05, -0.08), (-0.15, -0.10, -0.05, 0.0), (0.78, 0.82, 0.86)),
     },
     "workspace_v2": {
         "base": "MTOF-Workspace-v0",
-        "left": _grid((0.0, 0.04, 0.08), (0.46, 0.49, 0.52), (0.6, 0.65, 0.7)),
-        "right": [
-            (x, -y, z)
-            for x in (0.0, 0.04, 0.08)
-            for y in (0.46, 0.49, 0.52)
-            for z in (0.6, 0.65, 0.7)
-        ],
+        "left": goal_grid((0.0, 0.04, 0.08), (0.46, 0.49, 0.52), (0.6, 0.65, 0.7)),
+        "right": goal_grid((0.0, 0.04, 0.08), (-0.46, -0.49, -0.52), (0.6, 0.65, 0.7)),
     },
     "configuration": {
         "base": "MTOF-Configuration-v0",
-        "left": _grid((0.35, 0.40, 0.45), (-0.05, 0.0, 0.05, 0.10), (0.70, 0.81, 0.90)),
-        "right": _grid((-0.10, -0.15, -0.20), (-0.12, -0.18, -0.24), (0.65, 0.80)),
+        "left": goal_grid((0.35, 0.40, 0.45), (-0.05, 0.0, 0.05, 0.10), (0.70, 0.81, 0.90)),
+        "right": goal_grid((-0.10, -0.15, -0.20), (-0.12, -0.18, -0.24), (0.65, 0.80)),
     },
     # Stage 2: a finer grid around the coarse stage's best near-misses (left high in front,
     # right low behind), where the damping-only controller came closest (4.1 / 4.5 cm together).
     "configuration_fine": {
         "base": "MTOF-Configuration-v0",
-        "left": _grid((0.38, 0.40, 0.42, 0.44), (-0.10, -0.075, -0.05, -0.025), (0.86, 0.90, 0.94)),
-        "right": _grid((-0.18, -0.20, -0.22), (-0.08, -0.10, -0.12, -0.14), (0.60, 0.65, 0.70)),
+        "left": goal_grid(
+            (0.38, 0.40, 0.42, 0.44), (-0.10, -0.075, -0.05, -0.025), (0.86, 0.90, 0.94)
+        ),
+        "right": goal_grid((-0.18, -0.20, -0.22), (-0.08, -0.10, -0.12, -0.14), (0.60, 0.65, 0.70)),
     },
     # Stage 3: right goals behind on either side and left goals across the front, to look for
     # single-hand runs whose torso roll / yaw go opposite ways (paper Fig. 4).
     "configuration_cross": {
         "base": "MTOF-Configuration-v0",
-        "left": _grid((0.38, 0.42), (-0.10, 0.0, 0.10, 0.20), (0.75, 0.90)),
-        "right": _grid((-0.15, -0.22), (-0.20, -0.10, 0.0, 0.10), (0.65, 0.80)),
+        "left": goal_grid((0.38, 0.42), (-0.10, 0.0, 0.10, 0.20), (0.75, 0.90)),
+        "right": goal_grid((-0.15, -0.22), (-0.20, -0.10, 0.0, 0.10), (0.65, 0.80)),
     },
     "workspace": {
         "base": "MTOF-Workspace-v0",
-        "left": [(x, y, 0.65) for x in (0.0, 0.06) for y in (0.40, 0.45, 0.50)],
-        "right": [(x, -y, 0.65) for x in (-0.02, 0.04) for y in (0.40, 0.45, 0.50)],
+        "left": goal_grid((0.0, 0.06), (0.40, 0.45, 0.50), (0.65,)),
+        "right": goal_grid((-0.02, 0.04), (-0.40, -0.45, -0.50), (0.65,)),
     },
 }
 
 
 def controller_config(name: str) -> ControllerConfig:
+    """The controller of a named regularisation."""
     return ControllerConfig(**REGULARISATIONS[name])
 
 
 _RUNNERS: dict = {}
 
 
-def _episode(args):
-    """Run one episode in a worker (runners cached per process and configuration)."""
+def _episode(args: tuple[str, str, list[str], list]) -> dict:
+    """Run one episode in a worker (runners cached per process and configuration).
+
+    Args:
+        args: regularisation name, base scenario id, task names, one goal per task.
+
+    Returns:
+        The episode's record, with the run's settings and the torso at 2 s and at the end.
+    """
     reg, base, names, goals = args
     key = (reg, base, tuple(names))
     if key not in _RUNNERS:
@@ -128,48 +144,25 @@ def _episode(args):
     )
     runner.set_scenario(sc)
     res = runner.run()
-    m = res.to_record()
     return {
         "regularisation": reg,
         "tasks": list(names),
         "goals": [list(g) for g in goals],
-        "final_errors": res.final_errors,
-        "errors_at_end_time": res.errors_at_end_time,
-        "fell": res.fell,
-        "termination_reason": res.recording.termination_reason,
-        "cost": res.cost.total,
+        **res.to_record(),
         "torso_final": res.recording.torso[-1].tolist(),
-        "torso_mid": res.recording.torso[
-            min(int(np.searchsorted(res.recording.t, 2.0)), res.recording.n_ticks - 1)
-        ].tolist(),
-        "peak_torso_roll": m["peak_torso_roll"],
-        "peak_torso_yaw": m["peak_torso_yaw"],
-        "foot_slip": m["foot_slip"],
-        **torso_margins(res.recording),
+        "torso_mid": torso_at(res.recording, 2.0),
     }
 
 
-#: A single task must end with every torso joint at least this far from its stops [rad] and the
-#: torso still (its largest change over the last second below HOLD_DRIFT [rad]).
-END_MARGIN = 0.05
-HOLD_DRIFT = 0.02
-
-
 def _reached_alone(singles: list[dict], task: str) -> list:
-    """Goals of the single-task runs of ``task`` that ended < 2 cm from the goal, standing, with
-    the torso off its stops and still at the end."""
+    """Goals of the single-task runs of ``task`` that meet the single-task criteria."""
     return [
-        r["goals"][0]
-        for r in singles
-        if r["tasks"] == [task]
-        and r["final_errors"][task] < 0.02
-        and r.get("termination_reason") is None
-        and r.get("torso_end_margin", 1.0) >= END_MARGIN
-        and r.get("hold_drift", 0.0) < HOLD_DRIFT
+        r["goals"][0] for r in singles if r["tasks"] == [task] and meets_single_task_criteria(r)
     ]
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Run the search of one grid; write its JSON and print a summary."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--scenario", choices=sorted(GRIDS), required=True)
     p.add_argument(
@@ -184,6 +177,7 @@ def main(argv=None) -> int:
 
     grid = GRIDS[args.scenario]
     base = grid["base"]
+    kind = interference_kind(base)
     rng = np.random.default_rng(args.seed)
     results = {"scenario": args.scenario, "seed": args.seed, "regularisations": {}}
     start = time.perf_counter()
@@ -221,15 +215,10 @@ def main(argv=None) -> int:
                 cand["torso_end_margin_alone"] = [sl["torso_end_margin"], sr["torso_end_margin"]]
                 cand["torso_mid_left_alone"] = sl.get("torso_mid")
                 cand["torso_mid_right_alone"] = sr.get("torso_mid")
-                if args.scenario.startswith("configuration"):
-                    cand["interferes"] = max(el, er) > 0.05
-                else:
-                    cand["interferes"] = min(el, er) > 0.05
-                # Interference is an end state of a complete episode, not a fall or a failed QP.
-                cand["interferes"] = bool(cand["interferes"] and r["termination_reason"] is None)
+                cand["interferes"] = interferes(r, kind)
                 candidates.append(cand)
             for cand in sorted(candidates, key=lambda c: -max(c["together"]))[: args.ik]:
-                if cand["interferes"] or args.scenario.startswith("configuration"):
+                if cand["interferes"] or kind == "configuration":
                     goals = np.array(cand["left_goal"]), np.array(cand["right_goal"])
                     cand["static_ik"] = static_ik(*goals)
                     cand["static_ik_torso_margin"] = static_ik(*goals, torso_margin=END_MARGIN)

@@ -8,10 +8,17 @@ and the candidates it was chosen against), in one run:
 - ``single_hand``: each hand task of test case 1 alone (the shipped goals): final error, the
   fraction of ticks with a torso joint within 0.02 rad of a stop, the torso's smallest margin to
   its stops at the end, its drift over the last second, QP failures;
-- ``interference``: both hands of test case 1 together: whether at least one ends > 5 cm away.
+- ``interference``: both hands of test case 1 together: whether it ``exists``, i.e. each hand
+  alone reaches its goal (``mtof_gym.analysis.reached``: a complete episode, < 2 cm) and
+  together they interfere (``mtof_gym.analysis.interferes``: a complete episode with at least
+  one hand > 5 cm away).
 
-Each case reports ``fell``, ``waist_height_error`` [m], ``foot_slip`` [m] and
-``torso_max_drift`` [rad] (the largest |torso joint(t) - torso joint(0)| over the run).
+Each case reports its episode record (``EpisodeResult.to_record()``: ``fell``,
+``waist_height_error`` [m], ``foot_slip`` [m], the torso's margins, ...), ``torso_max_drift``
+[rad] (the largest |torso joint(t) - torso joint(0)| over the run) and the final torso angles.
+A variant ``stands_still`` when, standing alone and with the palms held, it does not fall and
+keeps the torso drift < 0.1 rad, the waist within 1 cm and the foot slip < 5 mm. What the
+results showed, and why the shipped variant was chosen, is in ``docs/controller.md``.
 
     python benchmarks/regularisation.py [--json] [--duration 10] [--workers 2]
 """
@@ -23,24 +30,19 @@ import json
 import multiprocessing as mp
 import sys
 
-import numpy as np
-
+from mtof_gym.analysis import interferes, reached, standing_episode, torso_drift
 from mtof_gym.controller import CONTROLLER_VARIANTS, SHIPPED_VARIANT, ControllerConfig
-from mtof_gym.episode import EpisodeRunner, torso_margins
-from mtof_gym.robot import assets
+from mtof_gym.episode import EpisodeResult, EpisodeRunner
 from mtof_gym.scenario import load_scenario
-from mtof_gym.simulation import SimulationConfig, Simulator
-
-NOT_REACHED = 0.05  # [m]
+from mtof_gym.simulation import SimulationConfig
 
 
-def _posture_metrics(rec) -> dict:
+def _summary(result: EpisodeResult) -> dict:
+    """An episode's record with the torso's largest drift and its final angles."""
+    rec = result.recording
     return {
-        "fell": bool(rec.fell),
-        "termination_reason": rec.termination_reason,
-        "waist_height_error": float(np.abs(rec.waist[:, 2] - rec.waist[0, 2]).max()),
-        "foot_slip": float(np.linalg.norm(rec.feet[:, :, :2] - rec.feet[:, :1, :2], axis=2).max()),
-        "torso_max_drift": float(np.abs(rec.torso - rec.torso[0]).max()),
+        **result.to_record(),
+        "torso_max_drift": torso_drift(rec),
         "torso_final": dict(
             zip(("pitch", "roll", "yaw"), rec.torso[-1].round(4).tolist(), strict=True)
         ),
@@ -48,46 +50,40 @@ def _posture_metrics(rec) -> dict:
 
 
 def stand(variant: str, hands: tuple[str, ...], duration: float) -> dict:
-    """The standing task for ``duration`` [s], with the given palms held where they start."""
-    sim = Simulator(
-        assets(),
+    """The standing task for ``duration`` [s], with the given palms held where they start.
+
+    Returns:
+        :func:`_summary` of the run, and ``hand_drift``: each held palm's final distance from
+        its start [m].
+    """
+    result = standing_episode(
+        duration,
         hands,
         controller=ControllerConfig(**CONTROLLER_VARIANTS[variant]),
-        config=SimulationConfig(settle=0.0),
+        simulation=SimulationConfig(settle=0.0),
     )
-    n = sim.n_ticks(duration)
-    refs = np.zeros((len(hands), n, 3, 3))
-    refs[:, :, 0, :] = sim.hand_start[:, None, :]
-    rec = sim.rollout(refs)
-    out = _posture_metrics(rec)
-    out["hand_drift"] = [
-        float(np.linalg.norm(rec.position[i, -1] - sim.hand_start[i])) for i in range(len(hands))
-    ]
+    out = _summary(result)
+    out["hand_drift"] = list(result.final_errors.values())
     return out
 
 
 def tasks(variant: str, names: tuple[str, ...]) -> dict:
     """Test case 1's hand tasks ``names`` (straight-line reaches) under a variant."""
     sc = load_scenario("MTOF-Configuration-v0").with_tasks(list(names))
-    res = EpisodeRunner(sc, controller=ControllerConfig(**CONTROLLER_VARIANTS[variant])).run()
-    rec = res.recording
-    return {
-        **_posture_metrics(rec),
-        **torso_margins(rec),
-        "final_errors": res.final_errors,
-        "qp_failure_detail": list(rec.qp_failure_detail),
-        "joint_limit_relaxations": rec.joint_limit_relaxations,
-    }
+    return _summary(
+        EpisodeRunner(sc, controller=ControllerConfig(**CONTROLLER_VARIANTS[variant])).run()
+    )
 
 
-def _job(args):
+def _job(args: tuple) -> dict:
     kind, variant, arg = args
     if kind == "stand":
         return stand(variant, arg[0], arg[1])
     return tasks(variant, arg)
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Run every case of every variant; print a summary, or with ``--json`` the results."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--duration", type=float, default=10.0, help="standing runs [s]")
     p.add_argument("--variants", nargs="+", default=list(CONTROLLER_VARIANTS))
@@ -119,13 +115,8 @@ def main(argv=None) -> int:
             "single_hand_torso_limit_fraction": max(s["torso_limit_fraction"] for s in singles),
             "interference": {
                 "both": r["both"],
-                "exists": bool(
-                    all(s["termination_reason"] is None for s in singles)
-                    and r["left_alone"]["final_errors"]["left_hand"] < 0.02
-                    and r["right_alone"]["final_errors"]["right_hand"] < 0.02
-                    and not r["both"]["fell"]
-                    and max(r["both"]["final_errors"].values()) > NOT_REACHED
-                ),
+                "exists": all(reached(s) for s in singles)
+                and interferes(r["both"], "configuration"),
             },
         }
         holds = all(

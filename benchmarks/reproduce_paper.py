@@ -28,11 +28,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from mtof_gym import ENV_IDS  # importing mtof_gym sets MUJOCO_GL before mujoco is imported
 
-import mtof_gym  # noqa: E402,F401  (sets MUJOCO_GL before anything imports mujoco)
-from mtof_gym import ENV_IDS  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 SHORT = {
     "MTOF-Configuration-v0": "configuration",

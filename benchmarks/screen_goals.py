@@ -1,13 +1,14 @@
 """Test case 1's last criterion for candidate goal pairs: does a short optimisation remove the
 interference?
 
-Reads the candidate pairs of ``find_goals.py`` result files, keeps those that meet every
-criterion that needs no optimisation (each hand alone < 2 cm with the torso >= 0.05 rad from its
-stops and still at the end, both together: at least one > 5 cm in a complete episode, jointly
-reachable by static IK within 1 cm with the torso 0.05 rad from its stops), ranks them by
-their margins, and for the best ``--top`` runs PI^BB (the package's optimisation loop, the
-scenario's recommended sigma, popsize 8) for ``--updates`` updates. A pair is *solved* when the
-final mean reaches both goals. Every pair's numbers go to the output JSON, solved or not.
+Reads the candidate pairs of ``find_goals.py`` result files and keeps those that meet every
+criterion that needs no optimisation (``mtof_gym.analysis``): each hand alone < 2 cm with the
+torso >= 0.05 rad from its stops at the end, both together interfering (at least one > 5 cm in
+a complete episode), and jointly reachable (static IK within 1 cm, with the torso kept
+``--torso-margin`` from its stops). It ranks them by ``mtof_gym.analysis.interference_margin``
+and, for the best ``--top``, runs PI^BB (``mtof_gym.optimize.run_optimization``, the scenario's
+recommended sigma, popsize ``--popsize``) for ``--updates`` updates. A pair is *solved* when
+the final mean reaches both goals. Every screened pair's numbers go to ``--out``, solved or not.
 
     python benchmarks/screen_goals.py benchmarks/results/find_goals_configuration_v2_fine.json \\
         --top 6 --updates 25 --out benchmarks/results/screen_goals_configuration.json
@@ -21,22 +22,38 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
+from mtof_gym.analysis import (
+    END_MARGIN,
+    InterferenceKind,
+    interference_kind,
+    interference_margin,
+    jointly_reachable,
+    static_ik,
+)
+from mtof_gym.episode import REACHED
 from mtof_gym.optimize import run_optimization
 from mtof_gym.scenario import load_scenario
 
-CRITERIA = {"alone": 0.02, "together": 0.05, "ik": 0.01, "margin": 0.05}
 
-
-def qualifying(paths: list[Path], torso_margin: float) -> list[dict]:
+def qualifying(
+    paths: list[Path], torso_margin: float, kind: InterferenceKind = "configuration"
+) -> list[dict]:
     """Candidates meeting every criterion that needs no optimisation, best margins first.
 
     Joint reachability is checked by the static IK with the torso kept ``torso_margin`` [rad]
     from its stops (computed here where the search did not), as the single tasks must be.
+
+    Args:
+        paths: ``find_goals.py`` result files.
+        torso_margin: the torso margin of the IK check [rad].
+        kind: the interference the pairs are to show (decides their score).
+
+    Returns:
+        One dict per goal pair (the last file's if several have it): the candidate, its
+        ``source`` file name, ``static_ik_torso_margin`` and ``score`` [m].
     """
-    import numpy as np
-
-    from mtof_gym.analysis import static_ik
-
     found = []
     for path in paths:
         data = json.loads(path.read_text())
@@ -44,28 +61,25 @@ def qualifying(paths: list[Path], torso_margin: float) -> list[dict]:
             for c in reg["candidates"]:
                 if not (
                     c["interferes"]
-                    and max(c["alone"]) < CRITERIA["alone"]
-                    and min(c.get("torso_end_margin_alone", [1.0])) >= CRITERIA["margin"]
+                    and max(c["alone"]) < REACHED
+                    and min(c.get("torso_end_margin_alone", [1.0])) >= END_MARGIN
                 ):
                     continue
                 ik = static_ik(
                     np.array(c["left_goal"]), np.array(c["right_goal"]), torso_margin=torso_margin
                 )
-                if max(ik["left"], ik["right"]) >= CRITERIA["ik"]:
+                if not jointly_reachable(ik):
                     continue
                 c = dict(c, source=path.name, static_ik_torso_margin=ik)
-                # Margins: how far below 2 cm alone, how far above 5 cm together.
-                c["score"] = min(
-                    CRITERIA["alone"] - max(c["alone"]),
-                    max(c["together"]) - CRITERIA["together"],
-                )
+                c["score"] = interference_margin(c["alone"], c["together"], kind)
                 found.append(c)
     unique = {(tuple(c["left_goal"]), tuple(c["right_goal"])): c for c in found}
     return sorted(unique.values(), key=lambda c: -c["score"])
 
 
-def scenario_file(base_id: str, left, right, directory: Path) -> Path:
-    """A copy of the shipped scenario with other goals, as a TOML file."""
+def scenario_file(base_id: str, left: list[float], right: list[float], directory: Path) -> Path:
+    """A copy of a shipped two-hand scenario with other goals, as a new TOML file in
+    ``directory``."""
     base = load_scenario(base_id)
     lines = [
         f'id = "MTOF-Screen-v0"\ndescription = "goal screening"\nrobot = "{base.robot}"',
@@ -82,7 +96,8 @@ def scenario_file(base_id: str, left, right, directory: Path) -> Path:
     return path
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Screen the best qualifying pairs; write ``--out`` after each."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("results", nargs="+", type=Path, help="find_goals.py result files")
     p.add_argument("--base", default="MTOF-Configuration-v0")
@@ -91,10 +106,10 @@ def main(argv=None) -> int:
     p.add_argument("--popsize", type=int, default=8)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--torso-margin", type=float, default=CRITERIA["margin"])
+    p.add_argument("--torso-margin", type=float, default=END_MARGIN, help="of the IK [rad]")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
-    candidates = qualifying(args.results, args.torso_margin)
+    candidates = qualifying(args.results, args.torso_margin, interference_kind(args.base))
     print(f"{len(candidates)} qualifying pairs; screening the best {args.top}", flush=True)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

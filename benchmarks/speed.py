@@ -22,11 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from mtof_gym.episode import EpisodeRunner  # noqa: E402
-from mtof_gym.scenario import load_scenario  # noqa: E402
+from mtof_gym.episode import EpisodeRunner
+from mtof_gym.scenario import load_scenario
 
 
 def measure(env_id: str = "MTOF-Configuration-v0", episodes: int = 3) -> dict:

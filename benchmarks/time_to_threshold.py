@@ -1,7 +1,8 @@
 """How long a full optimisation of test case 1 takes to reach its compatibility threshold.
 
-Issue 5's target: a PI^BB optimisation of the configuration scenario to its threshold in under
-10 minutes on the 2-core machine. Each optimiser runs ``--updates`` updates of ``--popsize``
+The target: a PI^BB optimisation of the configuration scenario reaches its compatibility
+threshold (``mtof_gym.optimize.compatibility_threshold``) in under 10 minutes on 2 cores
+(``--budget-s``). Each optimiser runs ``--updates`` updates of ``--popsize``
 (stopping early at the "auto" threshold), resumably, into ``<out>/<optimizer>/``; the summary
 gives, from the runs' checkpoints, the wall time and rollouts at which the cost of the mean first
 falls under k times the threshold (k = 1, 2, 4, 8, 16), the cost reached within the time budget,
@@ -18,10 +19,9 @@ import json
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import mtof_gym  # noqa: F401  (registers the envs)
 
-import mtof_gym  # noqa: E402,F401
+ROOT = Path(__file__).resolve().parents[1]
 
 ENV_ID = "MTOF-Configuration-v0"
 FACTORS = (1, 2, 4, 8, 16)

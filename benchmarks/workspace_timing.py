@@ -21,13 +21,14 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import mtof_gym  # noqa: F401  (registers the envs)
+from mtof_gym.episode import EpisodeResult
 
-import mtof_gym  # noqa: E402,F401
+ROOT = Path(__file__).resolve().parents[1]
 
 ENV_ID = "MTOF-Workspace-v0"
 DELAYS = (0.0, 1.0, 2.0, 2.5, 3.0)  # [s]
@@ -37,22 +38,26 @@ DEFAULT_RUNS = (
 )
 
 
-def summarise(env, result) -> dict:
-    """Cost parts and the right palm's timing of an ``EpisodeResult`` of the workspace env."""
+def summarise(env: Any, result: EpisodeResult) -> dict:
+    """Cost parts and the right palm's timing of an episode of the workspace env.
+
+    Args:
+        env: the unwrapped ``MTOF-Workspace-v0`` env the episode ran on.
+        result: the episode.
+    """
+    record = result.to_record()
     rec = result.recording
     i = _index(env, "right_hand")
     dist = np.linalg.norm(rec.position[i] - env.runner.goals[i], axis=1)
     k = int(np.argmin(np.where(rec.t >= 0, dist, np.inf)))  # closest approach during the motion
     return {
-        "cost": result.cost.total,
-        "trajectory_cost": result.cost.trajectory,
-        "goal_cost": result.cost.goal,
-        "termination_reason": rec.termination_reason,
-        "right_error_at_3s_cm": 100 * result.errors_at_end_time["right_hand"],
-        "left_error_at_4s_cm": 100 * result.errors_at_end_time["left_hand"],
+        **{key: record[key] for key in ("cost", "trajectory_cost", "goal_cost")},
+        "termination_reason": record["termination_reason"],
+        "right_error_at_3s_cm": 100 * record["errors_at_end_time"]["right_hand"],
+        "left_error_at_4s_cm": 100 * record["errors_at_end_time"]["left_hand"],
         "right_closest_cm": 100 * float(dist[k]),
         "right_closest_at_s": float(rec.t[k]),
-        "final_errors_cm": {n: 100 * v for n, v in result.final_errors.items()},
+        "final_errors_cm": {n: 100 * v for n, v in record["final_errors"].items()},
     }
 
 
