@@ -101,9 +101,15 @@ def combination(scenario: Scenario, names: list[str]) -> tuple[dict, dict]:
     return out, record
 
 
-def run_scenario(env_id: str) -> dict:
-    """Every combination of a shipped scenario, and the criteria of its goals."""
-    sc = load_scenario(env_id)
+def run_scenario(env_id: str, scenario: Scenario | None = None) -> dict:
+    """Every combination of a scenario, and the criteria of its goals.
+
+    Args:
+        env_id: a shipped scenario's id; it decides the interference the goals must show.
+        scenario: the tasks to check (default: the shipped scenario ``env_id``), e.g. the
+            shipped tasks with other goals; its tasks must be named "left_hand", "right_hand".
+    """
+    sc = load_scenario(env_id) if scenario is None else scenario
     kind = interference_kind(env_id)
     res: dict = {"standing": standing_alone(sc.duration)}
     records = {}

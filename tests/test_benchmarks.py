@@ -1,166 +1,355 @@
-"""Smoke runs of the benchmark scripts (a few rollouts each): they run end to end and write what
-they promise. The full experiments are benchmarks, not tests (see the README for their commands).
+"""The benchmark scripts: they are scripts over the package's public API, each runs, and their
+pieces compute what they claim.
+
+The default run checks every script's ``--help`` and the scripts' own logic on small inputs
+(short scenarios, synthetic result files). The end-to-end smoke runs (full shipped episodes, a
+few rollouts each) are marked ``slow``. The full experiments are benchmarks, not tests (see the
+README for their commands). The shared analysis (criteria, static IK) is tested in
+``test_analysis.py``.
 """
 
 from __future__ import annotations
 
+import ast
+import functools
+import importlib.util
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pandas as pd
 import pytest
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
-sys.path.insert(0, str(BENCH))
+import mtof_gym
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "benchmarks"
+SCRIPTS = sorted(p.stem for p in BENCH.glob("*.py"))
 
 
-def test_speed_measure_splits_a_tick():
-    import speed
-
-    res = speed.measure(episodes=1)
-    parts = res["qp_share"] + res["physics_share"] + res["glue_share"]
-    assert parts == pytest.approx(1.0, abs=1e-9)
-    assert res["ticks_per_episode"] > 0 and res["faster_than_real_time"] > 0
-    assert 0 < res["dmp_share_of_episode"] < 1
-
-
-def test_fuzz_env_few_episodes(tmp_path):
-    import fuzz_env
-
-    out = tmp_path / "rows.json"
-    assert fuzz_env.main(["--episodes", "3", "--workers", "1", "--out", str(out)]) == 0
-    rows = json.loads(out.read_text())
-    assert len(rows) == 3 and all(r["error"] is None and r["finite"] for r in rows)
+@functools.cache
+def load_script(name: str) -> ModuleType:
+    """A benchmark script imported as a module from its file (``sys.path`` left alone)."""
+    spec = importlib.util.spec_from_file_location(f"_bench_{name}", BENCH / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
-def test_interference_one_scenario():
-    import interference
-
-    res = interference.run_scenario("MTOF-Workspace-v0")
-    assert set(res) >= {"standing", "left", "right", "both", "criteria"}
-    assert set(res["both"]["hands"]) == {"left", "right"}
-    assert all(isinstance(v, bool) for v in res["criteria"].values())
-
-
-def test_static_ik_reaches_reachable_goals():
-    from mtof_gym.analysis import static_ik
-
-    ik = static_ik(np.array([0.30, 0.15, 0.70]), np.array([0.30, -0.15, 0.70]), iterations=200)
-    assert ik["qp_error"] is None and max(ik["left"], ik["right"]) < 0.01
-
-
-def test_static_ik_torso_margin_keeps_the_torso_off_its_stops():
-    """A pair that the IK reaches only with the torso on its stops: with a margin the torso
-    stays 0.05 rad inside them."""
-    from mtof_gym.analysis import static_ik
-
-    left, right = np.array([0.36, -0.20, 0.90]), np.array([-0.05, -0.15, 0.78])
-    free = static_ik(left, right, iterations=200)
-    kept = static_ik(left, right, iterations=200, torso_margin=0.05)
-    limits = np.array([[-0.3491, 1.2217], [-0.5236, 0.5236], [-0.8727, 0.8727]])
-    torso = np.array(kept["torso"])
-    assert np.all(torso >= limits[:, 0] + 0.05 - 1e-6) and np.all(
-        torso <= limits[:, 1] - 0.05 + 1e-6
+def run_script(name: str, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run a benchmark script as a command, with this checkout's package importable."""
+    package_root = str(Path(mtof_gym.__file__).resolve().parents[1])
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [package_root, env.get("PYTHONPATH")]))
+    return subprocess.run(
+        [sys.executable, str(BENCH / f"{name}.py"), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        check=False,
     )
-    assert np.min(np.abs(np.array(free["torso"])[:, None] - limits)) < 1e-3  # free: on a stop
+
+
+# --- every script: public API only, and it runs ---------------------------------------------
+
+
+def _imported_modules(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def test_scripts_import_the_package_not_each_other_nor_edit_sys_path():
+    for name in SCRIPTS:
+        path = BENCH / f"{name}.py"
+        assert "sys.path" not in path.read_text(), name
+        assert not (_imported_modules(path) & set(SCRIPTS)), name
+    for path in (ROOT / "mtof_gym").rglob("*.py"):
+        assert "benchmarks" not in _imported_modules(path), path
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_script_help(name):
+    proc = run_script(name, "--help", timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("usage:")
+
+
+# --- the scripts' logic on small inputs ------------------------------------------------------
+
+
+def test_interference_criteria_of_a_short_scenario(short_scenario_file):
+    """The short scenario's goals are easy: every hand reaches, so nothing interferes."""
+    from mtof_gym.scenario import load_scenario
+
+    interference = load_script("interference")
+    res = interference.run_scenario(
+        "MTOF-Configuration-v0", scenario=load_scenario(short_scenario_file)
+    )
+    crit = res["criteria"]
+    assert crit["never_falls"] and crit["standing_waist_within_1cm"]
+    assert crit["left_alone_reaches"] and crit["right_alone_reaches"]
+    assert crit["jointly_reachable"] and crit["jointly_reachable_torso_off_stops"]
+    assert not crit["both_at_least_one_not_reached"] and not res["all_criteria_hold"]
+    assert max(h["final_error"] for h in res["both"]["hands"].values()) < 0.02
+    assert res["standing"]["hands"] == {} and res["standing"]["waist_height_error"] < 0.01
+    assert set(res["opposing_torso_at_end"]) == {"roll", "yaw"}
+
+
+def test_find_goals_episode_is_a_record_the_criteria_read(short_scenario_file):
+    find_goals = load_script("find_goals")
+    goal = [0.26, 0.20, 0.70]
+    run = find_goals._episode(("torque_rate", str(short_scenario_file), ["left_hand"], [goal]))
+    assert run["tasks"] == ["left_hand"] and run["goals"] == [goal]
+    assert run["final_errors"]["left_hand"] < 0.02 and run["termination_reason"] is None
+    assert len(run["torso_mid"]) == 3 and len(run["torso_final"]) == 3
+    good = {**run, "hold_drift": 0.0}  # the short scenario's hold is too short to settle
+    bad = {**good, "torso_end_margin": 0.0}
+    assert find_goals._reached_alone([good, bad, run], "left_hand") == [goal]
+    assert find_goals._reached_alone([good], "right_hand") == []
+
+
+def _find_goals_result(tmp_path: Path, scenario: str, candidates: list[dict]) -> Path:
+    path = tmp_path / f"find_goals_{scenario}.json"
+    data = {"scenario": scenario, "regularisations": {"torque_rate": {"candidates": candidates}}}
+    path.write_text(json.dumps(data))
+    return path
+
+
+def _candidate(alone, together, interferes=True, **extra) -> dict:
+    return {
+        "left_goal": [0.3, 0.1, 0.7],
+        "right_goal": [0.3, -0.1, 0.7],
+        "alone": alone,
+        "together": together,
+        "interferes": interferes,
+        "torso_final_left_alone": [0.1, -0.3, 0.5],
+        "torso_final_right_alone": [0.1, 0.3, 0.6],
+        "static_ik": {"left": 0.001, "right": 0.002},
+        **extra,
+    }
+
+
+def test_rank_goals_keeps_and_orders_the_qualifying_pairs(tmp_path, capsys):
+    rank_goals = load_script("rank_goals")
+    candidates = [
+        _candidate([0.01, 0.01], [0.06, 0.01]),  # score min(1, 1) cm
+        _candidate([0.005, 0.005], [0.08, 0.02]),  # score min(1.5, 3) cm: best
+        _candidate([0.025, 0.01], [0.09, 0.01]),  # a hand alone misses: dropped
+        _candidate([0.01, 0.01], [0.03, 0.02], interferes=False),  # dropped
+        _candidate([0.01, 0.01], [0.09, 0.01], static_ik={"left": 0.05, "right": 0.0}),  # dropped
+    ]
+    path = _find_goals_result(tmp_path, "configuration_test", candidates)
+    assert rank_goals.main([str(path)]) == 0
+    ranked = json.loads((tmp_path / "find_goals_configuration_test_ranked.json").read_text())
+    assert [round(c["score"], 6) for c in ranked] == [0.015, 0.01]
+    assert all(c["regularisation"] == "torque_rate" for c in ranked)
+    assert ranked[0]["opposing_roll"] is True and ranked[0]["opposing_yaw"] is False
+    assert "2 candidates meet every criterion" in capsys.readouterr().out
+
+
+def test_rank_goals_workspace_scores_the_better_hand(tmp_path):
+    rank_goals = load_script("rank_goals")
+    data = {
+        "scenario": "workspace_test",
+        "regularisations": {"r": {"candidates": [_candidate([0.01, 0.01], [0.09, 0.06])]}},
+    }
+    (ranked,) = rank_goals.rank(data)
+    assert ranked["score"] == pytest.approx(0.01)  # min(2 - 1, 6 - 5) cm
+    assert "opposing_roll" not in ranked
+
+
+def test_screen_goals_qualifying_and_scenario_file(tmp_path):
+    from mtof_gym.scenario import load_scenario
+
+    screen_goals = load_script("screen_goals")
+    margins = {"torso_end_margin_alone": [0.1, 0.1]}
+    reachable = _candidate([0.01, 0.015], [0.06, 0.03], **margins)
+    far = {**_candidate([0.01, 0.01], [0.08, 0.03], **margins), "left_goal": [1.0, 0.1, 0.7]}
+    on_stop = {**_candidate([0.01, 0.01], [0.09, 0.03]), "torso_end_margin_alone": [0.01, 0.1]}
+    path = _find_goals_result(tmp_path, "configuration_test", [reachable, far, on_stop])
+    (kept,) = screen_goals.qualifying([path], torso_margin=0.05)
+    assert kept["left_goal"] == reachable["left_goal"] and kept["source"] == path.name
+    assert kept["score"] == pytest.approx(0.005)  # min(2 - 1.5, 6 - 5) cm
+    assert (
+        max(kept["static_ik_torso_margin"]["left"], kept["static_ik_torso_margin"]["right"]) < 0.01
+    )
+
+    toml = screen_goals.scenario_file(
+        "MTOF-Configuration-v0", [0.3, 0.1, 0.7], [0.2, -0.1, 0.8], tmp_path
+    )
+    sc = load_scenario(toml)
+    base = load_scenario("MTOF-Configuration-v0")
+    assert [t.goal for t in sc.tasks] == [(0.3, 0.1, 0.7), (0.2, -0.1, 0.8)]
+    assert sc.duration == base.duration and sc.recommended_sigma == base.recommended_sigma
 
 
 def test_regularisation_stand_short():
-    import regularisation
-
+    regularisation = load_script("regularisation")
     r = regularisation.stand("torque_rate", ("left", "right"), 0.5)
     assert not r["fell"] and set(r["torso_final"]) == {"pitch", "roll", "yaw"}
     assert r["torso_max_drift"] < 0.01 and r["waist_height_error"] < 0.005
     assert len(r["hand_drift"]) == 2 and max(r["hand_drift"]) < 0.005
+    assert r["termination_reason"] is None and r["foot_slip"] < 0.005
 
 
+def test_action_scale_recommended_is_the_largest_sigma_on_target():
+    action_scale = load_script("action_scale")
+    summary = {
+        "0.05": {"completed_fraction": 1.0},
+        "0.1": {"completed_fraction": 0.92},
+        "0.2": {"completed_fraction": 0.6},
+        "0.3": {"completed_fraction": 0.95},  # the largest on target, even after a dip
+    }
+    assert action_scale.recommended(summary, 0.9) == 0.3
+    assert action_scale.recommended(summary, 0.99) == 0.05
+    assert action_scale.recommended(summary, 1.01) is None
+
+
+def test_compare_optimizers_success_and_markdown():
+    compare = load_script("compare_optimizers")
+    row = {
+        "final_error_left_hand": 0.01,
+        "final_error_right_hand": 0.03,
+        "error_at_end_left_hand": 0.2,
+        "error_at_end_right_hand": 0.015,
+    }
+    assert not compare.success(row, "MTOF-Configuration-v0")  # the right hand ends 3 cm off
+    assert compare.success(row, "MTOF-Workspace-v0")  # the right hand attains at its end time
+    table = compare.markdown(pd.DataFrame({"a": ["x"], "b": [0.123456]}))
+    assert table == "| a | b |\n|---|---|\n| x | 0.1235 |\n"
+
+
+def test_bench_dmp_rolls_out_the_three_reaches(capsys):
+    bench_dmp = load_script("bench_dmp")
+    dmps = bench_dmp.make_dmps(np.random.default_rng(0))
+    assert len(dmps) == len(bench_dmp.REACHES)
+    bench_dmp.main(["--repeats", "1"])
+    assert "3 3-D DMPs x 5000 ticks" in capsys.readouterr().out
+
+
+# --- end-to-end smoke runs: full shipped episodes --------------------------------------------
+
+
+@pytest.mark.slow
+def test_speed_measure_splits_a_tick():
+    from mtof_gym.scenario import load_scenario
+    from mtof_gym.simulation import SimulationConfig
+
+    speed = load_script("speed")
+    res = speed.measure(episodes=1)
+    parts = res["qp_share"] + res["physics_share"] + res["glue_share"]
+    assert parts == pytest.approx(1.0, abs=1e-9)
+    assert res["faster_than_real_time"] > 0 and 0 < res["dmp_share_of_episode"] < 1
+    cfg = SimulationConfig()  # the settle, then the scenario's motion, in control ticks
+    duration = load_scenario("MTOF-Configuration-v0").duration
+    assert res["ticks_per_episode"] == round((cfg.settle + duration) / cfg.control_period)
+    assert res["episode_simulated_s"] == pytest.approx(cfg.settle + duration)
+
+
+@pytest.mark.slow
+def test_fuzz_env_few_episodes(tmp_path):
+    out = tmp_path / "rows.json"
+    proc = run_script("fuzz_env", "--episodes", "3", "--workers", "1", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads(out.read_text())
+    assert [r["env"] for r in rows] == list(mtof_gym.ENV_IDS)  # one episode per id
+    assert all(r["error"] is None and r["finite"] for r in rows)
+    assert "3 episodes: 0 exceptions, 0 non-finite rewards" in proc.stdout
+
+
+@pytest.mark.slow
+def test_interference_of_the_shipped_workspace_scenario():
+    res = load_script("interference").run_scenario("MTOF-Workspace-v0")
+    assert res["all_criteria_hold"], res["criteria"]
+    assert min(h["final_error"] for h in res["both"]["hands"].values()) > 0.05
+    assert res["left"]["hands"]["left"]["final_error"] < 0.02
+
+
+@pytest.mark.slow
 def test_action_scale_counts_completed_episodes():
-    import action_scale
-
-    summary = action_scale.measure(["MTOF-Configuration-v0"], "torque_rate", [0.05], 2, 0, 1)
-    cell = summary["MTOF-Configuration-v0"]["0.05"]
+    argv = ["--scenarios", "MTOF-Configuration-v0", "--sigmas", "0.05", "--samples", "2"]
+    proc = run_script("action_scale", *argv, "--workers", "1", "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    cell = out["scenarios"]["MTOF-Configuration-v0"]["0.05"]
     assert cell["samples"] == 2 and sum(cell["reasons"].values()) == 2
     assert cell["completed_fraction"] == cell["reasons"].get("complete", 0) / 2
-    assert action_scale.recommended(summary["MTOF-Configuration-v0"], 0.0) == 0.05
+    assert out["recommended_sigma"]["MTOF-Configuration-v0"] == (
+        0.05 if cell["completed_fraction"] >= 0.9 else None
+    )
 
 
+@pytest.mark.slow
 def test_compare_optimizers_smoke(tmp_path):
-    import compare_optimizers
-
-    argv = [
-        "--budget",
-        "11",
-        "--seeds",
-        "0",
-        "--optimizers",
-        "random",
-        "--scenarios",
-        "MTOF-Configuration-v0",
-        "--workers",
-        "1",
-        "--out",
-        str(tmp_path / "cmp"),
-        "--figures",
-        str(tmp_path / "fig"),
-    ]
-    assert compare_optimizers.main(argv) == 0
-    assert (tmp_path / "cmp" / "compare_optimizers.csv").exists()
+    argv = ["--budget", "11", "--seeds", "0", "--optimizers", "random"]
+    argv += ["--scenarios", "MTOF-Configuration-v0", "--workers", "1"]
+    argv += ["--out", str(tmp_path / "cmp"), "--figures", str(tmp_path / "fig")]
+    proc = run_script("compare_optimizers", *argv)
+    assert proc.returncode == 0, proc.stderr
+    rows = pd.read_csv(tmp_path / "cmp" / "compare_optimizers.csv")
+    assert list(rows["update"]) == [0, 1] and list(rows["rollouts"]) == [1, 12]  # mean, 10, mean
+    assert (rows.cost_of_mean > 0).all()
+    (summary,) = pd.read_csv(tmp_path / "cmp" / "summary.csv").to_dict("records")
+    assert summary["seeds"] == 1
+    assert summary["median_final_cost"] == pytest.approx(rows.cost_of_mean.iloc[-1])
+    assert summary["threshold"] > 0 and 0 <= summary["success_rate"] <= 1
     assert (tmp_path / "cmp" / "summary.md").read_text().startswith("| scenario")
     restored = pd.read_csv(tmp_path / "cmp" / "restore.csv")
     assert len(restored) == 1 and restored.cost[0] <= restored.cost_before[0] * 1.01
     assert (tmp_path / "fig" / "compare_optimizers.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_reproduce_paper_smoke(tmp_path):
-    import reproduce_paper
-
-    argv = [
-        "--updates",
-        "1",
-        "--popsize",
-        "2",
-        "--workers",
-        "1",
-        "--quiet",
-        "--scenarios",
-        "MTOF-Configuration-v0",
-        "--out",
-        str(tmp_path / "paper"),
-        "--figures",
-        str(tmp_path / "fig"),
-    ]
-    assert reproduce_paper.main(argv) == 0
+    argv = ["--updates", "1", "--popsize", "2", "--workers", "1", "--quiet"]
+    argv += ["--scenarios", "MTOF-Configuration-v0"]
+    argv += ["--out", str(tmp_path / "paper"), "--figures", str(tmp_path / "fig")]
+    proc = run_script("reproduce_paper", *argv)
+    assert proc.returncode == 0, proc.stderr
     summaries = json.loads((tmp_path / "paper" / "summaries.json").read_text())
-    assert set(summaries["MTOF-Configuration-v0"]) == {
-        "fitted",
-        "optimised",
-        "restored",
-        "left_alone",
-        "right_alone",
-    }
+    cases = summaries["MTOF-Configuration-v0"]
+    assert set(cases) == {"fitted", "optimised", "restored", "left_alone", "right_alone"}
+    # Test case 1 without optimisation: each hand alone reaches its goal, together they do not.
+    assert cases["left_alone"]["goals_reached"] == {"left_hand": True}
+    assert cases["right_alone"]["goals_reached"] == {"right_hand": True}
+    assert max(cases["fitted"]["final_errors"].values()) > 0.05
     assert (tmp_path / "paper" / "trajectories" / "configuration__optimised.csv").exists()
 
 
+@pytest.mark.slow
 def test_workspace_timing_smoke(tmp_path):
-    import workspace_timing
-
     out = tmp_path / "timing.json"
-    assert workspace_timing.main(["--runs", "--delays", "0", "--out", str(out)]) == 0
+    proc = run_script("workspace_timing", "--runs", "--delays", "0", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
     result = json.loads(out.read_text())
     (row,) = result["sequences"]
     assert row["in_box"] and row["max_abs_action"] < 1e-6  # delay 0 is the fitted reach
     assert result["flatness"] == []
     assert row["right_error_at_3s_cm"] > 2.0  # together, the right hand does not attain its goal
+    assert row["cost"] == pytest.approx(row["trajectory_cost"] + row["goal_cost"])
 
 
+@pytest.mark.slow
 def test_time_to_threshold_smoke(tmp_path):
-    import time_to_threshold
-
     argv = ["--optimizers", "random", "--updates", "1", "--popsize", "2", "--workers", "1"]
-    assert time_to_threshold.main([*argv, "--out", str(tmp_path)]) == 0
+    proc = run_script("time_to_threshold", *argv, "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
     (row,) = json.loads((tmp_path / "summary.json").read_text())
     assert row["optimizer"] == "random" and row["rollouts"] == 4  # mean, 2 samples, mean
     assert set(row["first_under"]) == {"1x", "2x", "4x", "8x", "16x"}
-    assert row["threshold"] > 0 and row["final"]["cost_of_mean"] > 0
+    assert row["threshold"] == pytest.approx(1.1 * sum(row["alone_costs"].values()))
+    final = row["final"]
+    assert final["cost_of_mean"] == pytest.approx(
+        final["trajectory_cost_of_mean"] + final["goal_cost_of_mean"]
+    )
