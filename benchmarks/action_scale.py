@@ -17,6 +17,7 @@ import json
 import multiprocessing as mp
 import sys
 from collections import Counter
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -31,7 +32,8 @@ SIGMAS = (0.05, 0.1, 0.2, 0.3, 0.5)
 _ENVS: dict = {}
 
 
-def _episode(args) -> dict:
+def _episode(args: tuple[str, str, np.ndarray]) -> dict:
+    """Step one env (cached per process) once: how the episode ended, its QP failures, cost."""
     env_id, variant, action = args
     key = (env_id, variant)
     if key not in _ENVS:
@@ -49,7 +51,29 @@ def _episode(args) -> dict:
     }
 
 
-def measure(env_ids, variant, sigmas, samples, seed, workers) -> dict:
+def measure(
+    env_ids: Sequence[str],
+    variant: str,
+    sigmas: Sequence[float],
+    samples: int,
+    seed: int,
+    workers: int,
+) -> dict:
+    """Completed fractions of seeded Gaussian actions, per scenario and sigma.
+
+    Args:
+        env_ids: the scenarios.
+        variant: a key of ``CONTROLLER_VARIANTS``.
+        sigmas: the scales of the actions' Gaussian.
+        samples: episodes per scenario and sigma.
+        seed: seed of the actions.
+        workers: worker processes.
+
+    Returns:
+        Scenario -> str(sigma) -> ``samples``, ``completed_fraction``, ``reasons`` (how the
+        episodes ended), ``qp_failure_detail``, ``episodes_with_joint_limit_relaxation``,
+        ``median_cost``.
+    """
     import gymnasium as gym
 
     jobs, index = [], []
@@ -84,11 +108,13 @@ def measure(env_ids, variant, sigmas, samples, seed, workers) -> dict:
 
 
 def recommended(summary_env: dict, target: float) -> float | None:
+    """The largest sigma of a scenario's summary whose completed fraction is >= ``target``."""
     ok = [float(s) for s, c in summary_env.items() if c["completed_fraction"] >= target]
     return max(ok) if ok else None
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Measure; print a summary, or with ``--json`` the full results."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--scenarios", nargs="+", default=list(mtof_gym.ENV_IDS))
     p.add_argument("--variant", default="torque_rate", choices=list(CONTROLLER_VARIANTS))

@@ -24,6 +24,7 @@ from mtof_gym.optimize import EnvSpec, ProcessEvaluator, SerialEvaluator, sigma_
 
 
 def _burn(n: int = 5_000_000) -> float:
+    """Seconds a pure-Python loop of ``n`` iterations takes."""
     start = time.perf_counter()
     total = 0
     for i in range(n):
@@ -49,6 +50,7 @@ def free_cores(workers: int) -> float:
 
 
 def main() -> None:
+    """Time both backends and the control; print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--env-id", default="MTOF-Configuration-v0")
     parser.add_argument("--popsize", type=int, default=8)

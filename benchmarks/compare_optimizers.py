@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -46,13 +47,14 @@ ALLOWED = {
 }
 
 
-def success(row, env_id: str) -> bool:
+def success(row: Mapping[str, float], env_id: str) -> bool:
     """Whether a row (with ``final_error_<task>`` and ``error_at_end_<task>``) reaches every goal
     the scenario allows."""
     return all(row[f"{kind}_{task}"] < REACHED for task, kind in ALLOWED[env_id].items())
 
 
-def thresholds(env_ids) -> dict[str, float]:
+def thresholds(env_ids: Sequence[str]) -> dict[str, float]:
+    """Each scenario's compatibility threshold (``mtof_gym.optimize.compatibility_threshold``)."""
     import gymnasium as gym
 
     from mtof_gym.optimize import EnvSpec, compatibility_threshold, make_evaluator
@@ -65,7 +67,13 @@ def thresholds(env_ids) -> dict[str, float]:
     return out
 
 
-def run_all(args) -> tuple[pd.DataFrame, pd.DataFrame]:
+def run_all(args: argparse.Namespace) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Run (or resume) every (scenario, optimiser, seed) and the restore step on its final mean.
+
+    Returns:
+        One row per update of each run (the cost of the mean and its goal errors) and one row
+        per run after the restore step.
+    """
     from mtof_gym.optimize import run_optimization
 
     popsize = 10
@@ -140,6 +148,7 @@ def restore(env_id: str, opt: str, seed: int, run_dir: Path, workers: int) -> di
 
 
 def summarise(df: pd.DataFrame, restored: pd.DataFrame, thr: dict[str, float]) -> pd.DataFrame:
+    """One row per scenario and optimiser: final costs, rollouts to threshold, success rates."""
     rows = []
     for (env_id, opt), g in df.groupby(["scenario", "optimizer"], sort=False):
         finals, to_thr, ok = [], [], []
@@ -174,6 +183,7 @@ def summarise(df: pd.DataFrame, restored: pd.DataFrame, thr: dict[str, float]) -
 
 
 def plot(df: pd.DataFrame, path: Path) -> None:
+    """Cost of the mean vs rollouts, median and inter-quartile range, one panel per scenario."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -202,7 +212,8 @@ def plot(df: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Run the comparison; write the CSVs, the summary table and the figure."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--budget", type=int, default=110, help="rollouts per run (incl. the means)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])

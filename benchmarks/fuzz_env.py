@@ -23,7 +23,8 @@ import numpy as np
 _ENVS: dict = {}
 
 
-def _one(job):
+def _one(job: tuple[str, int]) -> dict:
+    """One seeded uniform action on one env (cached per process): its outcome or traceback."""
     env_id, seed = job
     import gymnasium as gym
 
@@ -49,7 +50,8 @@ def _one(job):
     }
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Fuzz; print the outcome counts; exit 1 on any exception or non-finite reward."""
     from mtof_gym import ENV_IDS
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)

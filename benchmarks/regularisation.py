@@ -76,6 +76,8 @@ def tasks(variant: str, names: tuple[str, ...]) -> dict:
 
 
 def _job(args: tuple) -> dict:
+    """One case in a worker: ``("stand", variant, (hands, duration))`` or
+    ``("tasks", variant, names)``."""
     kind, variant, arg = args
     if kind == "stand":
         return stand(variant, arg[0], arg[1])

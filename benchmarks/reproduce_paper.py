@@ -40,7 +40,8 @@ SHORT = {
 HANDS = ("left_hand", "right_hand")
 
 
-def optimise(env_id: str, out: Path, args) -> dict:
+def optimise(env_id: str, out: Path, args: argparse.Namespace) -> dict:
+    """Run (or resume) PI^BB on a scenario into ``<out>/<short name>/``; its final mean."""
     from mtof_gym.optimize import run_optimization
 
     run_dir = out / SHORT[env_id]
@@ -60,7 +61,7 @@ def optimise(env_id: str, out: Path, args) -> dict:
     return {"run_dir": str(run_dir), "mean": result.mean.tolist()}
 
 
-def restore(run_dir: Path, args) -> dict:
+def restore(run_dir: Path, args: argparse.Namespace) -> dict:
     """The restore step on a run's mean (reused from ``restored.json`` if up to date)."""
     from mtof_gym.restore import load_or_restore
 
@@ -68,7 +69,9 @@ def restore(run_dir: Path, args) -> dict:
     return load_or_restore(run_dir, backend=backend, workers=args.workers)
 
 
-def replay(env_id: str, action: np.ndarray, case: str, out: Path, tasks=None) -> dict:
+def replay(
+    env_id: str, action: np.ndarray, case: str, out: Path, tasks: list[str] | None = None
+) -> dict:
     """Run one episode with recording on; write its per-tick CSV; return its summary."""
     import gymnasium as gym
 
@@ -102,6 +105,7 @@ def replay(env_id: str, action: np.ndarray, case: str, out: Path, tasks=None) ->
 
 
 def fig4(out: Path, figdir: Path) -> Path:
+    """Torso pitch / roll / yaw of each hand alone and of the fitted pair (configuration)."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), dpi=110, sharex=True)
@@ -122,6 +126,7 @@ def fig4(out: Path, figdir: Path) -> Path:
 
 
 def fig5(out: Path, figdir: Path) -> Path:
+    """Cost of the mean vs update of the three optimisations."""
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4), dpi=110)
@@ -148,6 +153,7 @@ def fig5(out: Path, figdir: Path) -> Path:
 
 
 def _palm_distance(df: pd.DataFrame) -> pd.Series:
+    """Palm-to-palm distance [m] vs motion time while both hand tasks are active."""
     left = df[["left_x", "left_y", "left_z"]].to_numpy()
     right = df[["right_x", "right_y", "right_z"]].to_numpy()
     both = df["left_active"].astype(bool) & df["right_active"].astype(bool) & (df.t >= 0)
@@ -155,6 +161,7 @@ def _palm_distance(df: pd.DataFrame) -> pd.Series:
 
 
 def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
+    """Distance between the palms in the workspace runs; the figure and the maximal span [m]."""
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4), dpi=110)
@@ -198,6 +205,7 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
 
 
 def fig6(out: Path, figdir: Path) -> list[str]:
+    """Time-lapses before / after of each optimisation (offscreen MuJoCo); the files written."""
     from mtof_gym.cli import render_run
     from mtof_gym.render import RenderUnavailable
 
@@ -278,7 +286,8 @@ def table(out: Path, summaries: dict, figdir: Path) -> Path:
     return path
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Run the stages (or, with ``--figures-only``, redraw from the files)."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--updates", type=int, default=30)
     p.add_argument("--popsize", type=int, default=10)

@@ -27,6 +27,8 @@ from mtof_gym.scenario import load_scenario
 
 
 def measure(env_id: str = "MTOF-Configuration-v0", episodes: int = 3) -> dict:
+    """A control tick split into QP, physics and glue, and an episode's wall vs simulated time
+    (medians over ``episodes`` after a warm-up episode)."""
     runner = EpisodeRunner(load_scenario(env_id))
     runner.run()  # warm-up: first-call allocations, caches
     rows = []
@@ -69,6 +71,8 @@ def measure(env_id: str = "MTOF-Configuration-v0", episodes: int = 3) -> dict:
 
 
 def throughput(env_id: str = "MTOF-Configuration-v0", population: int = 8) -> dict:
+    """Rollouts per second of one population, serial, on 2 processes and on Ray (if installed),
+    the speed-ups and whether the costs equal the serial ones."""
     from mtof_gym.optimize import EnvSpec, make_evaluator
 
     rng = np.random.default_rng(0)
@@ -99,7 +103,10 @@ def throughput(env_id: str = "MTOF-Configuration-v0", population: int = 8) -> di
     return out
 
 
-def memory(env_id: str = "MTOF-Configuration-v0", checkpoints=(100, 1000)) -> dict:
+def memory(
+    env_id: str = "MTOF-Configuration-v0", checkpoints: tuple[int, int] = (100, 1000)
+) -> dict:
+    """Resident memory [MiB] after each number of rollouts of ``checkpoints``, in one process."""
     import resource
 
     import gymnasium as gym
@@ -121,7 +128,8 @@ def memory(env_id: str = "MTOF-Configuration-v0", checkpoints=(100, 1000)) -> di
     return out
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Measure; print the figures, or with ``--json`` the results."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--episodes", type=int, default=3)
     p.add_argument("--json", action="store_true")

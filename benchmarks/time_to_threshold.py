@@ -27,7 +27,8 @@ ENV_ID = "MTOF-Configuration-v0"
 FACTORS = (1, 2, 4, 8, 16)
 
 
-def run(optimizer: str, args) -> Path:
+def run(optimizer: str, args: argparse.Namespace) -> Path:
+    """Run (or resume) one optimiser to the "auto" threshold into ``<out>/<optimizer>/``."""
     from mtof_gym.optimize import run_optimization
 
     out = args.out / optimizer
@@ -87,7 +88,8 @@ def summarise(run_dir: Path, budget_s: float) -> dict:
     }
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Run each optimiser; write ``summary.json`` and print the figures."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--optimizers", nargs="+", default=["pibb", "cmaes"])
     p.add_argument("--updates", type=int, default=100)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -61,17 +62,19 @@ def summarise(env: Any, result: EpisodeResult) -> dict:
     }
 
 
-def _index(env, name: str) -> int:
+def _index(env: Any, name: str) -> int:
+    """The index of a task of the env's scenario."""
     return [t.name for t in env.scenario.tasks].index(name)
 
 
-def _slice(env, name: str) -> slice:
+def _slice(env: Any, name: str) -> slice:
+    """The parameters of a task in the env's parameter vector."""
     from mtof_gym.restore import task_slices
 
     return task_slices(env)[name]
 
 
-def sequences(env, delays=DELAYS) -> list[dict]:
+def sequences(env: Any, delays: Sequence[float] = DELAYS) -> list[dict]:
     """Left hand rests ``delay`` s, then reaches by minimum jerk; the right keeps its fit."""
     from mtof_gym.dmp import DMP, minimum_jerk
 
@@ -100,7 +103,7 @@ def sequences(env, delays=DELAYS) -> list[dict]:
     return rows
 
 
-def flatness(env, run_dirs) -> list[dict]:
+def flatness(env: Any, run_dirs: Sequence[Path]) -> list[dict]:
     """Each run's mean as is, with the right task restored, and with the left task restored."""
     from mtof_gym.optimize import load_params
 
@@ -120,7 +123,8 @@ def flatness(env, run_dirs) -> list[dict]:
     return rows
 
 
-def find_runs(roots) -> list[Path]:
+def find_runs(roots: Sequence[Path]) -> list[Path]:
+    """Every run directory (one with a ``checkpoint.json``) under the roots."""
     runs = []
     for root in roots:
         root = Path(root)
@@ -129,7 +133,8 @@ def find_runs(roots) -> list[Path]:
     return runs
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Measure both; write ``--out`` and print the tables."""
     import gymnasium as gym
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
