@@ -7,15 +7,15 @@ scenario, optimiser, seed, update, rollouts, cost of the mean and its goal error
 plot (median and inter-quartile range of the cost of the mean vs rollouts) and the summary table
 (median final cost, rollouts to reach the compatibility threshold, success rate) are drawn.
 
-Success = every goal the scenario allows is reached by the final mean: both hands for the
-configuration and the deactivation scenarios (final errors under 2 cm), the right hand for the
-workspace scenario without deactivation, which must *attain* its goal, i.e. be within 2 cm of it at
-its own end time, 3 s (SPEC section 7; the paper's outcome). Each final mean then goes through the
-restore step (``mtof_gym.restore``: tasks whose optimised changes buy less than 1 % of the cost go
-back to their fitted reaches), written to the run's ``restored.json`` and to ``restore.csv``; the
-summary reports the success rate before and after it. The threshold is the "auto" one of SPEC
-section 5 (each optimised task alone with the standing task, summed, times 1.1), computed once
-per scenario.
+Success = every goal the scenario allows is reached by the final mean (``ALLOWED``): both hands
+for the configuration and the deactivation scenarios (final errors under 2 cm), the right hand for
+the workspace scenario without deactivation, which must *attain* its goal, i.e. be within 2 cm of
+it at its own end time, 3 s (the paper's outcome for that scenario: one goal attained, not both).
+Each final mean then goes through the restore step (``mtof_gym.restore``: tasks whose optimised
+changes buy less than 1 % of the cost go back to their fitted reaches), written to the run's
+``restored.json`` and to ``restore.csv``; the summary reports the success rate before and after
+it. The threshold is ``mtof_gym.optimize.compatibility_threshold`` (each optimised task alone
+with the standing task, the costs summed, times 1.1), computed once per scenario.
 
     python benchmarks/compare_optimizers.py [--budget 110] [--seeds 0 1 2 3 4] [--workers 2]
 """
@@ -25,17 +25,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from mtof_gym import ENV_IDS
+from mtof_gym.episode import REACHED  # (2 cm)
 
-import mtof_gym  # noqa: E402,F401
-from mtof_gym import ENV_IDS  # noqa: E402
-from mtof_gym.episode import REACHED  # noqa: E402  (2 cm)
+ROOT = Path(__file__).resolve().parents[1]
 
 OPTIMIZERS = ("pibb", "cmaes", "random")
 HANDS = ("left_hand", "right_hand")
@@ -52,13 +51,14 @@ ALLOWED = {
 RECORD_KEYS = {"final_error": "final_errors", "error_at_end": "errors_at_end_time"}
 
 
-def success(row, env_id: str) -> bool:
+def success(row: Mapping[str, float], env_id: str) -> bool:
     """Whether a row (with ``final_error_<task>`` and ``error_at_end_<task>``) reaches every goal
     the scenario allows."""
     return all(row[f"{kind}_{task}"] < REACHED for task, kind in ALLOWED[env_id].items())
 
 
-def thresholds(env_ids) -> dict[str, float]:
+def thresholds(env_ids: Sequence[str]) -> dict[str, float]:
+    """Each scenario's compatibility threshold (``mtof_gym.optimize.compatibility_threshold``)."""
     import gymnasium as gym
 
     from mtof_gym.optimize import EnvSpec, compatibility_threshold, make_evaluator
@@ -71,7 +71,13 @@ def thresholds(env_ids) -> dict[str, float]:
     return out
 
 
-def run_all(args) -> tuple[pd.DataFrame, pd.DataFrame]:
+def run_all(args: argparse.Namespace) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Run (or resume) every (scenario, optimiser, seed) and the restore step on its final mean.
+
+    Returns:
+        One row per update of each run (the cost of the mean and its goal errors) and one row
+        per run after the restore step.
+    """
     from mtof_gym.optimize import run_optimization
 
     popsize = 10
@@ -146,6 +152,7 @@ def restore(env_id: str, opt: str, seed: int, run_dir: Path, workers: int) -> di
 
 
 def summarise(df: pd.DataFrame, restored: pd.DataFrame, thr: dict[str, float]) -> pd.DataFrame:
+    """One row per scenario and optimiser: final costs, rollouts to threshold, success rates."""
     rows = []
     for (env_id, opt), g in df.groupby(["scenario", "optimizer"], sort=False):
         finals, to_thr, ok = [], [], []
@@ -180,6 +187,7 @@ def summarise(df: pd.DataFrame, restored: pd.DataFrame, thr: dict[str, float]) -
 
 
 def plot(df: pd.DataFrame, path: Path) -> None:
+    """Cost of the mean vs rollouts, median and inter-quartile range, one panel per scenario."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -208,7 +216,8 @@ def plot(df: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Run the comparison; write the CSVs, the summary table and the figure."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--budget", type=int, default=110, help="rollouts per run (incl. the means)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])

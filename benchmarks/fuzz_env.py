@@ -20,13 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
 _ENVS: dict = {}
 
 
-def _one(job):
+def _one(job: tuple[str, int]) -> dict:
+    """One seeded uniform action on one env (cached per process): its outcome or traceback."""
     env_id, seed = job
     import gymnasium as gym
 
@@ -52,7 +50,8 @@ def _one(job):
     }
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Fuzz; print the outcome counts; exit 1 on any exception or non-finite reward."""
     from mtof_gym import ENV_IDS
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)

@@ -20,14 +20,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import mtof_gym  # noqa: F401  (registers the envs)
+from mtof_gym.episode import EpisodeResult
 
-import mtof_gym  # noqa: E402,F401
+ROOT = Path(__file__).resolve().parents[1]
 
 ENV_ID = "MTOF-Workspace-v0"
 DELAYS = (0.0, 1.0, 2.0, 2.5, 3.0)  # [s]
@@ -37,36 +39,42 @@ DEFAULT_RUNS = (
 )
 
 
-def summarise(env, result) -> dict:
-    """Cost parts and the right palm's timing of an ``EpisodeResult`` of the workspace env."""
+def summarise(env: Any, result: EpisodeResult) -> dict:
+    """Cost parts and the right palm's timing of an episode of the workspace env.
+
+    Args:
+        env: the unwrapped ``MTOF-Workspace-v0`` env the episode ran on.
+        result: the episode.
+    """
+    record = result.to_record()
     rec = result.recording
     i = _index(env, "right_hand")
     dist = np.linalg.norm(rec.position[i] - env.runner.goals[i], axis=1)
     k = int(np.argmin(np.where(rec.t >= 0, dist, np.inf)))  # closest approach during the motion
     return {
-        "cost": result.cost.total,
-        "trajectory_cost": result.cost.trajectory,
-        "goal_cost": result.cost.goal,
-        "termination_reason": rec.termination_reason,
-        "right_error_at_3s_cm": 100 * result.errors_at_end_time["right_hand"],
-        "left_error_at_4s_cm": 100 * result.errors_at_end_time["left_hand"],
+        **{key: record[key] for key in ("cost", "trajectory_cost", "goal_cost")},
+        "termination_reason": record["termination_reason"],
+        "right_error_at_3s_cm": 100 * record["errors_at_end_time"]["right_hand"],
+        "left_error_at_4s_cm": 100 * record["errors_at_end_time"]["left_hand"],
         "right_closest_cm": 100 * float(dist[k]),
         "right_closest_at_s": float(rec.t[k]),
-        "final_errors_cm": {n: 100 * v for n, v in result.final_errors.items()},
+        "final_errors_cm": {n: 100 * v for n, v in record["final_errors"].items()},
     }
 
 
-def _index(env, name: str) -> int:
+def _index(env: Any, name: str) -> int:
+    """The index of a task of the env's scenario."""
     return [t.name for t in env.scenario.tasks].index(name)
 
 
-def _slice(env, name: str) -> slice:
+def _slice(env: Any, name: str) -> slice:
+    """The parameters of a task in the env's parameter vector."""
     from mtof_gym.restore import task_slices
 
     return task_slices(env)[name]
 
 
-def sequences(env, delays=DELAYS) -> list[dict]:
+def sequences(env: Any, delays: Sequence[float] = DELAYS) -> list[dict]:
     """Left hand rests ``delay`` s, then reaches by minimum jerk; the right keeps its fit."""
     from mtof_gym.dmp import DMP, minimum_jerk
 
@@ -95,7 +103,7 @@ def sequences(env, delays=DELAYS) -> list[dict]:
     return rows
 
 
-def flatness(env, run_dirs) -> list[dict]:
+def flatness(env: Any, run_dirs: Sequence[Path]) -> list[dict]:
     """Each run's mean as is, with the right task restored, and with the left task restored."""
     from mtof_gym.optimize import load_params
 
@@ -115,7 +123,8 @@ def flatness(env, run_dirs) -> list[dict]:
     return rows
 
 
-def find_runs(roots) -> list[Path]:
+def find_runs(roots: Sequence[Path]) -> list[Path]:
+    """Every run directory (one with a ``checkpoint.json``) under the roots."""
     runs = []
     for root in roots:
         root = Path(root)
@@ -124,7 +133,8 @@ def find_runs(roots) -> list[Path]:
     return runs
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Measure both; write ``--out`` and print the tables."""
     import gymnasium as gym
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
