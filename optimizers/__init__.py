@@ -41,6 +41,7 @@ from optimizers.errors import (
     UnknownOptimizerError,
     UnknownOptionError,
 )
+from optimizers.minimize import minimize
 from optimizers.pibb import COVARIANCE_UPDATES, PIBB, floor_covariance, pibb_update, pibb_weights
 from optimizers.random_search import RandomSearch
 from optimizers.registry import make, names, options
@@ -80,12 +81,3 @@ __all__ = [
     "pibb_weights",
     "register",
 ]
-
-
-def __getattr__(name: str):
-    # minimize returns a pandas DataFrame: pandas is imported on first use, not with the package.
-    if name == "minimize":
-        from optimizers.minimize import minimize
-
-        return minimize
-    raise AttributeError(f"module 'optimizers' has no attribute {name!r}")
