@@ -280,8 +280,9 @@ def standing_episode(
         final[names[side]] = float(drift[-1]) if rec.n_ticks else float("inf")
         err = np.linalg.norm(rec.position[i, motion] - rec.reference[i, motion], axis=1)
         tracking[names[side]] = float(err.mean()) if err.size else 0.0
+    cost = compatibility_cost(rec, names)
     return EpisodeResult(
-        cost=compatibility_cost(rec, names),
+        cost=cost,
         recording=rec,
         final_errors=final,
         errors_at_end_time=dict(final),
@@ -290,6 +291,8 @@ def standing_episode(
         },
         mean_tracking_errors=tracking,
         deactivated=dict.fromkeys(final),
+        cost_terms={"eq10": cost.trajectory + cost.goal},
+        total_cost=cost.total,
     )
 
 

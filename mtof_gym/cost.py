@@ -9,13 +9,34 @@ finite and failing earlier costs more.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .simulation import Recording
+if TYPE_CHECKING:  # the recording's module imports the simulator; scenarios import this one
+    from .simulation import Recording
 
-__all__ = ["FAILURE_PENALTY", "CostBreakdown", "compatibility_cost"]
+__all__ = [
+    "BALANCE_BAND",
+    "COST_TERMS",
+    "DEFAULT_COST",
+    "FAILURE_PENALTY",
+    "JOINT_LIMIT_BAND",
+    "CostBreakdown",
+    "balance",
+    "check_cost",
+    "compatibility_cost",
+    "cost_terms",
+    "energy",
+    "joint_limits",
+    "joint_margins",
+    "punctuality",
+    "support_margins",
+    "weighted_cost",
+]
 
 #: Base of the cost added to an episode that ended early [m^2], scaled by (1 + the fraction of
 #: the episode lost) so that failing earlier always costs more (a flat penalty on top of the cost
@@ -88,3 +109,227 @@ def compatibility_cost(
         planned = max(rec.n_planned, rec.n_ticks, 1)
         extra = penalty * (1.0 + (planned - rec.n_ticks) / planned)
     return CostBreakdown(trajectory + goal + extra, trajectory, goal, extra, per_task, final)
+
+
+# ------------------------------------------------------------------------------------------------
+# named cost terms: eq. 10 and the criteria beyond it (docs/model.md, "Cost terms")
+
+COST_TERMS = ("eq10", "punctuality", "energy", "joint_limits", "balance")
+"""The names a cost may weight (scenario ``[cost]`` table or the env's ``cost=`` kwarg)."""
+
+DEFAULT_COST = {"eq10": 1.0}
+"""The paper's cost alone."""
+
+#: ``joint_limits`` is 0 while every joint stays this far from its stops [rad].
+JOINT_LIMIT_BAND = 0.1
+#: ``balance`` is 0 while the centre of pressure stays this far inside the support polygon [m].
+BALANCE_BAND = 0.03
+#: Contacts carrying less than this normal force do not support the robot [N].
+_SUPPORT_FORCE = 1.0
+
+
+def check_cost(weights: Any, where: str = "cost") -> dict[str, float]:
+    """A cost's term weights, checked: known names, finite weights >= 0, one of them > 0.
+
+    Args:
+        weights: mapping term name -> weight.
+        where: how the caller names the mapping in errors (e.g. "cost" or "[cost]").
+
+    Raises:
+        ValueError: the message names the bad key or value and the valid term names.
+    """
+    valid = ", ".join(COST_TERMS)
+    if not isinstance(weights, Mapping) or not weights:
+        raise ValueError(f"{where} must be a non-empty mapping term -> weight; terms: {valid}")
+    out: dict[str, float] = {}
+    for name, w in weights.items():
+        if name not in COST_TERMS:
+            raise ValueError(f"{where}: unknown term {name!r}; valid terms: {valid}")
+        if isinstance(w, bool) or not isinstance(w, int | float | np.number):
+            raise ValueError(f"{where}.{name} must be a number >= 0, got {w!r}")
+        if not (math.isfinite(w) and w >= 0):
+            raise ValueError(f"{where}.{name} must be a finite number >= 0, got {w!r}")
+        out[str(name)] = float(w)
+    if not any(out.values()):
+        raise ValueError(f"{where}: every weight is 0; give at least one term a weight > 0")
+    return out
+
+
+def punctuality(rec: Recording, goals: np.ndarray, durations: Sequence[float], w: float) -> float:
+    """``sum_k w ||x_rec(T_k) - g_k||^2``: each palm's distance to its *goal* at its task's own
+    end time ``T_k`` (the last tick run if the episode ended before), normalised as eq. 10's goal
+    part.
+
+    Args:
+        rec: the recording (palms in ``rec.position``, one row per task).
+        goals: the tasks' goals [m]  # (n_tasks, 3)
+        durations: the tasks' durations T_k [s].
+        w: eq. 10's goal weight.
+    """
+    if rec.n_ticks == 0:
+        return 0.0
+    total = 0.0
+    for i, duration in enumerate(durations):
+        k = min(int(np.searchsorted(rec.t, duration - 1e-9)), rec.n_ticks - 1)
+        err = rec.position[i, k] - goals[i]
+        total += w * float(err @ err)
+    return total
+
+
+def energy(rec: Recording) -> float:
+    """``(1/T) integral sum_j (tau_j / tau_max_j)^2 dt`` over the motion: the squared joint
+    torques, each relative to its limit, averaged over the motion time (dimensionless; 1 = every
+    joint at its limit throughout)."""
+    motion = rec.t >= 0.0
+    if not motion.any() or rec.tau.size == 0:
+        return 0.0
+    rel = rec.tau[motion] / rec.torque_limit
+    return float(np.einsum("ij,ij->i", rel, rel).mean())
+
+
+def joint_margins(rec: Recording) -> np.ndarray:
+    """Per tick, the smallest distance of an actuated joint to one of its stops [rad], (n,)."""
+    q = rec.qpos[:, rec.joint_qpos]
+    lo, hi = rec.joint_range[:, 0], rec.joint_range[:, 1]
+    return np.minimum(q - lo, hi - q).min(axis=1)
+
+
+def joint_limits(rec: Recording, band: float = JOINT_LIMIT_BAND) -> float:
+    """A barrier on every actuated joint's distance ``d`` to its nearer stop [rad]:
+    ``(1/T) integral sum_j (max(0, 1 - d_j / band))^2 dt`` over the motion. 0 while every joint
+    keeps ``band`` from its stops; each joint on a stop adds 1 for the time it stays there.
+
+    (A barrier on the closest approach alone would be flat: in every shipped scenario some joints
+    that no task holds, the straight knee, the neck, the wrists, touch a stop during the
+    fitted reaches.)
+    """
+    motion = rec.t >= 0.0
+    if not motion.any():
+        return 0.0
+    q = rec.qpos[motion][:, rec.joint_qpos]
+    lo, hi = rec.joint_range[:, 0], rec.joint_range[:, 1]
+    d = np.minimum(q - lo, hi - q)
+    return float((np.clip(1.0 - d / band, 0.0, None) ** 2).sum(axis=1).mean())
+
+
+def support_margins(rec: Recording) -> np.ndarray:
+    """Per tick, the signed distance of the centre of pressure to the edge of the support polygon
+    [m] (positive inside), (n,); -inf where fewer than 3 contacts support the robot.
+
+    The polygon is the convex hull of the foot-floor contacts that carry weight; the centre of
+    pressure is their force-weighted mean. Ticks whose loaded contacts sit at the same places (to
+    the millimetre) share one hull, so the cost is a few hulls per episode.
+    """
+    n = rec.n_ticks
+    out = np.full(n, -np.inf)
+    if n == 0:
+        return out
+    force = np.where(rec.contacts[:, :, 2] > _SUPPORT_FORCE, rec.contacts[:, :, 2], 0.0)
+    xy = rec.contacts[:, :, :2]
+    total = force.sum(axis=1)
+    ok = (force > 0).sum(axis=1) >= 3
+    cop = np.einsum("nc,ncd->nd", force, xy) / np.maximum(total, 1e-12)[:, None]
+    key = np.where(force[:, :, None] > 0, np.round(xy, 3), np.inf)
+    key = np.take_along_axis(
+        key, np.argsort(key[:, :, 0] * 1e3 + key[:, :, 1], axis=1)[..., None], 1
+    )
+    groups, inverse = np.unique(key.reshape(n, -1), axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    for g in range(len(groups)):
+        ticks = np.flatnonzero((inverse == g) & ok)
+        if ticks.size == 0:
+            continue
+        k = ticks[0]
+        hull = _convex_hull(xy[k][force[k] > 0])
+        out[ticks] = _polygon_margins(hull, cop[ticks])
+    return out
+
+
+def balance(rec: Recording, band: float = BALANCE_BAND) -> float:
+    """``(max(0, 1 - m / band))^2`` with ``m`` the smallest margin of the centre of pressure to
+    the support polygon's edge over the motion [m] (:func:`support_margins`): 0 while it keeps
+    ``band`` inside, 1 on the edge, more outside (capped at 4, two bands outside)."""
+    motion = rec.t >= 0.0
+    if not motion.any():
+        return 0.0
+    m = float(support_margins(rec)[motion].min())
+    return min(max(0.0, 1.0 - m / band), 2.0) ** 2
+
+
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise hull vertices of 2-D points (monotone chain), (h, 2)."""
+    pts = np.unique(np.round(points, 9), axis=0)
+    if len(pts) < 3:
+        return pts
+
+    def half(seq: np.ndarray) -> list:
+        chain: list = []
+        for p in seq:
+            while len(chain) >= 2 and _cross(chain[-2], chain[-1], p) <= 0:
+                chain.pop()
+            chain.append(p)
+        return chain
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def _polygon_margins(hull: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Signed distances of points (m, 2) to the edge of a counter-clockwise convex polygon (+
+    inside), (m,)."""
+    if len(hull) < 3:
+        return np.full(len(points), -np.inf)
+    a, edge = hull, np.roll(hull, -1, axis=0) - hull
+    length = np.linalg.norm(edge, axis=1)
+    # Inward normal of a counter-clockwise edge: (-ey, ex) / |e|.
+    rel = points[:, None, :] - a[None, :, :]  # (m, h, 2)
+    inside = (edge[None, :, 0] * rel[..., 1] - edge[None, :, 1] * rel[..., 0]) / length
+    return inside.min(axis=1)
+
+
+def cost_terms(
+    rec: Recording,
+    eq10: CostBreakdown,
+    names: Sequence[str],
+    *,
+    goals: np.ndarray,
+    durations: Sequence[float],
+    goal_weight: float,
+) -> dict[str, float]:
+    """The unweighted value of each named term (eq. 10's without its failure penalty).
+
+    Args:
+        rec: the recording.
+        eq10: eq. 10 of the same recording.
+        names: the terms to compute, among :data:`COST_TERMS`.
+        goals: the tasks' goals  # (n_tasks, 3)
+        durations: the tasks' durations [s].
+        goal_weight: eq. 10's w (punctuality uses the same normalisation).
+    """
+    out: dict[str, float] = {}
+    for name in names:
+        if name == "eq10":
+            out[name] = eq10.trajectory + eq10.goal
+        elif name == "punctuality":
+            out[name] = punctuality(rec, goals, durations, goal_weight)
+        elif name == "energy":
+            out[name] = energy(rec)
+        elif name == "joint_limits":
+            out[name] = joint_limits(rec)
+        elif name == "balance":
+            out[name] = balance(rec)
+        else:
+            raise ValueError(f"unknown cost term {name!r}; valid terms: {', '.join(COST_TERMS)}")
+    return out
+
+
+def weighted_cost(terms: Mapping[str, float], weights: Mapping[str, float], penalty: float):
+    """``sum_i weights_i * terms_i + penalty`` (the failure penalty is added once)."""
+    total = 0.0
+    for name, w in weights.items():
+        total += w * terms[name]
+    return total + penalty

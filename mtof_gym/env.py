@@ -8,14 +8,15 @@ returns ``reward = -J`` with ``terminated=True``. Use ``gymnasium.make("MTOF-Con
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import gymnasium as gym
 import numpy as np
 
 from .controller import ControllerConfig
-from .cost import FAILURE_PENALTY
+from .cost import FAILURE_PENALTY, check_cost
 from .dmp import PARAM_GROUPS
 from .episode import EpisodeResult, EpisodeRunner
 from .params import ParameterSpace
@@ -48,6 +49,9 @@ class MultiTaskEnv(gym.Env):
         n_basis: kernels per DMP dimension.
         goal_noise: half-width [m] of a uniform box around each optimised goal, sampled at
             each reset from the env's seeded RNG (0: fixed goals; for contextual / RL use).
+        cost: the cost's terms and weights, term name -> weight (see
+            :data:`~mtof_gym.cost.COST_TERMS`; None: the scenario's ``[cost]`` table, by default
+            eq. 10 alone). ``info["cost_terms"]`` has each term's unweighted value.
         record: put the per-tick :class:`~mtof_gym.simulation.Recording` and the episode's wall
             time in ``info`` (``last_wall_time`` always holds the latter).
         render_size: (width, height) of rendered frames [px].
@@ -73,6 +77,7 @@ class MultiTaskEnv(gym.Env):
         param_groups: Sequence[str] = PARAM_GROUPS,
         n_basis: int = 5,
         goal_noise: float = 0.0,
+        cost: Mapping[str, float] | None = None,
         record: bool = False,
         render_size: tuple[int, int] = (480, 360),
     ) -> None:
@@ -94,6 +99,8 @@ class MultiTaskEnv(gym.Env):
                     else float(deactivation_margin),
                 }
             )
+        if cost is not None:
+            sc = dataclasses.replace(sc, cost=tuple(check_cost(cost, "cost").items()))
         options = dict(controller_options or {})
         options.update(hand_kp=float(hand_kp), regularisation=regularisation)
         self.render_mode = render_mode
@@ -211,7 +218,7 @@ class MultiTaskEnv(gym.Env):
             # is a pure function of (seed, action), as Gymnasium's determinism check requires.
             info["recording"] = result.recording
             info["wall_time"] = self.last_wall_time
-        return self._observation(), -float(result.cost.total), True, False, info
+        return self._observation(), -float(result.total_cost), True, False, info
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .controller import ControllerConfig
-from .cost import FAILURE_PENALTY, CostBreakdown, compatibility_cost
+from .cost import FAILURE_PENALTY, CostBreakdown, compatibility_cost, cost_terms, weighted_cost
 from .dmp import DMP, minimum_jerk
 from .robot import assets
 from .scenario import Scenario
@@ -38,6 +38,9 @@ class EpisodeResult:
 
     Attributes:
         cost: eq. 10 and its parts (all tasks of the runner count).
+        cost_terms: each term of the scenario's cost, unweighted (``eq10`` without the failure
+            penalty).
+        total_cost: the scenario's cost, ``sum weight * term + penalty``: the env's cost.
         recording: the per-tick recording.
         final_errors: task -> palm-to-goal distance at the end of the episode, or at the
             deactivation tick for a deactivated task [m].
@@ -54,6 +57,8 @@ class EpisodeResult:
     goals_reached: dict[str, bool]
     mean_tracking_errors: dict[str, float]
     deactivated: dict[str, float | None]
+    cost_terms: dict[str, float]
+    total_cost: float
 
     @property
     def fell(self) -> bool:
@@ -73,7 +78,8 @@ class EpisodeResult:
         motion = rec.t >= 0
         feet0 = rec.feet[:, :1, :2]
         return {
-            "cost": self.cost.total,
+            "cost": self.total_cost,
+            "cost_terms": dict(self.cost_terms),
             "trajectory_cost": self.cost.trajectory,
             "goal_cost": self.cost.goal,
             "penalty": self.cost.penalty,
@@ -230,9 +236,20 @@ class EpisodeRunner:
         cost = compatibility_cost(
             rec, names, goal_weight=self.goal_weight, penalty=self.failure_penalty
         )
-        return self._score(rec, cost)
+        weights = sc.cost_weights
+        terms = cost_terms(
+            rec,
+            cost,
+            list(weights),
+            goals=self.goals,
+            durations=[t.duration for t in sc.tasks],
+            goal_weight=self.goal_weight,
+        )
+        return self._score(rec, cost, terms, weighted_cost(terms, weights, cost.penalty))
 
-    def _score(self, rec: Recording, cost: CostBreakdown) -> EpisodeResult:
+    def _score(
+        self, rec: Recording, cost: CostBreakdown, terms: dict[str, float], total: float
+    ) -> EpisodeResult:
         final, at_end, reached, tracking, deact = {}, {}, {}, {}, {}
         for i, task in enumerate(self.scenario.tasks):
             k_deact = rec.deactivated_at[task.hand]
@@ -247,4 +264,4 @@ class EpisodeRunner:
             err = np.linalg.norm(rec.position[i, mask] - rec.reference[i, mask], axis=1)
             tracking[task.name] = float(err.mean()) if err.size else 0.0
             deact[task.name] = float(rec.t[k_deact]) if k_deact is not None else None
-        return EpisodeResult(cost, rec, final, at_end, reached, tracking, deact)
+        return EpisodeResult(cost, rec, final, at_end, reached, tracking, deact, terms, total)

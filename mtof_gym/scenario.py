@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cost import DEFAULT_COST, check_cost
 from .errors import ReachWarning, ScenarioError
 from .reach import PALM_REACH
 
@@ -96,6 +97,8 @@ class Scenario:
         deactivation: remove a hand task from the QP once its duration is over and its palm is
             within ``deactivation_margin`` of the goal (test case 2, second variant).
         deactivation_margin: see ``deactivation`` [m].
+        cost: the cost's terms and weights (the ``[cost]`` table; default eq. 10 alone), see
+            :data:`~mtof_gym.cost.COST_TERMS`.
         recommended_sigma: the Gaussian step (in action units) an optimiser should start with:
             the largest scale at which most episodes around action 0 still complete, measured
             by ``benchmarks/action_scale.py`` for the shipped scenarios.
@@ -110,7 +113,13 @@ class Scenario:
     deactivation: bool = False
     deactivation_margin: float = 0.02
     recommended_sigma: float = 0.05
+    cost: tuple[tuple[str, float], ...] = (("eq10", 1.0),)
     source: str | None = None
+
+    @property
+    def cost_weights(self) -> dict[str, float]:
+        """The cost's terms and weights, term name -> weight."""
+        return dict(self.cost)
 
     @property
     def duration(self) -> float:
@@ -255,6 +264,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
             "deactivation",
             "deactivation_margin",
             "recommended_sigma",
+            "cost",
         },
         where,
     )
@@ -312,8 +322,16 @@ def _parse(data: dict, source: str | None) -> Scenario:
         recommended_sigma=_positive(
             data.get("recommended_sigma", 0.05), f"{where}: recommended_sigma"
         ),
+        cost=_cost(data.get("cost", DEFAULT_COST), where),
         source=source,
     )
+
+
+def _cost(table, where: str) -> tuple[tuple[str, float], ...]:
+    try:
+        return tuple(check_cost(table, f"{where}: [cost]").items())
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def scenario_files() -> dict[str, Path]:

@@ -18,7 +18,7 @@ import numpy as np
 from .controller import ControllerConfig, WholeBodyController
 from .robot import CONTACT_FRAMES, HAND_FRAMES, RobotAssets, build_mujoco_model, state_map
 
-__all__ = ["Recording", "SimulationConfig", "Simulator"]
+__all__ = ["MAX_CONTACTS", "Recording", "SimulationConfig", "Simulator"]
 
 _TORSO = ("torso_pitch", "torso_roll", "torso_yaw")
 
@@ -63,6 +63,10 @@ class SimulationConfig:
         return round(self.control_period / self.physics_dt)
 
 
+#: Foot-floor contacts recorded per tick (a box sole on the floor makes 4).
+MAX_CONTACTS = 16
+
+
 @dataclass
 class Recording:
     """What one rollout recorded, one row per control tick (arrays cut at the last tick run).
@@ -79,6 +83,13 @@ class Recording:
         waist: waist (``root_link``) position [m], (n, 3).
         feet: foot contact frame positions [m], (2, n, 3) (left, right).
         contact_force: total normal contact force per foot [N], (n, 2).
+        contacts: each foot-floor contact's x, y [m] and normal force [N], (n, MAX_CONTACTS, 3);
+            unused slots are zero (force 0).
+        tau: the torques applied in the tick, MuJoCo actuator order [N m], (n, nu); zero in a
+            tick whose QP failed.
+        torque_limit: each actuator's torque limit [N m], (nu,).
+        joint_qpos: the qpos index of each actuated (hinge) joint, (nj,).
+        joint_range: its stops [rad], (nj, 2).
         qpos: MuJoCo configuration (n, nq), for replays and renders.
         n_planned: ticks the episode would have had had it not ended early.
         fell: the robot fell (waist too low or too tilted).
@@ -105,6 +116,11 @@ class Recording:
     feet: np.ndarray
     contact_force: np.ndarray
     qpos: np.ndarray
+    contacts: np.ndarray = field(default_factory=lambda: np.zeros((0, MAX_CONTACTS, 3)))
+    tau: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    torque_limit: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    joint_qpos: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    joint_range: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     n_planned: int = 0
     fell: bool = False
     qp_failures: int = 0
@@ -180,6 +196,10 @@ class Simulator:
         self._foot_of_geom = np.full(m.ngeom, -1, dtype=int)  # geom id -> 0 left, 1 right, -1
         for k, body in enumerate(foot_bodies):
             self._foot_of_geom[m.geom_bodyid == body] = k
+        hinges = np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_HINGE)
+        self._joint_qpos = m.jnt_qposadr[hinges].astype(int)
+        self._joint_range = m.jnt_range[hinges].astype(float)
+        self._torque_limit = np.abs(m.actuator_ctrlrange[:, 1]).astype(float)
         self._q = np.zeros(m.nq)
         self._v = np.zeros(m.nv)
         self.reset()
@@ -203,7 +223,7 @@ class Simulator:
         n = self.n_ticks(duration)
         return np.arange(n) * self.config.control_period - self.config.settle
 
-    def _contact_forces(self, out: np.ndarray) -> None:
+    def _contact_forces(self, out: np.ndarray, contacts: np.ndarray) -> None:
         # Elliptic cones: a contact's first constraint row is its normal force, so the per-foot
         # totals come from one gather instead of a mj_contactForce call per contact.
         d = self.data
@@ -213,7 +233,11 @@ class Simulator:
         con = d.contact
         foot = np.maximum(self._foot_of_geom[con.geom1], self._foot_of_geom[con.geom2])
         ok = (foot >= 0) & (con.efc_address >= 0)
-        np.add.at(out, foot[ok], d.efc_force[con.efc_address[ok]])
+        force = d.efc_force[con.efc_address[ok]]
+        np.add.at(out, foot[ok], force)
+        m = min(len(force), MAX_CONTACTS)
+        contacts[:m, :2] = con.pos[ok, :2][:m]
+        contacts[:m, 2] = force[:m]
 
     def _check_references(
         self, references: np.ndarray, deactivation: dict | None
@@ -251,6 +275,11 @@ class Simulator:
             feet=np.zeros((2, n, 3)),
             contact_force=np.zeros((n, 2)),
             qpos=np.zeros((n, self.model.nq)),
+            contacts=np.zeros((n, MAX_CONTACTS, 3)),
+            tau=np.zeros((n, self.model.nu)),
+            torque_limit=self._torque_limit.copy(),
+            joint_qpos=self._joint_qpos.copy(),
+            joint_range=self._joint_range.copy(),
             n_planned=n,
             torso_range=self.torso_range.copy(),
         )
@@ -306,7 +335,7 @@ class Simulator:
             rec.waist[k] = d.site_xpos[self._waist_site]
             rec.feet[:, k] = d.site_xpos[self._foot_sites]
             rec.qpos[k] = d.qpos
-            self._contact_forces(rec.contact_force[k])
+            self._contact_forces(rec.contact_force[k], rec.contacts[k])
             if not (np.isfinite(q).all() and np.isfinite(v).all()):
                 rec.termination_reason = "non_finite"
                 last = k
@@ -342,6 +371,7 @@ class Simulator:
                 last = k + 1
                 break
             d.ctrl[smap.mj_ctrl] = tau
+            rec.tau[k] = d.ctrl
             for _ in range(substeps):
                 mujoco.mj_step(m, d)
             t_phys += time.perf_counter() - t1
@@ -365,3 +395,5 @@ def _truncate(rec: Recording, n: int) -> None:
     rec.feet = rec.feet[:, :n]
     rec.contact_force = rec.contact_force[:n]
     rec.qpos = rec.qpos[:n]
+    rec.contacts = rec.contacts[:n]
+    rec.tau = rec.tau[:n]

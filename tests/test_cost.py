@@ -176,3 +176,96 @@ def test_earlier_failure_costs_more():
     assert c_early.penalty == pytest.approx(FAILURE_PENALTY * (1 + 0.75), rel=1e-12)
     assert c_late.penalty == pytest.approx(FAILURE_PENALTY * (1 + 1 / 6), rel=1e-12)
     assert c_early.total > c_late.total
+
+
+# --- named cost terms ------------------------------------------------------------------------
+
+from mtof_gym.cost import (  # noqa: E402
+    COST_TERMS,
+    balance,
+    check_cost,
+    cost_terms,
+    energy,
+    joint_limits,
+    punctuality,
+    support_margins,
+    weighted_cost,
+)
+
+
+def test_check_cost_names_the_bad_term_and_the_valid_ones():
+    assert check_cost({"eq10": 1, "energy": 0.5}) == {"eq10": 1.0, "energy": 0.5}
+    valid = "eq10, punctuality, energy, joint_limits, balance"
+    with pytest.raises(ValueError, match=rf"unknown term 'nonsense'; valid terms: {valid}"):
+        check_cost({"nonsense": 1})
+    for bad in (-1, float("nan"), float("inf"), "1", True):
+        with pytest.raises(ValueError, match=r"cost\.energy must be"):
+            check_cost({"energy": bad})
+    with pytest.raises(ValueError, match="every weight is 0"):
+        check_cost({"eq10": 0})
+    with pytest.raises(ValueError, match="non-empty mapping"):
+        check_cost({})
+
+
+def test_punctuality_is_the_distance_to_the_goal_at_each_task_end_time():
+    rec = recording(POS, REF, T)
+    goals = np.array([[0.1, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    # Left ends at t = 0.002 (palm (0, 0.2, 0), 0.1 off in x too), right at 0.006 ((0.05, 0, 0)).
+    value = punctuality(rec, goals, [0.002, 0.006], w=10.0)
+    assert value == pytest.approx(10.0 * (0.01 + 0.04) + 10.0 * 0.0025, rel=1e-12)
+    # An end time past the recording: the last tick.
+    assert punctuality(rec, goals, [1.0, 1.0], w=1.0) == pytest.approx(0.01 + 0.0025)
+
+
+def test_energy_is_the_mean_squared_relative_torque_over_the_motion():
+    rec = recording(POS, REF, T)
+    rec.torque_limit = np.array([10.0, 20.0])
+    rec.tau = np.tile([5.0, -20.0], (5, 1))
+    rec.tau[0] = 1e3  # the settle tick does not count
+    assert energy(rec) == pytest.approx(0.25 + 1.0)
+
+
+def test_joint_limit_barrier():
+    rec = recording(POS, REF, T)
+    rec.joint_qpos = np.array([7, 8])
+    rec.joint_range = np.array([[-1.0, 1.0], [0.0, 2.0]])
+    rec.qpos[:, 7] = [5.0, 0.0, 0.0, 0.95, 1.0]  # 1, 1, 0.05 and 0 rad from a stop
+    rec.qpos[:, 8] = 1.0  # always 1 rad away
+    # Barrier (1 - d / 0.1)^2: 0, 0, 0.25, 1 over the 4 motion ticks.
+    assert joint_limits(rec) == pytest.approx((0.25 + 1.0) / 4)
+
+
+def _rectangle_contacts(n: int, cop: tuple[float, float]) -> np.ndarray:
+    """Four corners of a 0.2 x 0.1 m rectangle centred at 0, loaded so that the CoP is ``cop``."""
+    corners = np.array([[-0.1, -0.05], [0.1, -0.05], [0.1, 0.05], [-0.1, 0.05]])
+    # Bilinear weights put the CoP at any point inside.
+    u, v = (cop[0] + 0.1) / 0.2, (cop[1] + 0.05) / 0.1
+    w = np.array([(1 - u) * (1 - v), u * (1 - v), u * v, (1 - u) * v]) * 100.0
+    contacts = np.zeros((n, 16, 3))
+    contacts[:, :4, :2] = corners
+    contacts[:, :4, 2] = w
+    return contacts
+
+
+def test_support_margin_and_balance_against_a_rectangle():
+    rec = recording(POS, REF, T)
+    rec.contacts = _rectangle_contacts(5, (0.0, 0.0))
+    np.testing.assert_allclose(support_margins(rec), 0.05)  # the nearer edge, 5 cm
+    assert balance(rec) == 0.0  # more than 3 cm inside
+    rec.contacts = _rectangle_contacts(5, (0.08, 0.0))
+    np.testing.assert_allclose(support_margins(rec), 0.02)
+    assert balance(rec) == pytest.approx((1 - 0.02 / 0.03) ** 2)
+    rec.contacts[:, 2:, 2] = 0.0  # two contacts left: no polygon
+    assert np.all(support_margins(rec) == -np.inf) and balance(rec) == 4.0
+
+
+def test_weighted_cost_adds_the_penalty_once():
+    rec = recording(POS, REF, T, reason="fall")
+    eq10 = compatibility_cost(rec)
+    terms = cost_terms(rec, eq10, ["eq10"], goals=np.zeros((2, 3)), durations=[0, 0],
+                       goal_weight=10.0)  # fmt: skip
+    assert weighted_cost(terms, {"eq10": 1.0}, eq10.penalty) == eq10.total
+    assert weighted_cost(terms, {"eq10": 2.0}, eq10.penalty) == pytest.approx(
+        2 * (eq10.trajectory + eq10.goal) + eq10.penalty
+    )
+    assert set(COST_TERMS) == {"eq10", "punctuality", "energy", "joint_limits", "balance"}

@@ -577,3 +577,61 @@ def test_shipped_envs_publish_the_measured_start_scale(env_id):
     import gymnasium as gym
 
     assert gym.make(env_id).unwrapped.recommended_sigma == 0.05
+
+
+# --- the cost's named terms ------------------------------------------------------------------
+
+
+def test_default_cost_is_eq10_alone_to_the_last_bit():
+    from mtof_gym.cost import compatibility_cost
+
+    env = gym.make("MTOF-Configuration-v0", record=True)
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.zeros(env.action_space.shape))
+    names = {t.hand: t.name for t in env.unwrapped.scenario.tasks}
+    eq10 = compatibility_cost(info["recording"], names)
+    assert abs(info["cost"] - eq10.total) <= 1e-12 and reward == -info["cost"]
+    assert info["cost_terms"] == {"eq10": eq10.trajectory + eq10.goal}
+    env.close()
+
+
+def test_cost_kwarg_adds_terms(short_kwargs):
+    env = gym.make("MTOF-Scenario-v0", **short_kwargs, cost={"eq10": 1.0, "punctuality": 2.0})
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.zeros(env.action_space.shape))
+    terms = info["cost_terms"]
+    assert set(terms) == {"eq10", "punctuality"} and terms["punctuality"] > 0
+    assert info["cost"] == pytest.approx(
+        terms["eq10"] + 2.0 * terms["punctuality"] + info["penalty"]
+    )
+    assert reward == -info["cost"]
+    env.close()
+
+
+@pytest.mark.parametrize(
+    ("cost", "match"),
+    [
+        ({"nonsense": 1}, "unknown term 'nonsense'; valid terms: eq10, punctuality, energy"),
+        ({"energy": -1}, r"cost\.energy must be a finite number >= 0, got -1.*"),
+    ],
+)
+def test_bad_cost_raises_at_construction(cost, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("MTOF-Configuration-v0", cost=cost)
+
+
+def test_scenario_cost_table_and_the_kwarg_wins(tmp_path, short_scenario):
+    from conftest import scenario_toml
+
+    from mtof_gym.scenario import ScenarioError, load_scenario
+
+    path = tmp_path / "costed.toml"
+    path.write_text(scenario_toml(short_scenario) + "\n[cost]\neq10 = 1.0\nenergy = 0.5\n")
+    assert load_scenario(path).cost_weights == {"eq10": 1.0, "energy": 0.5}
+    env = MultiTaskEnv(str(path), settle=0.1)
+    assert env.scenario.cost_weights == {"eq10": 1.0, "energy": 0.5}
+    env = MultiTaskEnv(str(path), settle=0.1, cost={"balance": 1.0})
+    assert env.scenario.cost_weights == {"balance": 1.0}
+    path.write_text(scenario_toml(short_scenario) + "\n[cost]\nspeed = 1.0\n")
+    with pytest.raises(ScenarioError, match=r"costed.toml: \[cost\]: unknown term 'speed'"):
+        load_scenario(path)

@@ -447,3 +447,17 @@ def test_pair_verdicts_never_judge_a_task_that_fails_alone():
     table.loc[0, "termination_reason"] = "fall"
     (verdict,) = pair_verdicts(table)
     assert verdict["verdict"] == "not judged" and verdict["failing_alone"][0]["reason"] == "fall"
+
+
+def test_auto_threshold_with_a_mixed_cost(tiny_kwargs):
+    kwargs = {**tiny_kwargs, "cost": {"eq10": 1.0, "energy": 0.1}}
+    spec = EnvSpec(ID, kwargs)
+    with make_evaluator("serial", spec) as ev:
+        scenario = spec.make().unwrapped.base_scenario
+        threshold, alone = compatibility_threshold(ev, scenario, 0.1)
+        single = ev.run(
+            [(EnvSpec(ID, {**kwargs, "scenario": scenario.with_tasks(["left_hand"])}), None)]
+        )
+    assert single[0]["cost_terms"].keys() == {"eq10", "energy"}
+    assert alone["left_hand"] == pytest.approx(single[0]["cost"])
+    assert threshold == pytest.approx(1.1 * sum(alone.values()))
