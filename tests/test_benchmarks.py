@@ -25,6 +25,7 @@ import pandas as pd
 import pytest
 
 import mtof_gym
+import mtof_gym.cost
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks"
@@ -228,6 +229,45 @@ def test_compare_optimizers_success_and_markdown():
     assert compare.success(row, "MTOF-Workspace-v0")  # the right hand attains at its end time
     table = compare.markdown(pd.DataFrame({"a": ["x"], "b": [0.123456]}))
     assert table == "| a | b |\n|---|---|\n| x | 0.1235 |\n"
+
+
+def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenario_file):
+    crit = load_script("criteria")
+    kwargs = {"scenario": short_scenario_file, "settle": 0.1}
+    m = crit.measure("MTOF-Scenario-v0", np.zeros(120), kwargs)
+    assert set(m["terms"]) == set(mtof_gym.cost.COST_TERMS) and m["complete"]
+    assert 0 < m["terms"]["energy"] < 1 and m["min_support_margin"] > 0
+    assert m["closest_joint_approach"] >= -1e-3  # MuJoCo's stops hold the joints
+
+    def case(at_end, energy, margin, reached=(True, True)):
+        goals = dict(zip(("left_hand", "right_hand"), reached, strict=True))
+        after = {
+            "complete": True,
+            "errors_at_end_time": dict(zip(("left_hand", "right_hand"), at_end, strict=True)),
+            "attained_at_end_time": {k: v < 0.02 for k, v in zip(goals, at_end, strict=True)},
+            "terms": {"energy": energy},
+            "min_support_margin": margin,
+            "goals_reached": goals,
+            "final_errors": {},
+        }
+        return {"after": after}
+
+    verdicts = crit.demonstrations(
+        {
+            "tc1_eq10": case((0.1, 0.1), 0.20, 0.010),
+            "tc1_punctuality": case((0.015, 0.03), 0.20, 0.010),
+            "tc1_energy": case((0.1, 0.1), 0.15, 0.010),
+            "tc1_balance": case((0.1, 0.1), 0.20, 0.020),
+            "tc2_punctuality": case((0.05, 0.01), 0.2, 0.05),
+        }
+    )
+    holds = {k: v["holds"] for k, v in verdicts.items()}
+    assert holds == {
+        "tc1_punctuality_both_within_2cm_at_4s": False,  # the right palm is 3 cm off at 4 s
+        "tc2_punctuality_right_attained_at_3s": True,
+        "tc1_energy_lower_at_equal_success": True,
+        "tc1_balance_larger_cop_margin": True,
+    }
 
 
 def test_bench_dmp_rolls_out_the_three_reaches(capsys):

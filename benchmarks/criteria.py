@@ -1,0 +1,201 @@
+"""Criteria beyond eq. 10: what adding a named cost term changes in the optimised solution.
+
+Each case is one resumable run of ``mtof_gym.optimize.run_optimization`` (PI^BB, popsize 8, seed
+0, the env's recommended sigma, the full update budget, no threshold, no restore step) with the
+env option ``cost={...}``; its final mean is then replayed with the recording on and measured
+with every term of ``mtof_gym.cost`` whatever the run optimised:
+
+- the palms' distances to their goals at their tasks' own end times and at the end;
+- ``energy`` (mean squared joint torque relative to its limit, over the motion);
+- the closest approach of any joint to a stop and the ``joint_limits`` barrier;
+- the smallest margin of the centre of pressure inside the support polygon and ``balance``.
+
+The four demonstrations compare the cases:
+
+1. test case 1 with ``punctuality`` added: both palms within 2 cm of their goals at t = 4 s;
+2. test case 2 without deactivation with ``punctuality``: the optimiser's own result attains the
+   right goal (within 2 cm at its end time, 3 s);
+3. test case 1 with ``energy`` added: lower energy than with eq. 10 alone, at equal success
+   (the same goals reached after the hold);
+4. test case 1 with ``balance`` added: a larger centre-of-pressure margin than with eq. 10 alone.
+
+    python benchmarks/criteria.py [--updates 25] [--workers 2] [--out benchmarks/results/criteria]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mtof_gym.cost import (
+    COST_TERMS,
+    compatibility_cost,
+    cost_terms,
+    joint_margins,
+    support_margins,
+)
+from mtof_gym.episode import REACHED
+from mtof_gym.evaluators import EnvSpec
+from mtof_gym.optimize import run_optimization
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: name -> (env id, cost weights). The energy weight puts the term at the scale of eq. 10 on the
+#: fitted reaches (energy ~0.23, eq. 10 ~0.06); balance likewise (~0.39).
+CASES: dict[str, tuple[str, dict[str, float]]] = {
+    "tc1_eq10": ("MTOF-Configuration-v0", {"eq10": 1.0}),
+    "tc1_punctuality": ("MTOF-Configuration-v0", {"eq10": 1.0, "punctuality": 1.0}),
+    "tc1_energy": ("MTOF-Configuration-v0", {"eq10": 1.0, "energy": 0.1}),
+    "tc1_balance": ("MTOF-Configuration-v0", {"eq10": 1.0, "balance": 0.1}),
+    "tc2_eq10": ("MTOF-Workspace-v0", {"eq10": 1.0}),
+    "tc2_punctuality": ("MTOF-Workspace-v0", {"eq10": 1.0, "punctuality": 1.0}),
+}
+
+
+def measure(env_id: str, action: np.ndarray, env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """Replay ``action`` with the recording on and measure it with every cost term."""
+    kwargs = {k: v for k, v in env_kwargs.items() if k != "cost"}
+    env = EnvSpec(env_id, {**kwargs, "record": True}).make()
+    try:
+        _, _, _, _, info = env.step(np.asarray(action, dtype=float))
+        base = env.unwrapped
+        rec = info["recording"]
+        tasks = base.scenario.tasks
+        names = {t.hand: t.name for t in tasks}
+        eq10 = compatibility_cost(rec, names, goal_weight=base.runner.goal_weight)
+        terms = cost_terms(
+            rec,
+            eq10,
+            COST_TERMS,
+            goals=base.runner.goals,
+            durations=[t.duration for t in tasks],
+            goal_weight=base.runner.goal_weight,
+        )
+    finally:
+        env.close()
+    motion = rec.t >= 0
+    return {
+        "complete": info["termination_reason"] is None,
+        "terms": terms,
+        "errors_at_end_time": info["errors_at_end_time"],
+        "final_errors": info["final_errors"],
+        "goals_reached": info["goals_reached"],
+        "attained_at_end_time": {n: e < REACHED for n, e in info["errors_at_end_time"].items()},
+        "closest_joint_approach": float(joint_margins(rec)[motion].min()),
+        "min_support_margin": float(support_margins(rec)[motion].min()),
+    }
+
+
+def run_case(name: str, args: argparse.Namespace) -> dict[str, Any]:
+    env_id, weights = CASES[name]
+    env_kwargs = {"cost": weights, **args.env_kwargs}
+    result = run_optimization(
+        env_id,
+        optimizer="pibb",
+        updates=args.updates,
+        popsize=args.popsize,
+        seed=0,
+        workers=args.workers,
+        backend="process" if args.workers > 1 else "serial",
+        out=args.out / name,
+        resume=True,
+        env_kwargs=env_kwargs,
+        progress=False,
+    )
+    before = measure(env_id, np.zeros_like(result.mean), args.env_kwargs)
+    after = measure(env_id, result.mean, args.env_kwargs)
+    print(
+        f"{name}: cost {result.initial_cost:.4f} -> {result.cost_of_mean:.4f}; at end time "
+        + ", ".join(f"{n} {100 * e:.1f} cm" for n, e in after["errors_at_end_time"].items())
+        + f"; energy {after['terms']['energy']:.4f}; CoP margin "
+        f"{100 * after['min_support_margin']:.2f} cm",
+        file=sys.stderr,
+        flush=True,
+    )
+    return {
+        "env_id": env_id,
+        "cost": weights,
+        "updates": result.updates,
+        "rollouts": result.evaluations,
+        "cost_of_mean": {"before": result.initial_cost, "after": result.cost_of_mean},
+        "before": before,
+        "after": after,
+    }
+
+
+def demonstrations(cases: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """The four demonstrations' verdicts from the measured cases (missing cases are skipped)."""
+    out: dict[str, dict[str, Any]] = {}
+    if "tc1_punctuality" in cases:
+        at_end = cases["tc1_punctuality"]["after"]["errors_at_end_time"]
+        out["tc1_punctuality_both_within_2cm_at_4s"] = {
+            "holds": bool(all(e < REACHED for e in at_end.values())),
+            "errors_at_end_time": at_end,
+            "eq10_alone": cases.get("tc1_eq10", {}).get("after", {}).get("errors_at_end_time"),
+        }
+    if "tc2_punctuality" in cases:
+        after = cases["tc2_punctuality"]["after"]
+        out["tc2_punctuality_right_attained_at_3s"] = {
+            "holds": bool(after["complete"] and after["attained_at_end_time"]["right_hand"]),
+            "right_error_at_3s": after["errors_at_end_time"]["right_hand"],
+            "eq10_alone": cases.get("tc2_eq10", {})
+            .get("after", {})
+            .get("errors_at_end_time", {})
+            .get("right_hand"),
+        }
+    if {"tc1_energy", "tc1_eq10"} <= set(cases):
+        e, b = cases["tc1_energy"]["after"], cases["tc1_eq10"]["after"]
+        out["tc1_energy_lower_at_equal_success"] = {
+            "holds": bool(
+                e["terms"]["energy"] < b["terms"]["energy"]
+                and e["goals_reached"] == b["goals_reached"]
+                and e["complete"]
+            ),
+            "energy": e["terms"]["energy"],
+            "energy_eq10_alone": b["terms"]["energy"],
+            "goals_reached": e["goals_reached"],
+            "goals_reached_eq10_alone": b["goals_reached"],
+        }
+    if {"tc1_balance", "tc1_eq10"} <= set(cases):
+        e, b = cases["tc1_balance"]["after"], cases["tc1_eq10"]["after"]
+        out["tc1_balance_larger_cop_margin"] = {
+            "holds": bool(e["min_support_margin"] > b["min_support_margin"] and e["complete"]),
+            "min_support_margin": e["min_support_margin"],
+            "min_support_margin_eq10_alone": b["min_support_margin"],
+            "final_errors": e["final_errors"],
+            "final_errors_eq10_alone": b["final_errors"],
+        }
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    parser.add_argument("--updates", type=int, default=25, help="update budget per case (25)")
+    parser.add_argument("--popsize", type=int, default=8)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "criteria")
+    parser.add_argument(
+        "--env", dest="env_kwargs", type=json.loads, default={}, help="extra env options (JSON)"
+    )
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    cases = {name: run_case(name, args) for name in args.cases}
+    summary = {
+        "settings": {"updates": args.updates, "popsize": args.popsize, "optimizer": "pibb"},
+        "cases": cases,
+        "demonstrations": demonstrations(cases),
+    }
+    (args.out / "criteria.json").write_text(json.dumps(summary, indent=1) + "\n")
+    print(json.dumps(summary["demonstrations"], indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
