@@ -41,7 +41,8 @@ __all__ = [
 ]
 __version__ = "0.1.0"
 
-#: The paper's scenarios, one file each in ``mtof_gym/envs/``.
+#: The paper's scenarios, one file each in the repository's ``envs/``
+#: (installed as ``mtof_gym/envs/``).
 ENV_IDS = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
 
 #: Every registered id: the paper's and "MTOF-Scenario-v0", which takes ``scenario=`` a file.

@@ -8,7 +8,7 @@ in the world frame: +x forward, +y left, +z up, the midpoint of the feet at the 
 Loading a scenario whose goal (or explicit start) lies beyond its palm's reach warns with a
 :class:`ReachWarning` (see :func:`check_reach`); it builds no model and costs microseconds.
 
-Example (``mtof_gym/envs/configuration.toml``)::
+Example (``envs/configuration.toml``, installed as ``mtof_gym/envs/``)::
 
     id = "MTOF-Configuration-v0"
     description = "Test case 1: configuration interferences"
@@ -337,7 +337,7 @@ def _cost(table, where: str) -> tuple[tuple[str, float], ...]:
 def scenario_files() -> dict[str, Path]:
     """The scenario files shipped with the package, keyed by their id."""
     out = {}
-    for entry in resources.files("mtof_gym").joinpath("envs").iterdir():
+    for entry in resources.files("mtof_gym.envs").iterdir():
         if entry.name.endswith(".toml"):
             with entry.open("rb") as fh:
                 out[tomllib.load(fh)["id"]] = Path(str(entry))
