@@ -7,6 +7,7 @@
     mtof plot runs/MTOF-Configuration-v0-pibb-s0    # cost.png from results.csv
     mtof render runs/MTOF-Configuration-v0-pibb-s0  # render.png (time-lapse), render.mp4
     mtof diagnose MTOF-Configuration-v0             # which tasks interfere
+    mtof list                                       # the scenarios
     mtof restore runs/MTOF-Workspace-v0-pibb-s0     # undo the changes the cost does not need
 
 Errors (unknown ids, options or files) print one line naming the valid choices and exit with
@@ -290,6 +291,30 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_list(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from .dmp import PARAM_GROUPS
+    from .scenario import load_scenario
+
+    rows = []
+    for env_id in ENV_ID_CHOICES[:-1]:  # "MTOF-Scenario-v0" takes a file
+        sc = load_scenario(env_id)
+        dims = 3 * len(PARAM_GROUPS) * 5  # per task: x, y, z; four groups; 5 kernels (defaults)
+        rows.append(
+            {
+                "id": env_id,
+                "robot": sc.robot,
+                "tasks": ", ".join(f"{t.name} ({t.frame})" for t in sc.optimised_tasks),
+                "action dim": dims * len(sc.optimised_tasks),
+                "success": sc.success_criterion,
+            }
+        )
+    print(pd.DataFrame(rows).to_string(index=False))
+    print("MTOF-Scenario-v0 --scenario FILE: your own scenario file")
+    return 0
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
     from .plotting import plot_results
 
@@ -438,6 +463,9 @@ def _parser() -> argparse.ArgumentParser:
     _add_env_options(p)
     p.add_argument("--params", metavar="FILE", help="a run directory, checkpoint.json or params")
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("list", help="the registered scenarios: robot, tasks, action, success")
+    p.set_defaults(func=_cmd_list)
 
     p = sub.add_parser("plot", help="cost curve PNG from a run's results.csv")
     p.add_argument("dir", metavar="DIR", help="run directory or results.csv")

@@ -7,6 +7,7 @@ turns a set of DMPs into a scored episode.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,7 @@ class EpisodeResult:
         cost_terms: each term of the scenario's cost, unweighted (``eq10`` without the failure
             penalty).
         total_cost: the scenario's cost, ``sum weight * term + penalty``: the env's cost.
+        success: the scenario's success criterion holds (``Scenario.success_criterion``).
         recording: the per-tick recording.
         final_errors: task -> palm-to-goal distance at the end of the episode, or at the
             deactivation tick for a deactivated task [m].
@@ -59,6 +61,7 @@ class EpisodeResult:
     deactivated: dict[str, float | None]
     cost_terms: dict[str, float]
     total_cost: float
+    success: bool = False
 
     @property
     def fell(self) -> bool:
@@ -80,6 +83,7 @@ class EpisodeResult:
         return {
             "cost": self.total_cost,
             "cost_terms": dict(self.cost_terms),
+            "success": self.success,
             "trajectory_cost": self.cost.trajectory,
             "goal_cost": self.cost.goal,
             "penalty": self.cost.penalty,
@@ -264,4 +268,12 @@ class EpisodeRunner:
             err = np.linalg.norm(rec.position[i, mask] - rec.reference[i, mask], axis=1)
             tracking[task.name] = float(err.mean()) if err.size else 0.0
             deact[task.name] = float(rec.t[k_deact]) if k_deact is not None else None
-        return EpisodeResult(cost, rec, final, at_end, reached, tracking, deact, terms, total)
+        sc = self.scenario
+        if sc.success_at == "end":
+            success = all(reached.get(n, False) for n in sc.success_goals)
+        else:
+            complete = rec.termination_reason is None
+            success = complete and all(at_end.get(n, math.inf) < REACHED for n in sc.success_goals)
+        return EpisodeResult(
+            cost, rec, final, at_end, reached, tracking, deact, terms, total, bool(success)
+        )

@@ -97,6 +97,11 @@ class Scenario:
         deactivation: remove a hand task from the QP once its duration is over and its palm is
             within ``deactivation_margin`` of the goal (test case 2, second variant).
         deactivation_margin: see ``deactivation`` [m].
+        success: the tasks whose goals must be reached for the episode to succeed (the
+            ``[success]`` table's ``goals``; default every optimised task).
+        success_at: "end": each goal reached at the end of the episode (after the hold, or at
+            the task's deactivation); "end_time": within the reach distance at the task's own
+            end time (its duration), in a complete episode.
         cost: the cost's terms and weights (the ``[cost]`` table; default eq. 10 alone), see
             :data:`~mtof_gym.cost.COST_TERMS`.
         recommended_sigma: the Gaussian step (in action units) an optimiser should start with:
@@ -114,7 +119,24 @@ class Scenario:
     deactivation_margin: float = 0.02
     recommended_sigma: float = 0.05
     cost: tuple[tuple[str, float], ...] = (("eq10", 1.0),)
+    success: tuple[str, ...] | None = None
+    success_at: str = "end"
     source: str | None = None
+
+    @property
+    def success_goals(self) -> tuple[str, ...]:
+        """The tasks whose goals the success criterion needs (default: every optimised task)."""
+        return (
+            self.success
+            if self.success is not None
+            else tuple(t.name for t in self.optimised_tasks)
+        )
+
+    @property
+    def success_criterion(self) -> str:
+        """The success criterion in words, e.g. "left_hand, right_hand reached at the end"."""
+        when = "at the end" if self.success_at == "end" else "at each task's end time"
+        return f"{', '.join(self.success_goals)} reached {when}"
 
     @property
     def cost_weights(self) -> dict[str, float]:
@@ -139,7 +161,10 @@ class Scenario:
     def with_tasks(self, names: list[str] | tuple[str, ...]) -> Scenario:
         """The same scenario restricted to some tasks (e.g. one hand alone with the standing)."""
         chosen = tuple(self.task(n) for n in names)
-        return Scenario(**{**_asdict(self), "tasks": chosen})
+        success = self.success
+        if success is not None:
+            success = tuple(g for g in success if g in names) or None
+        return Scenario(**{**_asdict(self), "tasks": chosen, "success": success})
 
     def with_goals(self, goals: dict[str, np.ndarray]) -> Scenario:
         """The same scenario with some tasks' goals replaced (task name -> (3,) [m])."""
@@ -265,6 +290,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
             "deactivation_margin",
             "recommended_sigma",
             "cost",
+            "success",
         },
         where,
     )
@@ -323,8 +349,32 @@ def _parse(data: dict, source: str | None) -> Scenario:
             data.get("recommended_sigma", 0.05), f"{where}: recommended_sigma"
         ),
         cost=_cost(data.get("cost", DEFAULT_COST), where),
+        **_success(data.get("success", {}), names, where),
         source=source,
     )
+
+
+#: When a scenario's success criterion looks at the goals (``[success]`` table, key ``at``).
+SUCCESS_AT = ("end", "end_time")
+
+
+def _success(table, names: list[str], where: str) -> dict:
+    key = f"{where}: [success]"
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{key} must be a table with keys goals, at")
+    _check_keys(table, set(), {"goals", "at"}, key)
+    at = table.get("at", "end")
+    if at not in SUCCESS_AT:
+        raise ScenarioError(f"{key}.at = {at!r}; valid choices: {', '.join(SUCCESS_AT)}")
+    goals = table.get("goals")
+    if goals is not None:
+        if not isinstance(goals, list) or not goals or not all(isinstance(g, str) for g in goals):
+            raise ScenarioError(f"{key}.goals must be a non-empty list of task names")
+        unknown = [g for g in goals if g not in names]
+        if unknown:
+            raise ScenarioError(f"{key}.goals: unknown task(s) {unknown}; tasks: {names}")
+        goals = tuple(goals)
+    return {"success": goals, "success_at": at}
 
 
 def _cost(table, where: str) -> tuple[tuple[str, float], ...]:

@@ -181,3 +181,11 @@ def test_diagnose_reports_a_task_that_fails_alone(tmp_path, tiny_scenario_file, 
     verdict = out.strip().splitlines()[-1]
     assert verdict.startswith("left_hand + right_hand: not judged: right_hand fails alone (")
     assert "x the sum alone" not in out and "compatible" not in out
+
+
+def test_list_shows_every_id_with_robot_tasks_dim_and_success(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for env_id in ENV_ID_CHOICES:
+        assert env_id in out
+    assert "iCubGazeboV2_5" in out and "120" in out and "reached at the end" in out

@@ -635,3 +635,11 @@ def test_scenario_cost_table_and_the_kwarg_wins(tmp_path, short_scenario):
     path.write_text(scenario_toml(short_scenario) + "\n[cost]\nspeed = 1.0\n")
     with pytest.raises(ScenarioError, match=r"costed.toml: \[cost\]: unknown term 'speed'"):
         load_scenario(path)
+
+
+def test_info_success_follows_the_scenario_criterion(short_kwargs):
+    env = gym.make("MTOF-Scenario-v0", **short_kwargs)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+    assert info["success"] == all(info["goals_reached"].values())
+    env.close()

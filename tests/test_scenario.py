@@ -106,6 +106,8 @@ def test_workspace_variants_differ_only_in_deactivation():
             id=deact.id,
             description=deact.description,
             deactivation=True,
+            success=deact.success,
+            success_at=deact.success_at,
             source=deact.source,
         )
         == deact
@@ -476,3 +478,25 @@ def test_reach_bound_holds_in_random_configurations():
                 foot = wrapper.get_T_world_frame(contact)[:3, 3]
                 moved = palm - foot + standing[contact]
                 assert np.linalg.norm(moved) <= PALM_REACH[DEFAULT_MODEL][frame].radius, side
+
+
+# ---------------------------------------------------------------------- success criterion
+def test_success_table_defaults_and_errors():
+    sc = parse_scenario(ok_data())
+    assert sc.success_goals == ("left_hand", "right_hand") and sc.success_at == "end"
+    sc = parse_scenario({**ok_data(), "success": {"goals": ["right_hand"], "at": "end_time"}})
+    assert sc.success_goals == ("right_hand",)
+    assert sc.success_criterion == "right_hand reached at each task's end time"
+    assert sc.with_tasks(["left_hand"]).success_goals == ("left_hand",)  # back to the default
+    raises({**ok_data(), "success": {"at": "soon"}}, "[success].at = 'soon'", "end, end_time")
+    raises({**ok_data(), "success": {"goals": ["head"]}}, "unknown task(s) ['head']")
+    raises({**ok_data(), "success": {"when": 1}}, "when")
+
+
+def test_shipped_success_criteria():
+    crit = {i: load_scenario(i).success_criterion for i in SHIPPED}
+    assert crit == {
+        "MTOF-Configuration-v0": "left_hand, right_hand reached at the end",
+        "MTOF-Workspace-v0": "right_hand reached at each task's end time",
+        "MTOF-WorkspaceDeactivation-v0": "left_hand, right_hand reached at the end",
+    }
