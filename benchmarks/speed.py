@@ -8,14 +8,17 @@
   1.7x serial for a population, >= 1.8x for a whole optimisation).
 - ``--memory N1 N2``: resident memory after N1 and after N2 rollouts in one process (target:
   within 10%).
+- ``--versus REV``: the per-tick time of this tree against git revision REV, measured in
+  alternation in fresh processes (target for a change to the tick loop: ratio <= 1.05).
 
-    python benchmarks/speed.py [--episodes 3] [--throughput] [--memory 100 1000] [--out FILE]
+    python benchmarks/speed.py [--episodes 3] [--throughput] [--memory 100 1000] [--versus REV]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -128,6 +131,50 @@ def memory(
     return out
 
 
+def versus(baseline: str, rounds: int = 3, episodes: int = 3) -> dict:
+    """The per-tick time of this tree against a git revision's, measured in alternation.
+
+    The revision is checked out into a temporary git worktree; each round measures both trees
+    (this script's :func:`measure`, in a fresh process each, the revision's package first on
+    ``PYTHONPATH``), so machine noise hits both alike. Returns the medians and their ratio.
+    """
+    import subprocess
+    import tempfile
+
+    repo = Path(__file__).resolve().parents[1]
+    rev = subprocess.run(
+        ["git", "-C", str(repo), "rev-parse", "--short", baseline],
+        capture_output=True, text=True, check=True,
+    ).stdout.strip()  # fmt: skip
+    ticks: dict[str, list[float]] = {"baseline": [], "current": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "baseline"
+        subprocess.run(
+            ["git", "-C", str(repo), "worktree", "add", "--detach", "-q", str(tree), rev],
+            check=True,
+        )
+        try:
+            for _ in range(rounds):
+                for name, root in (("baseline", tree), ("current", repo)):
+                    env = {**os.environ, "PYTHONPATH": str(root)}
+                    out = subprocess.run(
+                        [sys.executable, __file__, "--json", "--episodes", str(episodes)],
+                        capture_output=True, text=True, check=True, env=env,
+                    ).stdout  # fmt: skip
+                    ticks[name].append(json.loads(out)["tick_ms"])
+        finally:
+            subprocess.run(["git", "-C", str(repo), "worktree", "remove", "--force", str(tree)])
+    base, cur = (float(np.median(ticks[k])) for k in ("baseline", "current"))
+    return {
+        "baseline": rev,
+        "rounds": rounds,
+        "tick_ms": ticks,
+        "median_tick_ms": {"baseline": base, "current": cur},
+        "ratio": cur / base,
+        "within_5pct": cur / base <= 1.05,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     """Measure; print the figures, or with ``--json`` the results."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
@@ -143,8 +190,15 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="RSS after N1 and N2 rollouts in one process",
     )
+    p.add_argument(
+        "--versus",
+        metavar="REV",
+        help="also the per-tick time against git revision REV, in alternation (ratio)",
+    )
     args = p.parse_args(argv)
     res = measure(episodes=args.episodes)
+    if args.versus:
+        res["versus"] = versus(args.versus, episodes=args.episodes)
     if args.throughput:
         res["throughput"] = throughput()
     if args.memory:
@@ -173,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
         f"simulated: {res['faster_than_real_time']:.1f}x faster than real time"
     )
     print(f"  targets: {res['targets']}")
-    for key in ("throughput", "memory"):
+    for key in ("throughput", "memory", "versus"):
         if key in res:
             print(f"  {key}: {json.dumps(res[key], indent=None)}")
     return 0
