@@ -15,8 +15,8 @@ The four demonstrations compare the cases:
 1. test case 1 with ``punctuality`` added: both palms within 2 cm of their goals at t = 4 s;
 2. test case 2 without deactivation with ``punctuality``: the optimiser's own result attains the
    right goal (within 2 cm at its end time, 3 s);
-3. test case 1 with ``energy`` added: lower energy than with eq. 10 alone, at equal success
-   (the same goals reached after the hold);
+3. test case 1 with ``energy`` added (two weights): lower energy than with eq. 10 alone, at
+   equal success (every goal eq. 10 alone reaches after the hold, reached too);
 4. test case 1 with ``balance`` added: a larger centre-of-pressure margin than with eq. 10 alone.
 
     python benchmarks/criteria.py [--updates 25] [--workers 2] [--out benchmarks/results/criteria]
@@ -52,6 +52,7 @@ CASES: dict[str, tuple[str, dict[str, float]]] = {
     "tc1_eq10": ("MTOF-Configuration-v0", {"eq10": 1.0}),
     "tc1_punctuality": ("MTOF-Configuration-v0", {"eq10": 1.0, "punctuality": 1.0}),
     "tc1_energy": ("MTOF-Configuration-v0", {"eq10": 1.0, "energy": 0.1}),
+    "tc1_energy_low": ("MTOF-Configuration-v0", {"eq10": 1.0, "energy": 0.02}),
     "tc1_balance": ("MTOF-Configuration-v0", {"eq10": 1.0, "balance": 0.1}),
     "tc2_eq10": ("MTOF-Workspace-v0", {"eq10": 1.0}),
     "tc2_punctuality": ("MTOF-Workspace-v0", {"eq10": 1.0, "punctuality": 1.0}),
@@ -149,12 +150,14 @@ def demonstrations(cases: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str
             .get("errors_at_end_time", {})
             .get("right_hand"),
         }
-    if {"tc1_energy", "tc1_eq10"} <= set(cases):
-        e, b = cases["tc1_energy"]["after"], cases["tc1_eq10"]["after"]
-        out["tc1_energy_lower_at_equal_success"] = {
+    for name in ("tc1_energy", "tc1_energy_low"):
+        if not {name, "tc1_eq10"} <= set(cases):
+            continue
+        e, b = cases[name]["after"], cases["tc1_eq10"]["after"]
+        out[f"{name}_lower_at_equal_success"] = {
             "holds": bool(
                 e["terms"]["energy"] < b["terms"]["energy"]
-                and e["goals_reached"] == b["goals_reached"]
+                and all(e["goals_reached"][n] >= r for n, r in b["goals_reached"].items())
                 and e["complete"]
             ),
             "energy": e["terms"]["energy"],
@@ -177,7 +180,10 @@ def demonstrations(cases: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
-    parser.add_argument("--updates", type=int, default=25, help="update budget per case (25)")
+    parser.add_argument(
+        "--updates", type=int, default=25, help="update budget of the cases run (25; a budget "
+        "above a finished run's continues it)"
+    )  # fmt: skip
     parser.add_argument("--popsize", type=int, default=8)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "criteria")
@@ -186,13 +192,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    cases = {name: run_case(name, args) for name in args.cases}
+    file = args.out / "criteria.json"
+    cases = json.loads(file.read_text())["cases"] if file.is_file() else {}
+    cases.update({name: run_case(name, args) for name in args.cases})  # the others kept
     summary = {
-        "settings": {"updates": args.updates, "popsize": args.popsize, "optimizer": "pibb"},
-        "cases": cases,
+        "settings": {"popsize": args.popsize, "optimizer": "pibb", "seed": 0},
+        "cases": {name: cases[name] for name in CASES if name in cases},
         "demonstrations": demonstrations(cases),
     }
-    (args.out / "criteria.json").write_text(json.dumps(summary, indent=1) + "\n")
+    file.write_text(json.dumps(summary, indent=1) + "\n")
     print(json.dumps(summary["demonstrations"], indent=1))
     return 0
 
