@@ -20,8 +20,11 @@ change the package, the probe (a) names the G1's base link ``root_link`` in the 
 Every such place is listed in :data:`ICUB_SPECIFIC` and in the JSON output.
 
 Run: ``python benchmarks/probe_second_robot.py --json benchmarks/results/probe_second_robot.json``
-(about 1 to 2 minutes: two 10 s and one 3.5 s episodes). Deterministic: the random states of the
-agreement checks come from ``--seed``; the episodes have no randomness.
+(about 22 s on one core: 10 s standing, 10 s with both palms held, the reach; then the extras,
+``--no-extras`` to skip them: standing with the soles exactly on the floor, three more reaches, an
+impossible reach, and 10 s standing for each of ``CONTROLLER_VARIANTS``). Deterministic: the
+random states of the agreement checks come from ``--seed``; the episodes have no randomness (two
+runs give the same JSON but for the wall times). Needs ``pip install example-robot-data``.
 """
 
 from __future__ import annotations
