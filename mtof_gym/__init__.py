@@ -1,6 +1,7 @@
 """mtof-gym: the Multiple Task Optimization Framework (Lober, Padois & Sigaud, Humanoids 2015).
 
-Sets of simultaneous whole-body tasks on a torque-controlled iCub in MuJoCo, each task a DMP,
+Sets of simultaneous whole-body tasks on a torque-controlled humanoid in MuJoCo (the iCub; a
+Unitree G1 with ``example-robot-data``), each task a DMP,
 tracked by a weighted-sum QP (placo), scored by the compatibility cost and exposed as Gymnasium
 envs. Importing the package registers the envs (nothing heavy is built at import time)::
 
@@ -27,26 +28,37 @@ if "MUJOCO_GL" not in os.environ:
 
 from gymnasium.envs.registration import register, registry
 
+from .errors import RobotError
+from .robots import load_robot, robot_files
 from .scenario import ReachWarning, Scenario, ScenarioError, load_scenario, scenario_files
 
 __all__ = [
     "ENV_IDS",
     "ENV_ID_CHOICES",
+    "SCENARIO_IDS",
     "ReachWarning",
+    "RobotError",
     "Scenario",
     "ScenarioError",
+    "load_robot",
     "load_scenario",
+    "robot_files",
     "scenario_files",
     "to_dm_env",
 ]
 __version__ = "0.1.0"
 
-#: The paper's scenarios, one file each in the repository's ``envs/``
+#: The paper's scenarios (the iCub's), one file each in the repository's ``envs/``
 #: (installed as ``mtof_gym/envs/``).
 ENV_IDS = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
 
-#: Every registered id: the paper's and "MTOF-Scenario-v0", which takes ``scenario=`` a file.
-ENV_ID_CHOICES = (*ENV_IDS, "MTOF-Scenario-v0")
+#: Every shipped scenario file's id (the paper's first, then the others by id): each is
+#: registered. Reading them parses a few small TOML files; no model is built.
+SCENARIO_IDS = (*ENV_IDS, *sorted(set(scenario_files()) - set(ENV_IDS)))
+
+#: Every registered id: the shipped scenarios and "MTOF-Scenario-v0", which takes ``scenario=``
+#: a file.
+ENV_ID_CHOICES = (*SCENARIO_IDS, "MTOF-Scenario-v0")
 
 
 def _register() -> None:

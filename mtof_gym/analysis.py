@@ -27,7 +27,8 @@ import numpy as np
 from .controller import ControllerConfig
 from .cost import compatibility_cost
 from .episode import REACHED, EpisodeResult
-from .robot import CONTACT_FRAMES, HAND_FRAMES, assets, build_placo_robot, import_placo
+from .robot import assets, build_placo_robot, import_placo
+from .robots import DEFAULT_ROBOT
 from .simulation import Recording, SimulationConfig, Simulator
 
 __all__ = [
@@ -36,7 +37,6 @@ __all__ = [
     "IK_TOLERANCE",
     "NOT_REACHED",
     "STANDING_WAIST",
-    "TORSO",
     "InterferenceKind",
     "goal_grid",
     "interference_kind",
@@ -53,9 +53,6 @@ __all__ = [
     "torso_drift",
     "torso_settled_off_stops",
 ]
-
-#: Torso joints, whose stops the joint-reachability check keeps a margin from.
-TORSO = ("torso_pitch", "torso_roll", "torso_yaw")
 
 #: A hand that ends farther than this from its goal has not reached it [m].
 NOT_REACHED = 0.05
@@ -252,6 +249,7 @@ def standing_episode(
     *,
     controller: ControllerConfig | None = None,
     simulation: SimulationConfig | None = None,
+    robot: str = DEFAULT_ROBOT,
 ) -> EpisodeResult:
     """The standing task for ``duration`` [s] of motion, with the given palms held where they
     start (none: the standing task alone), from the standing pose.
@@ -261,6 +259,7 @@ def standing_episode(
         hands: sides ("left", "right") whose palms are held at their start.
         controller: QP gains and weights (default: the shipped controller).
         simulation: timing and termination settings (default: the scenarios').
+        robot: the robot (a robot file's name).
 
     Returns:
         The scored episode; its record (``to_record()``) has the posture figures (``fell``,
@@ -268,7 +267,7 @@ def standing_episode(
         (``"<side>_hand"``) its final distance from its start (``final_errors``) and its mean
         tracking error.
     """
-    sim = Simulator(assets(), tuple(hands), controller=controller, config=simulation)
+    sim = Simulator(assets(robot), tuple(hands), controller=controller, config=simulation)
     refs = np.zeros((len(sim.hands), sim.n_ticks(duration), 3, 3))
     refs[:, :, 0, :] = sim.hand_start[:, None, :]
     rec = sim.rollout(refs)
@@ -297,7 +296,12 @@ def standing_episode(
 
 
 def static_ik(
-    left: np.ndarray, right: np.ndarray, iterations: int = 400, torso_margin: float = 0.0
+    left: np.ndarray,
+    right: np.ndarray,
+    iterations: int = 400,
+    torso_margin: float = 0.0,
+    *,
+    robot: str = DEFAULT_ROBOT,
 ) -> dict[str, Any]:
     """Whole-body IK from the standing pose: feet fixed, CoM x-y over the feet, palms on goals.
 
@@ -309,7 +313,9 @@ def static_ik(
         left: the left palm's goal (3,) [m].
         right: the right palm's goal (3,) [m].
         iterations: IK iterations (solves of placo's ``KinematicsSolver``).
-        torso_margin: shrinks the torso joints' ranges by this at both ends [rad].
+        torso_margin: shrinks the torso joints' ranges (the robot file's ``torso_joints``) by
+            this at both ends [rad].
+        robot: the robot (a robot file's name).
 
     Returns:
         ``left`` / ``right``: each palm's distance to its goal at the end [m]; ``torso``: the
@@ -319,10 +325,10 @@ def static_ik(
     """
     placo = import_placo()
 
-    a = assets()
+    a = assets(robot)
     robot = build_placo_robot(a.urdf)
     if torso_margin > 0:
-        for name in TORSO:
+        for name in a.torso_joints:
             lo, hi = robot.get_joint_limits(name)
             robot.set_joint_limits(name, lo + torso_margin, hi - torso_margin)
     robot.state.q = a.q0
@@ -331,7 +337,7 @@ def static_ik(
     solver.enable_joint_limits(True)
     solver.enable_velocity_limits(False)
     feet = []
-    for frame in CONTACT_FRAMES.values():
+    for frame in a.contact_frames.values():
         task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
         # Soft but stiff: hard feet plus joint limits can make the IK's QP infeasible.
         task.configure(frame, "soft", 1e3, 1e3)
@@ -340,12 +346,12 @@ def static_ik(
     com[:2] = np.mean(feet, axis=0)[:2]
     com_task = solver.add_com_task(com)
     com_task.configure("com", "soft", 1.0)
-    waist = solver.add_position_task("root_link", robot.get_T_world_frame("root_link")[:3, 3])
+    waist = solver.add_position_task(a.base_frame, robot.get_T_world_frame(a.base_frame)[:3, 3])
     waist.mask.set_axises("z")
     waist.configure("waist", "soft", 1.0)
     hands = {}
     for side, goal in (("left", left), ("right", right)):
-        hands[side] = solver.add_position_task(HAND_FRAMES[side], np.asarray(goal, float))
+        hands[side] = solver.add_position_task(a.hand_frames[side], np.asarray(goal, float))
         hands[side].configure(side, "soft", 1.0)
     solver.add_regularization_task(1e-4)
     failed = None
@@ -357,18 +363,18 @@ def static_ik(
             break
         robot.update_kinematics()
     out: dict[str, Any] = {
-        side: float(np.linalg.norm(robot.get_T_world_frame(HAND_FRAMES[side])[:3, 3] - g))
+        side: float(np.linalg.norm(robot.get_T_world_frame(a.hand_frames[side])[:3, 3] - g))
         for side, g in (("left", left), ("right", right))
     }
     names = list(robot.joint_names())
-    out["torso"] = [float(robot.get_joint(n)) for n in TORSO]
+    out["torso"] = [float(robot.get_joint(n)) for n in a.torso_joints]
     out["torso_margin"] = float(torso_margin)
     out["com_error_xy"] = float(np.linalg.norm(robot.com_world()[:2] - com[:2]))
     out["n_joints"] = len(names)
     out["foot_drift"] = float(
         max(
             np.linalg.norm(robot.get_T_world_frame(f)[:3, 3] - p)
-            for f, p in zip(CONTACT_FRAMES.values(), feet, strict=True)
+            for f, p in zip(a.contact_frames.values(), feet, strict=True)
         )
     )
     out["qp_error"] = failed

@@ -8,8 +8,9 @@ torque limits and unilateral, friction-coned, rectangular foot contacts.
 Tasks, all soft (weighted) except the feet:
 - hand position tasks on the palm frames, weight 1.0 each, PD tracking of the DMP references
   with position, velocity and acceleration fed forward: ``xdd* = xdd_ref + kp e + kd de``;
-- the standing task, in three parts with the same weights in every scenario: waist
-  (``root_link``) height, CoM x-y over the middle of the feet, pelvis orientation;
+- the standing task, in three parts with the same weights in every scenario: waist (the robot
+  file's base link, the iCub's ``root_link``) height, CoM x-y over the middle of the feet,
+  pelvis orientation;
 - a low-weight joint-space regularisation (footnote 3 of the paper; not part of the cost);
 - both feet: hard frame tasks holding the initial contact poses, each carrying a planar contact.
 
@@ -37,7 +38,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .robot import CONTACT_FRAMES, HAND_FRAMES, RobotAssets, build_placo_robot, import_placo
+from .robot import RobotAssets, build_placo_robot, import_placo
 
 __all__ = [
     "CONSTRAINT_FAMILIES",
@@ -91,8 +92,9 @@ class ControllerConfig:
             into the band, from 0 at its edge, so that the term is silent elsewhere.
         limit_kp: stiffness pulling a joint inside the band back to the band's edge [1/s^2]
             (kd critical).
-        limit_joints: joints with limit avoidance (the torso by default: the other joints
-            are left to the QP's hard joint-limit constraints).
+        limit_joints: joints with limit avoidance, or None for the robot's torso-like joints
+            (its file's ``torso_joints``; the other joints are left to the QP's hard joint-limit
+            constraints).
         relax_joint_limits: when the QP is infeasible and dropping placo's joint-limit
             constraints alone makes it feasible (a joint too fast to brake before its stop with
             ``qdd_safe`` and the torque limits), solve it again without them and let the
@@ -127,7 +129,7 @@ class ControllerConfig:
     limit_band: float = 0.15
     limit_weight: float = 1.0
     limit_kp: float = 50.0
-    limit_joints: tuple[str, ...] = ("torso_pitch", "torso_roll", "torso_yaw")
+    limit_joints: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.regularisation not in REGULARISATIONS:
@@ -217,8 +219,13 @@ class WholeBodyController:
     ) -> None:
         placo = import_placo()
         for side in hands:
-            if side not in HAND_FRAMES:
-                raise ValueError(f"unknown hand {side!r}; expected one of {sorted(HAND_FRAMES)}")
+            if side not in robot.hand_frames:
+                raise ValueError(
+                    f"unknown hand {side!r}; expected one of {sorted(robot.hand_frames)}"
+                )
+        self._base = robot.base_frame
+        self._hand_frames = dict(robot.hand_frames)
+        self._contact_frames = robot.contact_frames
         self.config = config
         self.hands = tuple(hands)
         self.robot = build_placo_robot(robot.urdf)
@@ -243,7 +250,7 @@ class WholeBodyController:
 
         self._feet = {}
         for side, contact in robot.contacts.items():
-            frame = CONTACT_FRAMES[side]
+            frame = contact.frame
             task = solver.add_frame_task(frame, self.robot.get_T_world_frame(frame))
             if config.feet_weight is None:
                 task.configure(f"{side}_foot", "hard", 1.0, 1.0)
@@ -257,7 +264,7 @@ class WholeBodyController:
             patch.weight_moments = config.contact_regularisation
             self._feet[side] = (task, patch)
 
-        self._waist = solver.add_position_task("root_link", np.zeros(3))
+        self._waist = solver.add_position_task(self._base, np.zeros(3))
         self._waist.mask.set_axises("z")
         self._waist.configure("waist_height", "soft", config.waist_weight)
         self._waist.kp = config.standing_kp
@@ -267,7 +274,7 @@ class WholeBodyController:
         self._com.kp = config.standing_kp
         self._pelvis = None
         if config.pelvis_weight > 0:
-            self._pelvis = solver.add_orientation_task("root_link", np.eye(3))
+            self._pelvis = solver.add_orientation_task(self._base, np.eye(3))
             self._pelvis.configure("pelvis_orientation", "soft", config.pelvis_weight)
             self._pelvis.kp = config.standing_kp
 
@@ -282,7 +289,7 @@ class WholeBodyController:
 
         self._hand_tasks = {}
         for side in self.hands:
-            task = solver.add_position_task(HAND_FRAMES[side], np.zeros(3))
+            task = solver.add_position_task(self._hand_frames[side], np.zeros(3))
             task.configure(f"{side}_hand", "soft", config.hand_weight)
             task.kp = config.hand_kp
             if config.hand_kd is not None:
@@ -292,7 +299,10 @@ class WholeBodyController:
         self._limits = []  # (name, v index, lower, upper, task)
         if config.limit_band > 0 and config.limit_weight > 0:
             model = self.robot.model
-            for name in config.limit_joints:
+            limit_joints = (
+                robot.torso_joints if config.limit_joints is None else config.limit_joints
+            )
+            for name in limit_joints:
                 if name not in robot.joint_names:
                     raise ValueError(
                         f"limit_joints: unknown joint {name!r}; expected names among "
@@ -323,14 +333,14 @@ class WholeBodyController:
             entry[5] = 0.0
         robot = self.robot
         for side, (task, _) in self._feet.items():
-            task.T_world_frame = robot.get_T_world_frame(CONTACT_FRAMES[side])
-        self._waist.target_world = robot.get_T_world_frame("root_link")[:3, 3]
-        feet = [robot.get_T_world_frame(CONTACT_FRAMES[s])[:3, 3] for s in self._feet]
+            task.T_world_frame = robot.get_T_world_frame(self._contact_frames[side])
+        self._waist.target_world = robot.get_T_world_frame(self._base)[:3, 3]
+        feet = [robot.get_T_world_frame(self._contact_frames[s])[:3, 3] for s in self._feet]
         com_target = robot.com_world()
         com_target[:2] = np.mean(feet, axis=0)[:2]
         self._com.target_world = com_target
         if self._pelvis is not None:
-            self._pelvis.R_world_frame = robot.get_T_world_frame("root_link")[:3, :3]
+            self._pelvis.R_world_frame = robot.get_T_world_frame(self._base)[:3, :3]
         if self._joints is not None:
             self._joints.set_joints(
                 {name: float(q[7 + i]) for i, name in enumerate(self._joint_names)}
@@ -482,4 +492,4 @@ class WholeBodyController:
 
     def hand_position(self, side: str) -> np.ndarray:
         """Palm position (3,) [m] in the controller's model at the last state set."""
-        return self.robot.get_T_world_frame(HAND_FRAMES[side])[:3, 3]
+        return self.robot.get_T_world_frame(self._hand_frames[side])[:3, 3]

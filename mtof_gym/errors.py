@@ -7,6 +7,7 @@ __all__ = [
     "OptimizationError",
     "ReachWarning",
     "RenderUnavailable",
+    "RobotError",
     "RunDirectoryBusy",
     "ScenarioError",
     "WorkerError",
@@ -31,6 +32,11 @@ class WorkerError(RuntimeError):
 
 class ScenarioError(ValueError):
     """A scenario file or value is invalid; the message names the key and the valid choices."""
+
+
+class RobotError(ValueError):
+    """A robot file, name or model is invalid or missing; the message names the key and the valid
+    choices (or what to install)."""
 
 
 class ReachWarning(UserWarning):

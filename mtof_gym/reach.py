@@ -1,6 +1,7 @@
 """How far a palm can get from the robot's feet: a bound cheap enough to check at scenario load.
 
-Every joint of the iCub is revolute, and each joint's origin lies on its axis. The distance
+Every joint of a humanoid's legs, torso and arms is revolute (checked), and each joint's origin
+lies on its axis. The distance
 between two consecutive joint origins along a kinematic chain (and from the last one to the palm
 frame) is therefore the same in every configuration, and by the triangle inequality the palm is
 never farther from a foot's contact frame than the sum of these distances along the chain foot,
@@ -10,8 +11,9 @@ line, whatever the joint limits. While a foot stands where it starts, the palm s
 larger of the two feet's values. A goal beyond it cannot be reached by any episode; goals within
 it may still be out of reach (the bound ignores joint limits and balance): docs/model.md, "Reach".
 
-The bounds are stored as data (:data:`PALM_REACH`) so that loading a scenario builds no model;
-:func:`measure_palm_reach` derives them from the model, and the tests check one against the other.
+The bounds are stored as data (the robot file's ``[reach]`` table) so that loading a scenario
+builds no model; :func:`measure_palm_reach` derives them from the model, and the tests check one
+against the other.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 if TYPE_CHECKING:
     from .robot import RobotAssets
 
-__all__ = ["PALM_REACH", "PalmReach", "measure_palm_reach"]
+__all__ = ["PalmReach", "measure_palm_reach"]
 
 
 @dataclass(frozen=True)
@@ -42,28 +44,19 @@ class PalmReach:
     standing: tuple[float, float, float]
 
 
-#: Per robot name, per palm frame: :func:`measure_palm_reach` of the robot's assets, the radius
-#: rounded up to the millimetre (so that the bound stays a bound) and the standing palm position
-#: rounded to the millimetre. Robots missing here are not checked.
-PALM_REACH: dict[str, dict[str, PalmReach]] = {
-    "iCubGazeboV2_5": {
-        "l_hand": PalmReach(1.430, (0.239, 0.159, 0.651)),
-        "r_hand": PalmReach(1.421, (0.239, -0.159, 0.651)),
-    },
-}
-
-
 def measure_palm_reach(robot: RobotAssets, frame: str) -> PalmReach:
     """Derive a palm's reach from the robot model (builds a placo model: about 0.1 s).
 
     Args:
         robot: assets from :func:`mtof_gym.robot.assets`.
-        frame: the palm frame, e.g. "l_hand".
+        frame: the palm frame, e.g. "l_hand" (``robot.hand_frames[side]``).
 
     Returns:
         The exact bound (not rounded) and the standing palm position.
     """
-    from .robot import CONTACT_FRAMES, build_placo_robot
+    from .robot import build_placo_robot
+
+    contact_frames = tuple(robot.contact_frames.values())
 
     wrapper = build_placo_robot(robot.urdf)
     wrapper.state.q = robot.q0
@@ -82,7 +75,7 @@ def measure_palm_reach(robot: RobotAssets, frame: str) -> PalmReach:
         return out
 
     palm_chain = joints_above(frame)
-    for contact in CONTACT_FRAMES.values():
+    for contact in contact_frames:
         for joint in (*palm_chain, *joints_above(contact)):
             if not model.joints[joint].shortname().startswith("JointModelR"):
                 raise ValueError(
@@ -90,7 +83,7 @@ def measure_palm_reach(robot: RobotAssets, frame: str) -> PalmReach:
                     "joint's origin on its axis"
                 )
     radius = 0.0
-    for contact in CONTACT_FRAMES.values():
+    for contact in contact_frames:
         foot_chain = joints_above(contact)
         # Up the leg to the base, then down the torso and the arm: the two branches meet on the
         # base body, to which the hip's and the torso's first joint origins are both fixed.

@@ -21,16 +21,21 @@ import numpy as np
 
 from .errors import OptimizationError, RenderUnavailable
 from .robot import build_mujoco_model, clean_urdf
+from .robots import load_robot
 
 __all__ = ["RenderUnavailable", "Renderer", "render_run", "timelapse"]
 
 
 @functools.lru_cache(maxsize=2)
-def _visual_model(robot_name: str, markers: tuple) -> mujoco.MjModel:
-    import icub_models
-
-    urdf, _ = clean_urdf(str(icub_models.get_model_file(robot_name)), keep_visual=True)
-    model = build_mujoco_model(urdf, markers={name: np.array(p) for name, p in markers})
+def _visual_model(robot: str, markers: tuple) -> mujoco.MjModel:
+    spec = load_robot(robot)
+    urdf, _ = clean_urdf(spec, keep_visual=True)
+    model = build_mujoco_model(
+        urdf,
+        base=spec.base,
+        sites=spec.site_frames,
+        markers={name: np.array(p) for name, p in markers},
+    )
     # Offscreen framebuffer large enough for full-HD frames (MuJoCo's default is 640 x 480).
     model.vis.global_.offwidth, model.vis.global_.offheight = 1920, 1080
     model.vis.headlight.ambient[:] = 0.35
@@ -105,7 +110,9 @@ class Renderer:
             ) from None
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.camera.lookat[:] = (0.05, 0.0, 0.6)
+        # Aimed at the standing waist height, to the decimetre (0.6 m for the iCub).
+        waist = round(float(simulator.robot.q0[2]), 1)
+        self.camera.lookat[:] = (0.05, 0.0, waist)
         self.camera.distance = 2.0
         self.camera.azimuth = 150.0
         self.camera.elevation = -15.0

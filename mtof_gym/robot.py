@@ -1,11 +1,13 @@
-"""iCub assets and models: one cleaned URDF, a placo (pinocchio) and a MuJoCo model from it.
+"""Robot assets and models: one cleaned URDF, a placo (pinocchio) and a MuJoCo model from it.
 
-Both models come from the same cleaned URDF string so that their kinematics and inertias agree
-to round-off (checked by the tests). Everything expensive is built once per process and cached.
+Everything robot-specific comes from the robot's file (:mod:`mtof_gym.robots`): this module reads
+the URDF it names, cleans it by the file's rules, and places the standing pose. Both models come
+from the same cleaned URDF string so that their kinematics and inertias agree to round-off
+(checked by the tests). Everything expensive is built once per process and cached.
 
 World frame (docs/model.md, "World frame"): +x is the robot's forward direction, +y its left,
-+z up, the origin at the midpoint of the feet. The iCub's ``root_link`` has x backward and y
-right, so the floating base starts yawed by pi.
++z up, the origin at the midpoint of the feet. The robot file's ``base.yaw`` turns the floating
+base so that its forward direction is +x (the iCub's ``root_link`` has x backward: yaw pi).
 """
 
 from __future__ import annotations
@@ -18,61 +20,24 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from .errors import RobotError
+from .robots import DEFAULT_ROBOT, RobotSpec, SoleRectangle, close_matches, load_robot
+
 __all__ = [
-    "CONTACT_FRAMES",
-    "DEFAULT_MODEL",
-    "EFFORT_LIMITS",
-    "HAND_FRAMES",
-    "STANDING_POSE",
+    "DEFAULT_ROBOT",
     "FootContact",
     "RobotAssets",
     "StateMap",
     "assets",
     "build_mujoco_model",
     "build_placo_robot",
+    "clean_urdf",
     "import_placo",
     "initial_state",
 ]
 
-DEFAULT_MODEL = "iCubGazeboV2_5"
-
-#: Realistic iCub joint torque limits [N m] replacing the URDF's 5e4 placeholders, applied in the
-#: QP and in MuJoCo alike (docs/model.md, "Torque limits").
-#: Keys are joint-name substrings; the legs keep the URDF's own limits.
-EFFORT_LIMITS: dict[str, float] = {
-    "torso_": 36.0,
-    "neck_": 10.0,
-    "shoulder_": 30.0,
-    "elbow": 20.0,
-    "wrist_": 5.0,
-}
-
-#: Palm frames of the hand tasks, keyed by task side.
-HAND_FRAMES = {"left": "l_hand", "right": "r_hand"}
-
-#: Frames added to the URDF at the bottom centre of each foot's collision box (same orientation as
-#: the sole frame). Placo's planar contacts and MuJoCo's foot boxes share them.
-CONTACT_FRAMES = {"left": "l_foot_contact", "right": "r_foot_contact"}
-
-#: Initial standing posture [rad], before the lean (docs/model.md, "Standing posture"); every
-#: other joint starts at 0.
-STANDING_POSE: dict[str, float] = {
-    **{f"{s}_hip_pitch": 0.3 for s in "lr"},
-    **{f"{s}_knee": -0.6 for s in "lr"},
-    **{f"{s}_ankle_pitch": -0.3 for s in "lr"},
-    **{f"{s}_shoulder_pitch": -0.5 for s in "lr"},
-    **{f"{s}_shoulder_roll": 0.4 for s in "lr"},
-    **{f"{s}_elbow": 1.0 for s in "lr"},
-}
-
-#: Joints that lean the body over the ankles with the pelvis and the soles kept level (the iCub's
-#: hip and ankle pitch axes are parallel with the same sign, so equal changes keep the feet flat).
-#: The standing pose is leaned along them until the CoM lies over the middle of the feet.
-LEAN_JOINTS = ("l_hip_pitch", "r_hip_pitch", "l_ankle_pitch", "r_ankle_pitch")
-
-_FOOT_LINKS = {"left": ("l_foot", "l_sole"), "right": ("r_foot", "r_sole")}
-#: Frames that get a MuJoCo site (positions read from the simulation without placo).
-_SITE_FRAMES = ("root_link", "chest", "l_hand", "r_hand", "l_foot_contact", "r_foot_contact")
+#: URDF elements that neither model needs (simulator plugins, sensors, drive trains).
+_DROPPED = ("gazebo", "sensor", "transmission", "mujoco")
 
 
 @dataclass(frozen=True)
@@ -80,7 +45,7 @@ class FootContact:
     """A foot's rectangular contact patch.
 
     Attributes:
-        frame: contact frame name (bottom centre of the collision box, sole orientation).
+        frame: contact frame name (bottom centre of the sole, z out of the sole).
         length: patch size along the frame's x axis [m].
         width: patch size along the frame's y axis [m].
     """
@@ -103,36 +68,59 @@ def _floats(text: str | None, n: int = 3) -> np.ndarray:
     return np.array([float(v) for v in (text or " ".join(["0"] * n)).split()])
 
 
-def _effort_limit(joint: str, urdf_value: float) -> float:
-    for key, value in EFFORT_LIMITS.items():
+def _xyz(values) -> str:
+    return " ".join(repr(float(v)) for v in values)
+
+
+def _effort_limit(spec: RobotSpec, joint: str, urdf_value: float) -> float:
+    for key, value in spec.torque_limits:
         if key in joint:
             return value
     return urdf_value
 
 
-def clean_urdf(path: str, *, keep_visual: bool = False) -> tuple[str, dict[str, FootContact]]:
-    """Read an iCub URDF and return a lean copy plus the foot contact patches.
+def _add_contact_frame(root: ET.Element, foot: str, frame: str, xyz: str, rpy: str) -> None:
+    ET.SubElement(root, "link", name=frame)
+    joint = ET.SubElement(root, "joint", name=f"{frame}_fixed_joint", type="fixed")
+    ET.SubElement(joint, "origin", xyz=xyz, rpy=rpy)
+    ET.SubElement(joint, "parent", link=foot)
+    ET.SubElement(joint, "child", link=frame)
 
-    Removes ``<visual>``, ``<gazebo>``, ``<sensor>`` and ``<transmission>`` elements and every
-    collision except the two foot boxes (loading drops from about 2.5 s to about 20 ms), replaces
-    the placeholder effort limits by :data:`EFFORT_LIMITS`, and adds a fixed contact frame per foot
-    at the bottom centre of its collision box.
+
+def clean_urdf(spec: RobotSpec, *, keep_visual: bool = False) -> tuple[str, dict[str, FootContact]]:
+    """Read a robot's URDF and return a lean copy plus the foot contact patches.
+
+    Removes ``<visual>``, ``<gazebo>``, ``<sensor>``, ``<transmission>`` and ``<mujoco>``
+    elements and every collision but the soles (loading the iCub drops from about 2.5 s to about
+    20 ms), replaces effort limits by the file's ``torque_limits``, and adds a fixed contact
+    frame per foot at the bottom centre of its sole. A "urdf_box" sole is the foot link's own
+    ``<box>`` collision; a rectangle sole replaces the foot link's collisions by a box.
 
     Args:
-        path: URDF file of an ``icub-models`` robot.
+        spec: the robot file.
         keep_visual: keep the visual meshes (for rendering only), with ``package://`` paths
-            resolved to the installed ``icub-models`` share folder.
+            resolved to the folder the file's ``model.urdf`` lies in (``spec.package_root()``).
 
     Returns:
         The cleaned URDF as a string, and the foot contacts keyed by "left" / "right".
+
+    Raises:
+        RobotError: the URDF lacks a foot link, a box sole or a sole orientation frame.
     """
-    root = ET.parse(path).getroot()
-    for tag in ("gazebo", "sensor", "transmission"):
+    root_dir = str(spec.package_root())
+    root = ET.parse(spec.urdf_path()).getroot()
+    for tag in _DROPPED:
         for element in root.findall(tag):
             root.remove(element)
     links = {link.get("name"): link for link in root.findall("link")}
-    foot_links = {foot for foot, _ in _FOOT_LINKS.values()}
-    share = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(path))))
+    for side, foot in spec.feet.items():
+        if foot.link not in links:
+            raise RobotError(
+                f"{spec.where}: feet.{side}.link = {foot.link!r} is not a link of the URDF; "
+                + close_matches(foot.link, list(links), "links")
+            )
+    foot_links = {foot.link for foot in spec.feet.values()}
+    keep_boxes = spec.sole == "urdf_box"
     if keep_visual:
         # MuJoCo's URDF reader drops visuals unless the URDF itself says otherwise.
         ET.SubElement(ET.SubElement(root, "mujoco"), "compiler", discardvisual="false")
@@ -143,43 +131,82 @@ def clean_urdf(path: str, *, keep_visual: bool = False) -> tuple[str, dict[str, 
                 continue
             mesh = visual.find("geometry/mesh")
             if mesh is not None:
-                filename = mesh.get("filename").replace("package://iCub/", share + os.sep)
+                filename = mesh.get("filename").replace("package://", root_dir + os.sep)
                 mesh.set("filename", filename)
         for collision in link.findall("collision"):
-            if name not in foot_links or collision.find("geometry/box") is None:
+            keep = keep_boxes and name in foot_links and collision.find("geometry/box") is not None
+            if not keep:
                 link.remove(collision)
     for joint in root.findall("joint"):
         limit = joint.find("limit")
         if joint.get("type") in ("revolute", "prismatic") and limit is not None:
-            limit.set("effort", repr(_effort_limit(joint.get("name"), float(limit.get("effort")))))
+            effort = _effort_limit(spec, joint.get("name"), float(limit.get("effort")))
+            limit.set("effort", repr(effort))
 
+    if isinstance(spec.sole, SoleRectangle):
+        contacts = _rectangle_soles(spec, spec.sole, root, links)
+    else:
+        contacts = _box_soles(spec, root, links)
+    return ET.tostring(root, encoding="unicode"), contacts
+
+
+def _box_soles(spec: RobotSpec, root: ET.Element, links: dict) -> dict[str, FootContact]:
+    """Contact frames at the bottom face of each foot link's collision box."""
     joints_by_child = {j.find("child").get("link"): j for j in root.findall("joint")}
     contacts: dict[str, FootContact] = {}
-    for side, (foot, sole) in _FOOT_LINKS.items():
-        box = links[foot].find("collision")
+    for side, foot in spec.feet.items():
+        boxes = links[foot.link].findall("collision")
+        if len(boxes) != 1:
+            raise RobotError(
+                f'{spec.where}: feet.sole = "urdf_box": link {foot.link!r} has {len(boxes)} '
+                "<box> collisions, expected one (declare a [feet.sole] rectangle instead)"
+            )
+        box = boxes[0]
         origin = box.find("origin")
         centre = _floats(origin.get("xyz") if origin is not None else None)
         size = _floats(box.find("geometry/box").get("size"))
-        sole_origin = joints_by_child[sole].find("origin")
-        sole_rpy = _floats(sole_origin.get("rpy"))
+        rpy_text = "0 0 0"
+        if foot.orientation is not None:
+            joint = joints_by_child.get(foot.orientation)
+            if joint is None or joint.find("parent").get("link") != foot.link:
+                raise RobotError(
+                    f"{spec.where}: feet.{side}.orientation = {foot.orientation!r} is not a frame "
+                    f"fixed to link {foot.link!r}"
+                )
+            sole_origin = joint.find("origin")
+            rpy_text = sole_origin.get("rpy") if sole_origin is not None else rpy_text
         # The sole frame's -z (down) expressed in the foot frame points to the box's bottom face.
-        down = _rpy_matrix(sole_rpy) @ np.array([0.0, 0.0, -1.0])
+        down = _rpy_matrix(_floats(rpy_text)) @ np.array([0.0, 0.0, -1.0])
         bottom = centre + 0.5 * size[2] * down
-        frame = CONTACT_FRAMES[side]
-        ET.SubElement(root, "link", name=frame)
-        joint = ET.SubElement(root, "joint", name=f"{frame}_fixed_joint", type="fixed")
-        ET.SubElement(
-            joint,
-            "origin",
-            xyz=" ".join(repr(float(v)) for v in bottom),
-            rpy=sole_origin.get("rpy"),
-        )
-        ET.SubElement(joint, "parent", link=foot)
-        ET.SubElement(joint, "child", link=frame)
-        # Box axes align with the foot frame; the sole frame is the foot frame rolled by pi, so its
-        # x (length) and y (width) axes are the box's first two sizes.
-        contacts[side] = FootContact(frame, float(size[0]), float(size[1]))
-    return ET.tostring(root, encoding="unicode"), contacts
+        _add_contact_frame(root, foot.link, foot.contact_frame, _xyz(bottom), rpy_text)
+        # Box axes align with the foot frame; a sole frame rolled by pi about x (the iCub's)
+        # keeps x (length) and y (width) along the box's first two sizes.
+        contacts[side] = FootContact(foot.contact_frame, float(size[0]), float(size[1]))
+    return contacts
+
+
+def _rectangle_soles(
+    spec: RobotSpec, sole: SoleRectangle, root: ET.Element, links: dict
+) -> dict[str, FootContact]:
+    """One collision box per foot link whose bottom face is the declared sole rectangle."""
+    length, width = sole.x[1] - sole.x[0], sole.y[1] - sole.y[0]
+    centre = np.array(
+        [
+            (sole.x[0] + sole.x[1]) / 2.0,
+            (sole.y[0] + sole.y[1]) / 2.0,
+            sole.bottom + sole.thickness / 2.0,
+        ]
+    )
+    contacts: dict[str, FootContact] = {}
+    for side, foot in spec.feet.items():
+        collision = ET.SubElement(links[foot.link], "collision")
+        ET.SubElement(collision, "origin", xyz=_xyz(centre), rpy="0 0 0")
+        geometry = ET.SubElement(collision, "geometry")
+        ET.SubElement(geometry, "box", size=_xyz([length, width, sole.thickness]))
+        bottom = [centre[0], centre[1], sole.bottom]
+        _add_contact_frame(root, foot.link, foot.contact_frame, _xyz(bottom), "0 0 0")
+        contacts[side] = FootContact(foot.contact_frame, float(length), float(width))
+    return contacts
 
 
 def import_placo():
@@ -201,29 +228,42 @@ def build_placo_robot(urdf: str):
 def build_mujoco_model(
     urdf: str,
     *,
+    base: str,
+    sites: tuple[str, ...] | list[str],
     timestep: float = 1e-3,
     friction: float = 1.0,
     markers: dict[str, np.ndarray] | None = None,
 ) -> mujoco.MjModel:
-    """Compile the MuJoCo scene: floating-base iCub, flat floor, one torque motor per joint.
+    """Compile the MuJoCo scene: floating-base robot, flat floor, one torque motor per joint.
 
     Args:
         urdf: cleaned URDF string (see :func:`clean_urdf`).
+        base: the floating-base link, which gets the free joint (``RobotAssets.base_frame``).
+        sites: frames that get a MuJoCo site of the same name (``RobotAssets.site_frames``).
         timestep: physics step [s].
         friction: sliding friction coefficient of the feet on the floor.
         markers: optional goal markers (name -> world position (3,)), drawn as spheres.
 
     Returns:
-        The compiled model. Each frame of ``_SITE_FRAMES`` is a site of the same name.
+        The compiled model. Each frame of ``sites`` is a site of the same name.
+
+    Raises:
+        RobotError: a site frame or the base is not a link of the URDF.
     """
     spec = mujoco.MjSpec.from_string(urdf)
     # Keep every link as a body while sites are attached, then fuse the massless fixed links away.
     spec.compiler.fusestatic = False
     spec.compiler.discardvisual = False
-    for frame in _SITE_FRAMES:
+    bodies = [b.name for b in spec.bodies]
+    for frame in (*sites, base):
+        if spec.body(frame) is None:
+            raise RobotError(
+                f"frame {frame!r} is not a link of the URDF; "
+                + close_matches(frame, bodies, "links")
+            )
+    for frame in sites:
         spec.body(frame).add_site(name=frame, size=[0.005, 0, 0], rgba=[0, 0, 1, 0.5])
-    base = spec.body("root_link")
-    base.add_freejoint(name="floating_base")
+    spec.body(base).add_freejoint(name="floating_base")
     spec.compiler.fusestatic = True
 
     spec.option.timestep = timestep
@@ -329,56 +369,162 @@ def _quat_to_matrix(w: float, x: float, y: float, z: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RobotAssets:
-    """Everything built once per process for one robot model."""
+    """Everything built once per process for one robot, and the frames its file names.
+
+    Attributes:
+        name: the robot's name (its file's ``name``).
+        urdf: the cleaned URDF (see :func:`clean_urdf`).
+        contacts: the foot contact patches, keyed by "left" / "right".
+        joint_names: the actuated joints, pinocchio order.
+        effort_limits: (n_joints,) [N m], pinocchio order.
+        q0: (nq,) the initial pinocchio configuration (standing pose).
+        spec: the robot file.
+    """
 
     name: str
     urdf: str
     contacts: dict[str, FootContact]
-    joint_names: tuple[str, ...]  # pinocchio order
-    effort_limits: np.ndarray  # (n_joints,) [N m], pinocchio order
-    q0: np.ndarray  # (nq,) initial pinocchio configuration (standing pose)
+    joint_names: tuple[str, ...]
+    effort_limits: np.ndarray
+    q0: np.ndarray
+    spec: RobotSpec
+
+    @property
+    def base_frame(self) -> str:
+        """The floating-base link (waist height, pelvis orientation, free joint)."""
+        return self.spec.base
+
+    @property
+    def hand_frames(self) -> dict[str, str]:
+        """Hand side -> palm frame of the hand tasks."""
+        return self.spec.hand_frames
+
+    @property
+    def contact_frames(self) -> dict[str, str]:
+        """Side -> foot contact frame."""
+        return {side: c.frame for side, c in self.contacts.items()}
+
+    @property
+    def torso_joints(self) -> tuple[str, str, str]:
+        """The torso-like joints (pitch, roll, yaw): recorded, and kept off their stops."""
+        return self.spec.torso_joints
+
+    @property
+    def site_frames(self) -> tuple[str, ...]:
+        """Frames that get a MuJoCo site (base, chest/head, palms, foot contacts)."""
+        return self.spec.site_frames
+
+    @property
+    def fall_height(self) -> float:
+        """A base height below this is a fall [m]."""
+        return self.spec.fall_height
+
+    def mujoco_model(
+        self,
+        *,
+        timestep: float = 1e-3,
+        friction: float = 1.0,
+        markers: dict[str, np.ndarray] | None = None,
+    ) -> mujoco.MjModel:
+        """:func:`build_mujoco_model` of this robot's cleaned URDF, with its base and sites."""
+        return build_mujoco_model(
+            self.urdf,
+            base=self.base_frame,
+            sites=self.site_frames,
+            timestep=timestep,
+            friction=friction,
+            markers=markers,
+        )
 
 
-def assets(name: str = DEFAULT_MODEL) -> RobotAssets:
-    """Load (once per process) the cleaned URDF of an ``icub-models`` robot and its standing pose.
+def assets(robot: str = DEFAULT_ROBOT) -> RobotAssets:
+    """Load (once per process) a robot's cleaned URDF, its names checked, and its standing pose.
 
     Args:
-        name: robot name from ``icub_models.get_robot_names()``.
+        robot: the name of a shipped robot file (:func:`mtof_gym.robots.robot_files`) or the
+            path of a robot file.
 
     Raises:
-        ValueError: unknown robot name (the message lists the valid ones).
+        RobotError: unknown robot (the message lists the shipped ones), its model not installed
+            (the message says what to install), or a name of its file missing from the URDF.
     """
-    return _assets(name)
+    return _assets(str(robot))
 
 
 @functools.lru_cache(maxsize=4)
-def _assets(name: str) -> RobotAssets:
-    import icub_models
-
-    valid = sorted(icub_models.get_robot_names())
-    if name not in valid:
-        raise ValueError(f"unknown robot {name!r}; expected one of {valid}")
-    path = str(icub_models.get_model_file(name))
-    if not os.path.exists(path):
-        raise ValueError(f"robot {name!r}: URDF not found at {path}")
-    urdf, contacts = clean_urdf(path)
-    robot = build_placo_robot(urdf)
-    joint_names = tuple(robot.joint_names())
-    model = robot.model
-    efforts = np.array(model.effortLimit[6:], dtype=float)
-    q0 = _standing_configuration(robot, contacts, joint_names)
-    return RobotAssets(name, urdf, contacts, joint_names, efforts, q0)
+def _assets(robot: str) -> RobotAssets:
+    spec = load_robot(robot)
+    urdf, contacts = clean_urdf(spec)
+    placo_robot = build_placo_robot(urdf)
+    joint_names = tuple(placo_robot.joint_names())
+    _check_names(spec, placo_robot, joint_names)
+    efforts = np.array(placo_robot.model.effortLimit[6:], dtype=float)
+    q0 = _standing_configuration(placo_robot, spec, contacts, joint_names)
+    q0[2] -= spec.initial_sink
+    return RobotAssets(spec.name, urdf, contacts, joint_names, efforts, q0, spec)
 
 
-def _placed_pose(robot, contacts, joint_names, lean: float) -> np.ndarray:
-    """The standing pose leaned by ``lean`` [rad], base yawed by pi, soles' midpoint at origin."""
+def _check_names(spec: RobotSpec, robot, joint_names: tuple[str, ...]) -> None:
+    """Every joint and frame the robot file names exists in the model."""
+    where = spec.where
+    joints = list(joint_names)
+
+    def check_joint(name: str, key: str) -> None:
+        if name not in joints:
+            raise RobotError(
+                f"{where}: {key}: {name!r} is not an actuated joint of the URDF; "
+                + close_matches(name, joints, "joints")
+            )
+
+    for key, table in (("standing.pose", spec.standing_pose), ("standing.lean", spec.lean)):
+        for name in table:
+            check_joint(name, key)
+    for name in spec.torso_joints:
+        check_joint(name, "torso_joints")
+    for key, _ in spec.torque_limits:
+        if not any(key in j for j in joints):
+            raise RobotError(
+                f"{where}: torque_limits: {key!r} is part of no joint name; "
+                + close_matches(key, joints, "joints")
+            )
+    frames = [robot.model.frames[i].name for i in range(len(robot.model.frames))]
+    named = {"base.link": spec.base}
+    named.update({f"frames.{s}_hand": f for s, f in spec.hand_frames.items()})
+    named.update({f"frames.{role}": f for role, f in spec.extra_frames.items()})
+    for key, frame in named.items():
+        if frame not in frames:
+            raise RobotError(
+                f"{where}: {key} = {frame!r} is not a frame of the URDF; "
+                + close_matches(frame, frames, "frames")
+            )
+    # The first body of the MuJoCo tree must be the base (the free joint goes there, and body
+    # 1's subtree is read as the whole robot's centre of mass).
+    root = robot.model.frames[robot.model.getFrameId(spec.base)]
+    if root.parentJoint != 1:
+        raise RobotError(
+            f"{where}: base.link = {spec.base!r} is not the URDF's root link (the floating base)"
+        )
+
+
+def _yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation by ``yaw`` [rad] about z, round-off zeros made exact.
+
+    cos(pi / 2) is 6e-17 in floating point: a base yawed by pi must get w = 0 exactly.
+    """
+    z, w = np.sin(yaw / 2.0), np.cos(yaw / 2.0)
+    z, w = (0.0 if abs(v) < 1e-15 else float(v) for v in (z, w))
+    return 0.0, 0.0, z, w
+
+
+def _placed_pose(robot, spec: RobotSpec, contacts, joint_names, lean: float) -> np.ndarray:
+    """The standing pose leaned by ``lean`` [rad], base yawed, soles' midpoint at the origin."""
     q = np.array(robot.state.q, dtype=float)
     q[:] = 0.0
-    q[5] = 1.0  # quaternion (x, y, z, w) = (0, 0, 1, 0): yaw pi
-    for name, value in STANDING_POSE.items():
+    q[3:7] = _yaw_quaternion(spec.base_yaw)
+    for name, value in spec.standing_pose.items():
         q[7 + joint_names.index(name)] = value
-    for name in LEAN_JOINTS:
-        q[7 + joint_names.index(name)] += lean
+    for name, coefficient in spec.lean.items():
+        q[7 + joint_names.index(name)] += coefficient * lean
     robot.state.q = q
     robot.update_kinematics()
     feet = np.array([robot.get_T_world_frame(c.frame)[:3, 3] for c in contacts.values()])
@@ -388,23 +534,23 @@ def _placed_pose(robot, contacts, joint_names, lean: float) -> np.ndarray:
     return q
 
 
-def _standing_configuration(robot, contacts, joint_names) -> np.ndarray:
+def _standing_configuration(robot, spec: RobotSpec, contacts, joint_names) -> np.ndarray:
     """Standing pose, leaned over the ankles until the CoM x-y is over the middle of the feet.
 
     A CoM that starts off the standing task's target makes the first second of every episode a
     CoM shift, which the free torso takes part in; leaning the pose (a secant search on the CoM's
     forward offset, linear in the lean to a few micrometres) removes that transient.
     """
-    lean, q = 0.0, _placed_pose(robot, contacts, joint_names, 0.0)
+    lean, q = 0.0, _placed_pose(robot, spec, contacts, joint_names, 0.0)
     offset = robot.com_world()[0]
     step = 0.01
     for _ in range(8):
         if abs(offset) < 1e-5:
             break
-        _placed_pose(robot, contacts, joint_names, lean + step)
+        _placed_pose(robot, spec, contacts, joint_names, lean + step)
         slope = (robot.com_world()[0] - offset) / step
         lean -= offset / slope
-        q = _placed_pose(robot, contacts, joint_names, lean)
+        q = _placed_pose(robot, spec, contacts, joint_names, lean)
         offset = robot.com_world()[0]
     return q.copy()
 

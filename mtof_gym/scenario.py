@@ -27,15 +27,15 @@ from __future__ import annotations
 
 import sys
 import warnings
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from .cost import DEFAULT_COST, check_cost
-from .errors import ReachWarning, ScenarioError
-from .reach import PALM_REACH
+from .errors import ReachWarning, RobotError, ScenarioError
+from .robots import DEFAULT_ROBOT, RobotSpec, load_robot, robot_files
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -43,7 +43,6 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
-    "FRAMES",
     "ReachWarning",
     "Scenario",
     "ScenarioError",
@@ -54,9 +53,6 @@ __all__ = [
     "scenario_files",
 ]
 
-#: Task frames a scenario may name, and the hand side each belongs to.
-FRAMES = {"l_hand": "left", "r_hand": "right"}
-
 
 @dataclass(frozen=True)
 class TaskSpec:
@@ -64,11 +60,12 @@ class TaskSpec:
 
     Attributes:
         name: task name used in results (e.g. "left_hand").
-        frame: palm frame, one of :data:`FRAMES`.
+        frame: palm frame, one of the robot's (``RobotSpec.task_frames``).
         goal: goal position [m], (3,).
         duration: movement duration [s] (the DMP's tau).
         start: start position [m], (3,), or None for the palm's position in the standing pose.
         optimised: whether the optimiser changes this task's DMP.
+        hand: the hand side ("left" or "right") the frame belongs to (keyword only).
     """
 
     name: str
@@ -77,11 +74,7 @@ class TaskSpec:
     duration: float
     start: tuple[float, float, float] | None = None
     optimised: bool = True
-
-    @property
-    def hand(self) -> str:
-        """The hand side ("left" or "right")."""
-        return FRAMES[self.frame]
+    hand: str = field(kw_only=True)
 
 
 @dataclass(frozen=True)
@@ -92,7 +85,7 @@ class Scenario:
         id: Gymnasium id (e.g. "MTOF-Configuration-v0").
         description: one line for humans.
         tasks: the hand tasks, in optimiser-vector order.
-        robot: ``icub-models`` robot name.
+        robot: the robot's name (a robot file, :func:`mtof_gym.robots.robot_files`).
         hold: time after the longest task before the episode ends [s].
         deactivation: remove a hand task from the QP once its duration is over and its palm is
             within ``deactivation_margin`` of the goal (test case 2, second variant).
@@ -113,7 +106,7 @@ class Scenario:
     id: str
     description: str
     tasks: tuple[TaskSpec, ...]
-    robot: str = "iCubGazeboV2_5"
+    robot: str = DEFAULT_ROBOT
     hold: float = 1.0
     deactivation: bool = False
     deactivation_margin: float = 0.02
@@ -218,7 +211,7 @@ def _fmt_point(point: tuple[float, float, float] | np.ndarray) -> str:
 def check_reach(scenario: Scenario) -> list[str]:
     """Why some tasks cannot succeed: goals or explicit starts beyond their palm's reach.
 
-    A palm's reach (:data:`mtof_gym.reach.PALM_REACH`) bounds its distance from the world origin,
+    A palm's reach (the robot file's ``[reach]`` table) bounds its distance from the world origin,
     the midpoint of the feet, in any configuration that keeps a foot where it stands: the leg,
     the torso and the arm stretched out in a line (docs/model.md, "Reach"). A point beyond it is
     clearly unreachable; a point within it may still be out of reach. Robots without reach data
@@ -231,13 +224,13 @@ def check_reach(scenario: Scenario) -> list[str]:
         One message per point beyond reach, naming the task, the point, its distance from the
         midpoint of the feet, the reach and the distance from the task's start; empty if none.
     """
-    reach = PALM_REACH.get(scenario.robot)
-    if reach is None:
-        return []
+    reach = load_robot(scenario.robot).reach
     where = scenario.source or f"scenario {scenario.id!r}"
     problems = []
     for task in scenario.tasks:
-        palm = reach[task.frame]
+        palm = reach.get(task.hand)
+        if palm is None:
+            continue
         start = palm.standing if task.start is None else task.start
         points = [("goal", task.goal)] + ([] if task.start is None else [("start", task.start)])
         for what, point in points:
@@ -294,6 +287,8 @@ def _parse(data: dict, source: str | None) -> Scenario:
         },
         where,
     )
+    robot = _robot(data.get("robot", DEFAULT_ROBOT), where)
+    frames = robot.task_frames
     raw_tasks = data["tasks"]
     if not isinstance(raw_tasks, list) or not raw_tasks:
         raise ScenarioError(f"{where}: 'tasks' must be a non-empty list of [[tasks]] tables")
@@ -303,9 +298,10 @@ def _parse(data: dict, source: str | None) -> Scenario:
         if not isinstance(raw, dict):
             raise ScenarioError(f"{key} must be a table")
         _check_keys(raw, {"name", "frame", "goal", "duration"}, {"start", "optimised"}, key)
-        if not isinstance(raw["frame"], str) or raw["frame"] not in FRAMES:
+        if not isinstance(raw["frame"], str) or raw["frame"] not in frames:
             raise ScenarioError(
-                f"{key}.frame = {raw['frame']!r}: unknown frame; valid frames: {sorted(FRAMES)}"
+                f"{key}.frame = {raw['frame']!r}: unknown frame of robot {robot.name!r}; "
+                f"valid frames: {sorted(frames)}"
             )
         optimised = raw.get("optimised", True)
         if not isinstance(optimised, bool):
@@ -321,6 +317,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
                 duration=_positive(raw["duration"], f"{key}.duration"),
                 start=None if start == "initial" else start,
                 optimised=optimised,
+                hand=frames[raw["frame"]],
             )
         )
     names = [t.name for t in tasks]
@@ -339,7 +336,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
         id=str(data["id"]),
         description=str(data.get("description", "")),
         tasks=tuple(tasks),
-        robot=str(data.get("robot", "iCubGazeboV2_5")),
+        robot=robot.name,
         hold=float(hold),
         deactivation=deactivation,
         deactivation_margin=_positive(
@@ -356,6 +353,19 @@ def _parse(data: dict, source: str | None) -> Scenario:
 
 #: When a scenario's success criterion looks at the goals (``[success]`` table, key ``at``).
 SUCCESS_AT = ("end", "end_time")
+
+
+def _robot(name, where: str) -> RobotSpec:
+    """The scenario's robot: the name of a shipped robot file."""
+    shipped = robot_files()
+    if not isinstance(name, str) or name not in shipped:
+        raise ScenarioError(
+            f"{where}: robot = {name!r}: unknown robot; valid robots: {sorted(shipped)}"
+        )
+    try:
+        return load_robot(name)
+    except RobotError as exc:
+        raise ScenarioError(f"{where}: robot = {name!r}: {exc}") from None
 
 
 def _success(table, names: list[str], where: str) -> dict:
@@ -387,7 +397,7 @@ def _cost(table, where: str) -> tuple[tuple[str, float], ...]:
 def scenario_files() -> dict[str, Path]:
     """The scenario files shipped with the package, keyed by their id."""
     out = {}
-    for entry in resources.files("mtof_gym.envs").iterdir():
+    for entry in resources.files("mtof_gym.envs").iterdir():  # robots/ is a folder: not listed
         if entry.name.endswith(".toml"):
             with entry.open("rb") as fh:
                 out[tomllib.load(fh)["id"]] = Path(str(entry))

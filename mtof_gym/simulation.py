@@ -16,11 +16,14 @@ import mujoco
 import numpy as np
 
 from .controller import ControllerConfig, WholeBodyController
-from .robot import CONTACT_FRAMES, HAND_FRAMES, RobotAssets, build_mujoco_model, state_map
+from .robot import RobotAssets, state_map
+from .robots import SIDES
 
-__all__ = ["MAX_CONTACTS", "Recording", "SimulationConfig", "Simulator"]
+__all__ = ["MAX_CONTACTS", "TORSO_COLUMNS", "Recording", "SimulationConfig", "Simulator"]
 
-_TORSO = ("torso_pitch", "torso_roll", "torso_yaw")
+#: Column names of the recorded torso angles: the robot file's ``torso_joints`` (the iCub's
+#: torso, the G1's waist), always in the order pitch, roll, yaw.
+TORSO_COLUMNS = ("torso_pitch", "torso_roll", "torso_yaw")
 
 
 @dataclass(frozen=True)
@@ -31,7 +34,8 @@ class SimulationConfig:
         physics_dt: MuJoCo time step [s].
         control_period: QP period [s], a multiple of ``physics_dt``.
         settle: initial settle time before the motion [s] (not part of the cost).
-        fall_height: a waist (``root_link``) height below this ends the episode as a fall [m].
+        fall_height: a waist (the robot's base link) height below this ends the episode as a
+            fall [m]; None: the robot file's ``fall_height`` (the iCub's 0.45 m).
         fall_tilt: a waist tilt from vertical beyond this ends the episode as a fall [rad].
         friction: foot-floor friction coefficient in MuJoCo.
     """
@@ -39,7 +43,7 @@ class SimulationConfig:
     physics_dt: float = 1e-3
     control_period: float = 2e-3
     settle: float = 0.5
-    fall_height: float = 0.45
+    fall_height: float | None = None
     fall_tilt: float = 0.7
     friction: float = 1.0
 
@@ -56,6 +60,10 @@ class SimulationConfig:
             )
         if not (np.isfinite(self.settle) and self.settle >= 0):
             raise ValueError(f"settle={self.settle!r} must be a finite time >= 0 [s]")
+        if self.fall_height is not None and not np.isfinite(self.fall_height):
+            raise ValueError(
+                f"fall_height={self.fall_height!r} must be a finite height [m] or None"
+            )
 
     @property
     def substeps(self) -> int:
@@ -78,9 +86,10 @@ class Recording:
         reference: reference palm positions [m], (n_hands, n, 3).
         active: whether each hand task was in the QP (and the cost) at each tick, (n_hands, n).
         deactivated_at: per hand, the tick index of its deactivation, or None.
-        torso: torso pitch, roll, yaw [rad], (n, 3).
+        torso: the torso-like joints (robot file's ``torso_joints``: pitch, roll, yaw) [rad],
+            (n, 3).
         com: centre of mass [m], (n, 3).
-        waist: waist (``root_link``) position [m], (n, 3).
+        waist: waist (the robot's base link) position [m], (n, 3).
         feet: foot contact frame positions [m], (2, n, 3) (left, right).
         contact_force: total normal contact force per foot [N], (n, 2).
         contacts: each foot-floor contact's x, y [m] and normal force [N], (n, MAX_CONTACTS, 3);
@@ -145,12 +154,12 @@ class Recording:
                 columns[f"{side}_{axis}"] = self.position[i, :, j]
                 columns[f"{side}_ref_{axis}"] = self.reference[i, :, j]
             columns[f"{side}_active"] = self.active[i]
-        for j, name in enumerate(_TORSO):
+        for j, name in enumerate(TORSO_COLUMNS):
             columns[name] = self.torso[:, j]
         for j, axis in enumerate("xyz"):
             columns[f"com_{axis}"] = self.com[:, j]
             columns[f"waist_{axis}"] = self.waist[:, j]
-        for i, side in enumerate(("left", "right")):
+        for i, side in enumerate(SIDES):
             for j, axis in enumerate("xyz"):
                 columns[f"{side}_foot_{axis}"] = self.feet[i, :, j]
             columns[f"{side}_foot_force"] = self.contact_force[:, i]
@@ -158,7 +167,7 @@ class Recording:
 
 
 class Simulator:
-    """A MuJoCo iCub and its QP controller, built once; :meth:`rollout` runs one episode.
+    """A MuJoCo robot and its QP controller, built once; :meth:`rollout` runs one episode.
 
     Args:
         robot: assets from :func:`mtof_gym.robot.assets`.
@@ -178,8 +187,12 @@ class Simulator:
         self.hands = tuple(hands)
         self.config = config or SimulationConfig()
         self.controller_config = controller or ControllerConfig()
-        self.model = build_mujoco_model(
-            robot.urdf, timestep=self.config.physics_dt, friction=self.config.friction
+        self.model = robot.mujoco_model(
+            timestep=self.config.physics_dt, friction=self.config.friction
+        )
+        #: The waist height below which the episode is a fall [m].
+        self.fall_height = (
+            robot.fall_height if self.config.fall_height is None else self.config.fall_height
         )
         self.data = mujoco.MjData(self.model)
         self.smap = state_map(self.model, robot.joint_names)
@@ -187,11 +200,12 @@ class Simulator:
             robot, self.controller_config, self.hands, self.config.control_period
         )
         m = self.model
-        self._hand_sites = np.array([m.site(HAND_FRAMES[s]).id for s in self.hands], dtype=int)
-        self._foot_sites = np.array([m.site(CONTACT_FRAMES[s]).id for s in ("left", "right")])
-        self._waist_site = m.site("root_link").id
-        self._torso_qpos = np.array([m.joint(n).qposadr[0] for n in _TORSO])
-        self.torso_range = np.array([m.joint(n).range for n in _TORSO], dtype=float)
+        hand_frames, contact_frames = robot.hand_frames, robot.contact_frames
+        self._hand_sites = np.array([m.site(hand_frames[s]).id for s in self.hands], dtype=int)
+        self._foot_sites = np.array([m.site(contact_frames[s]).id for s in SIDES])
+        self._waist_site = m.site(robot.base_frame).id
+        self._torso_qpos = np.array([m.joint(n).qposadr[0] for n in robot.torso_joints])
+        self.torso_range = np.array([m.joint(n).range for n in robot.torso_joints], dtype=float)
         foot_bodies = [m.site_bodyid[i] for i in self._foot_sites]
         self._foot_of_geom = np.full(m.ngeom, -1, dtype=int)  # geom id -> 0 left, 1 right, -1
         for k, body in enumerate(foot_bodies):
@@ -319,6 +333,7 @@ class Simulator:
         weight = self.controller_config.hand_weight
         substeps = cfg.substeps
         cos_tilt = np.cos(cfg.fall_tilt)
+        fall_height = self.fall_height
         t_qp = t_phys = 0.0
         start = time.perf_counter()
         last = n
@@ -341,7 +356,7 @@ class Simulator:
                 last = k
                 break
             waist_z = rec.waist[k, 2]
-            if waist_z < cfg.fall_height or d.site_xmat[self._waist_site][8] < cos_tilt:
+            if waist_z < fall_height or d.site_xmat[self._waist_site][8] < cos_tilt:
                 rec.fell = True
                 rec.termination_reason = "fall"
                 last = k

@@ -7,6 +7,7 @@ so that the default run stays fast. Long end-to-end runs are marked ``slow``.
 
 from __future__ import annotations
 
+import importlib.metadata
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +56,41 @@ def robot_assets():
     from mtof_gym.robot import assets
 
     return assets()
+
+
+#: The shipped robots the physics tests run for (``each_robot``).
+ROBOTS = ("iCubGazeboV2_5", "g1")
+
+
+def robot_or_skip(name: str):
+    """A robot's assets, or a skip naming what to install if its model's distribution is absent.
+
+    The test is skipped only when the robot file's ``model.distribution`` is not installed
+    (``importlib.metadata`` says so); any other failure to build the robot fails the test.
+    """
+    from mtof_gym.robot import assets
+    from mtof_gym.robots import load_robot
+
+    spec = load_robot(name)
+    if spec.distribution is not None:
+        try:
+            importlib.metadata.distribution(spec.distribution)
+        except importlib.metadata.PackageNotFoundError:
+            extra = f" (pip install 'mtof-gym[{spec.extra}]')" if spec.extra else ""
+            pytest.skip(f"robot {name!r}: its model's {spec.distribution} is not installed{extra}")
+    return assets(name)
+
+
+@pytest.fixture(scope="session")
+def g1_robot():
+    """The G1's assets (skipped without example-robot-data)."""
+    return robot_or_skip("g1")
+
+
+@pytest.fixture(scope="session", params=ROBOTS)
+def each_robot(request):
+    """Every shipped robot's assets in turn (skipped for a robot whose model is not installed)."""
+    return robot_or_skip(request.param)
 
 
 @pytest.fixture(scope="session")

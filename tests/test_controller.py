@@ -1,5 +1,6 @@
 """The whole-body controller: it holds the idle robot still, explains its failures, avoids the
-torso's stops only near them, and rejects bad options with the valid choices."""
+torso's stops only near them, and rejects bad options with the valid choices. The tests that
+take ``each_robot`` run for every shipped robot (the same controller, options and gains)."""
 
 from __future__ import annotations
 
@@ -26,19 +27,18 @@ def _hold(sim: Simulator, duration: float) -> Recording:
 
 
 @pytest.fixture(scope="module")
-def standing_rec(robot_assets):
-    return _hold(Simulator(robot_assets, hands=(), config=NO_SETTLE), 10.0)
+def idle_recs(each_robot) -> dict[str, Recording]:
+    """10 s standing alone and 10 s with both palms held where they start, no settle."""
+    return {
+        "standing": _hold(Simulator(each_robot, hands=(), config=NO_SETTLE), 10.0),
+        "held": _hold(Simulator(each_robot, hands=("left", "right"), config=NO_SETTLE), 10.0),
+    }
 
 
-@pytest.fixture(scope="module")
-def held_rec(robot_assets):
-    return _hold(Simulator(robot_assets, hands=("left", "right"), config=NO_SETTLE), 10.0)
-
-
-@pytest.mark.parametrize("case", ["standing_rec", "held_rec"])
-def test_idle_robot_holds_its_posture_10s(case, request):
+@pytest.mark.parametrize("case", ["standing", "held"])
+def test_idle_robot_holds_its_posture_10s(case, idle_recs):
     """No task asks for motion: no fall, torso within 0.1 rad, waist within 1 cm, slip < 5 mm."""
-    rec = request.getfixturevalue(case)
+    rec = idle_recs[case]
     assert rec.termination_reason is None and not rec.fell
     assert np.abs(rec.torso - rec.torso[0]).max() < 0.1
     assert np.abs(rec.waist[:, 2] - rec.waist[0, 2]).max() < 0.01
@@ -46,9 +46,10 @@ def test_idle_robot_holds_its_posture_10s(case, request):
     assert rec.joint_limit_relaxations == 0
 
 
-def test_held_palms_stay_where_they_start(held_rec):
-    start = held_rec.position[:, 0]
-    assert np.linalg.norm(held_rec.position[:, -1] - start, axis=1).max() < 5e-3
+def test_held_palms_stay_where_they_start(idle_recs):
+    held = idle_recs["held"]
+    start = held.position[:, 0]
+    assert np.linalg.norm(held.position[:, -1] - start, axis=1).max() < 5e-3
 
 
 def test_first_release_controller_folds_the_idle_torso(robot_assets):
@@ -59,16 +60,16 @@ def test_first_release_controller_folds_the_idle_torso(robot_assets):
     assert np.abs(rec.torso[:, 0] - rec.torso[0, 0]).max() > 0.3
 
 
-def test_standing_pose_puts_the_com_over_the_middle_of_the_feet(robot_assets):
+def test_standing_pose_puts_the_com_over_the_middle_of_the_feet(each_robot):
     from mtof_gym.robot import build_placo_robot
 
-    robot = build_placo_robot(robot_assets.urdf)
-    robot.state.q = robot_assets.q0
+    robot = build_placo_robot(each_robot.urdf)
+    robot.state.q = each_robot.q0
     robot.update_kinematics()
-    feet = [robot.get_T_world_frame(c.frame)[:3, 3] for c in robot_assets.contacts.values()]
+    feet = [robot.get_T_world_frame(c.frame)[:3, 3] for c in each_robot.contacts.values()]
     np.testing.assert_allclose(robot.com_world()[:2], np.mean(feet, axis=0)[:2], atol=1e-4)
     for foot in feet:
-        assert abs(foot[2]) < 1e-4  # the URDF's two soles differ in height by 27 um
+        assert abs(foot[2]) < 1e-4  # the iCub URDF's two soles differ in height by 27 um
 
 
 def test_failed_qp_is_explained(robot_assets, min_jerk_references):
@@ -100,9 +101,11 @@ def test_diagnosis_of_a_feasible_qp_names_every_family(robot_assets):
     assert ctrl.solve(q, v) is not None  # and the relaxations were put back
 
 
-def test_limit_avoidance_is_silent_away_from_the_stops(robot_assets):
-    ctrl = WholeBodyController(robot_assets, ControllerConfig(), (), 2e-3)
-    q = robot_assets.q0.copy()
+def test_limit_avoidance_is_silent_away_from_the_stops(each_robot):
+    ctrl = WholeBodyController(each_robot, ControllerConfig(), (), 2e-3)
+    # By default the avoidance acts on the robot file's torso-like joints.
+    assert [e[0] for e in ctrl._limits] == list(each_robot.torso_joints)
+    q = each_robot.q0.copy()
     ctrl.reset(q, np.zeros(ctrl.robot.model.nv))
     ctrl._update_limit_avoidance(q)
     assert [e[5] for e in ctrl._limits] == [0.0, 0.0, 0.0]

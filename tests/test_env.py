@@ -643,3 +643,4 @@ def test_info_success_follows_the_scenario_criterion(short_kwargs):
     _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
     assert info["success"] == all(info["goals_reached"].values())
     env.close()
+

@@ -1,41 +1,57 @@
 """Tests of mtof_gym.robot: the placo (pinocchio) and MuJoCo models of the same cleaned URDF.
 
 Both models must describe the same robot: frame poses and velocities under the state conversion,
-total mass, CoM, mass matrix and limits agree to round-off (docs/model.md, "Robot").
+total mass, CoM, mass matrix and limits agree to round-off (docs/model.md, "Robot"). Every test
+that takes ``each_robot`` runs for every shipped robot (the G1's skip, naming what to install,
+without ``example-robot-data``).
 """
 
 from __future__ import annotations
+
+import xml.etree.ElementTree as ET
 
 import mujoco
 import numpy as np
 import pytest
 
-from mtof_gym.robot import (
-    CONTACT_FRAMES,
-    DEFAULT_MODEL,
-    EFFORT_LIMITS,
-    HAND_FRAMES,
-    STANDING_POSE,
-    assets,
-    build_mujoco_model,
-    build_placo_robot,
-    initial_state,
-    state_map,
-)
+from mtof_gym.robot import DEFAULT_ROBOT, assets, build_placo_robot, initial_state, state_map
+from mtof_gym.robots import RobotError, robot_files
 
-#: Frames that are MuJoCo sites and placo frames at once.
-FRAMES = ("l_hand", "r_hand", "l_foot_contact", "r_foot_contact", "root_link", "chest")
 TOL = 1e-9
 N_STATES = 8
 
+#: Per robot, the numbers its model and standing pose must show (docs/model.md).
+EXPECTED = {
+    "iCubGazeboV2_5": {
+        "mass": 33.06,
+        "n_joints": 32,
+        "waist_height": 0.611,
+        "palms": {"left": [0.24, 0.16, 0.65], "right": [0.24, -0.16, 0.65]},
+        "base_x_axis": [-1.0, 0.0, 0.0],  # root_link's x points backwards: yawed by pi
+        "joint_orders_differ": True,
+    },
+    "g1": {
+        "mass": 33.34,
+        "n_joints": 29,
+        "waist_height": 0.763,
+        "palms": {"left": [0.20, 0.15, 0.86], "right": [0.20, -0.15, 0.86]},
+        "base_x_axis": [1.0, 0.0, 0.0],
+        "joint_orders_differ": False,
+    },
+}
+
+
+def test_every_shipped_robot_has_expected_numbers():
+    assert set(EXPECTED) == set(robot_files())
+
 
 @pytest.fixture(scope="module")
-def models(robot_assets):
-    """(placo robot, MuJoCo model, MuJoCo data, state map), built once for the module."""
-    robot = build_placo_robot(robot_assets.urdf)
-    model = build_mujoco_model(robot_assets.urdf)
+def models(each_robot):
+    """(placo robot, MuJoCo model, MuJoCo data, state map, assets), built once per robot."""
+    robot = build_placo_robot(each_robot.urdf)
+    model = each_robot.mujoco_model()
     data = mujoco.MjData(model)
-    return robot, model, data, state_map(model, robot_assets.joint_names)
+    return robot, model, data, state_map(model, each_robot.joint_names), each_robot
 
 
 def random_state(robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -63,17 +79,19 @@ def site_velocity(model, data, name: str) -> tuple[np.ndarray, np.ndarray]:
     return out[3:], out[:3]
 
 
-def velocity_map(model, data, smap) -> np.ndarray:
+def velocity_map(model, data, smap, base: str) -> np.ndarray:
     """P with v_pinocchio = P qvel_mujoco at the current MuJoCo state, (nv, nv)."""
     p = np.zeros((model.nv, model.nv))
-    p[0:3, 0:3] = data.xmat[model.body("root_link").id].reshape(3, 3).T
+    p[0:3, 0:3] = data.xmat[model.body(base).id].reshape(3, 3).T
     p[3:6, 3:6] = np.eye(3)
     p[6 + np.arange(len(smap.mj_qvel)), smap.mj_qvel] = 1.0
     return p
 
 
-def check_frames_agree(robot, model, data, v_pin) -> None:
-    for frame in FRAMES:
+def check_frames_agree(robot, model, data, v_pin, frames) -> None:
+    """Every site frame (base, chest, head, palms, foot contacts): pose and velocity agree."""
+    assert len(frames) >= 6
+    for frame in frames:
         sid = model.site(frame).id
         pose = robot.get_T_world_frame(frame)
         np.testing.assert_allclose(data.site_xpos[sid], pose[:3, 3], atol=TOL, err_msg=frame)
@@ -88,7 +106,7 @@ def check_frames_agree(robot, model, data, v_pin) -> None:
 
 # ---------------------------------------------------------------------- state conversion
 def test_pinocchio_state_to_mujoco_gives_same_frames(models):
-    robot, model, data, smap = models
+    robot, model, data, smap, a = models
     rng = np.random.default_rng(0)
     for _ in range(N_STATES):
         q, v = random_state(robot, rng)
@@ -96,12 +114,12 @@ def test_pinocchio_state_to_mujoco_gives_same_frames(models):
         smap.to_mujoco(q, v, data.qpos, data.qvel)
         mujoco.mj_forward(model, data)
         set_placo(robot, q, v)
-        check_frames_agree(robot, model, data, v)
+        check_frames_agree(robot, model, data, v, a.site_frames)
 
 
 def test_mujoco_state_to_pinocchio_gives_same_frames(models):
     """The direction the simulator uses each tick: measured MuJoCo state -> QP state."""
-    robot, model, data, smap = models
+    robot, model, data, smap, a = models
     rng = np.random.default_rng(1)
     lo, hi = model.jnt_range[smap_joint_ids(model, smap)].T
     for _ in range(N_STATES):
@@ -117,7 +135,7 @@ def test_mujoco_state_to_pinocchio_gives_same_frames(models):
         # The quaternion keeps its sign and only changes order (w, x, y, z) -> (x, y, z, w).
         np.testing.assert_array_equal(q[3:7], data.qpos[[4, 5, 6, 3]])
         set_placo(robot, q, v)
-        check_frames_agree(robot, model, data, v)
+        check_frames_agree(robot, model, data, v, a.site_frames)
 
 
 def smap_joint_ids(model, smap) -> np.ndarray:
@@ -125,7 +143,7 @@ def smap_joint_ids(model, smap) -> np.ndarray:
 
 
 def test_to_mujoco_inverts_to_pinocchio(models):
-    robot, model, _, smap = models
+    robot, model, _, smap, _ = models
     rng = np.random.default_rng(2)
     for _ in range(N_STATES):
         q, v = random_state(robot, rng)
@@ -141,19 +159,21 @@ def test_to_mujoco_inverts_to_pinocchio(models):
         np.testing.assert_allclose(qvel2, qvel, atol=1e-12)
 
 
-def test_state_map_is_by_name(models, robot_assets):
-    robot, model, _, smap = models
-    assert smap.joint_names == robot_assets.joint_names == tuple(robot.joint_names())
+def test_state_map_is_by_name(models):
+    robot, model, _, smap, a = models
+    assert smap.joint_names == a.joint_names == tuple(robot.joint_names())
     for i, name in enumerate(smap.joint_names):
         joint = model.joint(name)
         assert smap.mj_qpos[i] == joint.qposadr[0]
         assert smap.mj_qvel[i] == joint.dofadr[0]
         assert model.actuator(smap.mj_ctrl[i]).name == name
         assert model.actuator_trnid[smap.mj_ctrl[i], 0] == joint.id
-    # Every actuated joint is mapped once; the orders really differ, so the map matters.
+    # Every actuated joint is mapped once. The iCub's orders really differ, so the map matters
+    # (the G1's URDF lists its joints depth-first, as MuJoCo does).
     assert sorted(smap.mj_qpos) == list(range(7, model.nq))
     assert sorted(smap.mj_ctrl) == list(range(model.nu))
-    assert list(smap.mj_qpos) != sorted(smap.mj_qpos)
+    differ = list(smap.mj_qpos) != sorted(smap.mj_qpos)
+    assert differ == EXPECTED[a.name]["joint_orders_differ"]
 
 
 # ---------------------------------------------------------------------- dynamics
@@ -165,12 +185,12 @@ def random_states(models):
 
 
 def test_total_mass_and_com_agree(models, random_states):
-    robot, model, data, smap = models
-    mass_mj = float(model.body_subtreemass[model.body("root_link").id])
+    robot, model, data, smap, a = models
+    mass_mj = float(model.body_subtreemass[model.body(a.base_frame).id])
     assert mass_mj == pytest.approx(float(np.sum(model.body_mass)), abs=1e-12)
     assert robot.total_mass() == pytest.approx(mass_mj, abs=1e-9)
-    assert mass_mj == pytest.approx(33.06, abs=0.01)
-    assert model.body(1).name == "root_link"  # body 1's subtree is the whole robot
+    assert mass_mj == pytest.approx(EXPECTED[a.name]["mass"], abs=0.01)
+    assert model.body(1).name == a.base_frame  # body 1's subtree is the whole robot
     for q, v in random_states:
         smap.to_mujoco(q, v, data.qpos, data.qvel)
         mujoco.mj_forward(model, data)
@@ -179,7 +199,7 @@ def test_total_mass_and_com_agree(models, random_states):
 
 
 def test_mass_matrices_agree(models, random_states):
-    robot, model, data, smap = models
+    robot, model, data, smap, a = models
     rng = np.random.default_rng(4)
     n = len(smap.joint_names)
     for q, v in random_states:
@@ -195,7 +215,7 @@ def test_mass_matrices_agree(models, random_states):
         np.testing.assert_allclose(block, m_pin[6:, 6:], atol=1e-12 * scale)
         # Full matrix: the free-flyer's linear velocity is in world (MuJoCo) vs base (pinocchio)
         # coordinates, v_pin = P qvel, so M_mj = P^T M_pin P.
-        p = velocity_map(model, data, smap)
+        p = velocity_map(model, data, smap, a.base_frame)
         np.testing.assert_allclose(p.T @ m_pin @ p, m_mj, atol=1e-12 * scale)
         # Kinetic energy of random velocities under the conversion.
         for _ in range(3):
@@ -210,49 +230,66 @@ def test_mass_matrices_agree(models, random_states):
 
 def test_no_passive_dynamics_in_mujoco(models):
     """Pinocchio (the QP's model) has no joint damping, friction or armature: neither may MuJoCo."""
-    _, model, _, _ = models
+    _, model, _, _, a = models
     hinges = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
     dofs = model.jnt_dofadr[hinges]
     assert np.all(model.dof_damping[dofs] == 0)
     assert np.all(model.dof_frictionloss[dofs] == 0)
     assert np.all(model.dof_armature[dofs] == 0)
     assert model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
-    assert model.body(model.jnt_bodyid[0]).name == "root_link"
+    assert model.body(model.jnt_bodyid[0]).name == a.base_frame
 
 
 # ---------------------------------------------------------------------- limits
-def expected_effort(name: str) -> float | None:
-    for key, value in EFFORT_LIMITS.items():
-        if key in name:
-            return value
-    return None
+def urdf_efforts(a) -> dict[str, float]:
+    """The effort limits of the robot's original URDF, by joint."""
+    root = ET.parse(a.spec.urdf_path()).getroot()
+    return {
+        j.get("name"): float(j.find("limit").get("effort"))
+        for j in root.findall("joint")
+        if j.find("limit") is not None
+    }
 
 
-def test_effort_limits_realistic_and_same_in_both_models(models, robot_assets):
-    robot, model, _, smap = models
+def test_effort_limits_from_the_robot_file_and_same_in_both_models(models):
+    """Each joint takes the robot file's first matching torque limit, else the URDF's own."""
+    robot, model, _, smap, a = models
     pin_limits = np.asarray(robot.model.effortLimit)[6:]
-    np.testing.assert_array_equal(pin_limits, robot_assets.effort_limits)
-    by_group = {"torso": 36.0, "shoulder": 30.0, "elbow": 20.0, "wrist": 5.0, "neck": 10.0}
-    seen = set()
+    np.testing.assert_array_equal(pin_limits, a.effort_limits)
+    original = urdf_efforts(a)
+    overridden = set()
     for i, name in enumerate(smap.joint_names):
         lo, hi = model.actuator_ctrlrange[smap.mj_ctrl[i]]
         assert model.actuator_ctrllimited[smap.mj_ctrl[i]]
         assert model.actuator_gainprm[smap.mj_ctrl[i], 0] == 1.0  # ctrl is the torque [N m]
         assert lo == -hi, name
         assert hi == pin_limits[i], name
-        for group, limit in by_group.items():
-            if group in name:
-                assert hi == limit, name
-                seen.add(group)
-        # The legs keep the URDF's real limits; nothing is left at the 5e4 placeholder.
-        assert 1.0 < hi < 100.0, name
-        if expected_effort(name) is None:
+        expected = next((v for k, v in a.spec.torque_limits if k in name), None)
+        if expected is None:
+            expected = original[name]
+        else:
+            overridden.add(expected)
+        assert hi == expected, name
+        assert 1.0 < hi < 200.0, name  # nothing is left at a placeholder (the iCub's 5e4)
+    # Every entry of the table applies to some joint.
+    assert overridden == {v for _, v in a.spec.torque_limits}
+
+
+def test_icub_torque_limits_by_group(robot_assets):
+    """docs/model.md, "Torque limits": the iCub's placeholders replaced, the legs' kept."""
+    by_group = {"torso": 36.0, "shoulder": 30.0, "elbow": 20.0, "wrist": 5.0, "neck": 10.0}
+    original = urdf_efforts(robot_assets)
+    for name, limit in zip(robot_assets.joint_names, robot_assets.effort_limits, strict=True):
+        group = next((g for g in by_group if g in name), None)
+        if group is None:
             assert "_hip_" in name or "_knee" in name or "_ankle_" in name, name
-    assert seen == set(by_group)
+            assert limit == original[name] < 100.0, name
+        else:
+            assert limit == by_group[group] and original[name] == 5e4, name
 
 
 def test_joint_limits_same_in_both_models(models):
-    robot, model, _, smap = models
+    robot, model, _, smap, _ = models
     ids = smap_joint_ids(model, smap)
     assert np.all(model.jnt_limited[ids])
     np.testing.assert_allclose(model.jnt_range[ids, 0], robot.model.lowerPositionLimit[7:])
@@ -261,96 +298,104 @@ def test_joint_limits_same_in_both_models(models):
 
 # ---------------------------------------------------------------------- assets
 def test_unknown_robot_lists_valid_names():
-    with pytest.raises(ValueError, match="unknown robot 'iCubNowhere'") as err:
+    with pytest.raises(RobotError, match="unknown robot 'iCubNowhere'") as err:
         assets("iCubNowhere")
-    assert DEFAULT_MODEL in str(err.value)
-    assert "iCubGazeboV2_7" in str(err.value)
+    for name in robot_files():
+        assert name in str(err.value)
+    assert isinstance(err.value, ValueError)
 
 
-def test_assets_cached_and_urdf_clean(robot_assets):
-    assert assets() is robot_assets
-    assert assets(DEFAULT_MODEL) is assets(DEFAULT_MODEL)
-    explicit = assets(DEFAULT_MODEL)
-    assert explicit.urdf == robot_assets.urdf
-    np.testing.assert_array_equal(explicit.q0, robot_assets.q0)
-    urdf = robot_assets.urdf
-    for tag in ("<visual", "<gazebo", "<sensor", "<transmission"):
+def test_assets_cached_and_urdf_clean(robot_assets, each_robot):
+    assert assets() is robot_assets and robot_assets.name == DEFAULT_ROBOT
+    a = each_robot
+    assert assets(a.name) is a
+    urdf = a.urdf
+    for tag in ("<visual", "<gazebo", "<sensor", "<transmission", "<mujoco"):
         assert tag not in urdf
-    assert set(robot_assets.contacts) == {"left", "right"}
-    for side, contact in robot_assets.contacts.items():
-        assert contact.frame == CONTACT_FRAMES[side]
+    assert set(a.contacts) == {"left", "right"}
+    for side, contact in a.contacts.items():
+        assert contact.frame == a.spec.feet[side].contact_frame == a.contact_frames[side]
         assert 0.05 < contact.length < 0.3 and 0.03 < contact.width < 0.15
         assert contact.length > contact.width
-    assert len(robot_assets.joint_names) == 32
+    assert len(a.joint_names) == EXPECTED[a.name]["n_joints"]
+    assert a.site_frames[0] == a.base_frame
+    assert set(a.hand_frames.values()) <= set(a.site_frames)
 
 
 def test_only_feet_collide(models):
-    """The cleaned model keeps the two foot boxes (and the floor) as its only collision geoms."""
-    _, model, _, _ = models
+    """The cleaned model keeps the two soles (and the floor) as its only collision geoms."""
+    _, model, _, _, a = models
     colliding = [
         g for g in range(model.ngeom) if model.geom_contype[g] or model.geom_conaffinity[g]
     ]
     bodies = sorted(model.geom_bodyid[g] for g in colliding)
     # The massless foot links are fused into the ankles; the contact sites ride on them.
-    feet = sorted(model.site_bodyid[model.site(f).id] for f in CONTACT_FRAMES.values())
+    feet = sorted(model.site_bodyid[model.site(f).id] for f in a.contact_frames.values())
     assert bodies == [0, *feet]
+    shapes = {int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_PLANE)}
+    assert {int(model.geom_type[g]) for g in colliding} == shapes  # box soles on a plane
     assert model.ngeom - len(colliding) == 0  # no visual geoms in the physics model
 
 
 # ---------------------------------------------------------------------- standing pose
 @pytest.fixture(scope="module")
-def standing(models, robot_assets):
-    """MuJoCo data at the standing configuration."""
-    _, model, data, smap = models
-    initial_state(model, data, smap, robot_assets.q0)
-    return model, data
+def standing(models):
+    """MuJoCo model, data at the standing configuration, and the assets."""
+    _, model, data, smap, a = models
+    initial_state(model, data, smap, a.q0)
+    return model, data, a
 
 
-def test_standing_pose_joint_values(robot_assets):
-    """The standing pose, leaned over the ankles (equal hip and ankle pitch changes, a few
-    hundredths of a radian) so that the CoM is over the middle of the feet."""
-    from mtof_gym.robot import LEAN_JOINTS
-
-    q0 = robot_assets.q0
+def test_standing_pose_joint_values(each_robot):
+    """The standing pose, leaned over the ankles (each lean joint by its coefficient times one
+    lean, a few hundredths of a radian) so that the CoM is over the middle of the feet."""
+    a = each_robot
+    pose, lean = a.spec.standing_pose, a.spec.lean
+    q0 = a.q0
     leans = []
-    for i, name in enumerate(robot_assets.joint_names):
-        if name in LEAN_JOINTS:
-            leans.append(q0[7 + i] - STANDING_POSE.get(name, 0.0))
+    for i, name in enumerate(a.joint_names):
+        if name in lean:
+            leans.append((q0[7 + i] - pose.get(name, 0.0)) / lean[name])
         else:
-            assert q0[7 + i] == STANDING_POSE.get(name, 0.0), name
-    assert len(leans) == 4 and np.ptp(leans) < 1e-12 and 0 < abs(leans[0]) < 0.1
-    # Base yawed by pi: the robot faces world +x (root_link's x points backwards).
-    np.testing.assert_allclose(q0[3:7], [0.0, 0.0, 1.0, 0.0], atol=1e-15)
+            assert q0[7 + i] == pose.get(name, 0.0), name
+    assert len(leans) == len(lean) and np.ptp(leans) < 1e-12 and 0 < abs(leans[0]) < 0.1
+    # The base yawed so that the robot faces world +x, the quaternion exact (x, y, z, w).
+    yaw = a.spec.base_yaw
+    expected = [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]
+    np.testing.assert_allclose(q0[3:7], expected, atol=1e-15)
+    assert np.count_nonzero(q0[3:7]) == np.count_nonzero(np.abs(expected) > 1e-15)
 
 
 def test_standing_pose_geometry(standing):
-    model, data = standing
+    model, data, a = standing
+    expected = EXPECTED[a.name]
 
     def site(name):
         return data.site_xpos[model.site(name).id]
 
-    assert site("root_link")[2] == pytest.approx(0.611, abs=2e-3)
-    feet = np.array([site(f) for f in CONTACT_FRAMES.values()])
-    np.testing.assert_allclose(feet.mean(axis=0), 0.0, atol=1e-9)
-    np.testing.assert_allclose(feet[:, 2], 0.0, atol=1e-4)  # both soles on the floor
+    assert site(a.base_frame)[2] == pytest.approx(expected["waist_height"], abs=2e-3)
+    feet = np.array([site(f) for f in a.contact_frames.values()])
+    np.testing.assert_allclose(feet.mean(axis=0)[:2], 0.0, atol=1e-9)
+    # Both soles on the floor, sunk by the file's initial sink (the iCub's 0, the G1's 20 um).
+    np.testing.assert_allclose(feet[:, 2], -a.spec.initial_sink, atol=1e-4)
     assert feet[0, 1] > 0.05 and feet[1, 1] < -0.05  # left foot on +y
-    for frame in CONTACT_FRAMES.values():  # soles level
+    for frame in a.contact_frames.values():  # soles level
         rot = data.site_xmat[model.site(frame).id].reshape(3, 3)
         assert rot[2, 2] == pytest.approx(1.0, abs=1e-6)
-    np.testing.assert_allclose(site(HAND_FRAMES["left"]), [0.24, 0.16, 0.65], atol=0.01)
-    np.testing.assert_allclose(site(HAND_FRAMES["right"]), [0.24, -0.16, 0.65], atol=0.01)
-    waist_x_axis = data.site_xmat[model.site("root_link").id].reshape(3, 3)[:, 0]
-    np.testing.assert_allclose(waist_x_axis, [-1.0, 0.0, 0.0], atol=1e-12)
+    for side, frame in a.hand_frames.items():
+        np.testing.assert_allclose(site(frame), expected["palms"][side], atol=0.01)
+    waist_x_axis = data.site_xmat[model.site(a.base_frame).id].reshape(3, 3)[:, 0]
+    np.testing.assert_allclose(waist_x_axis, expected["base_x_axis"], atol=1e-12)
     # CoM over the support polygon, between the feet.
     com = data.subtree_com[1]
     assert abs(com[0]) < 0.05 and abs(com[1]) < 0.01
 
 
 def test_standing_pose_touches_floor_with_feet_only(standing):
-    model, data = standing
+    model, data, a = standing
     assert data.ncon > 0
     floor = model.geom("floor").id
-    feet = {model.site_bodyid[model.site(f).id] for f in CONTACT_FRAMES.values()}
+    feet = {model.site_bodyid[model.site(f).id] for f in a.contact_frames.values()}
     for i in range(data.ncon):
         con = data.contact[i]
         other = con.geom2 if con.geom1 == floor else con.geom1

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 import mtof_gym
-from mtof_gym.reach import PALM_REACH, measure_palm_reach
+from mtof_gym.reach import measure_palm_reach
+from mtof_gym.robots import load_robot, robot_files
 from mtof_gym.scenario import (
-    FRAMES,
     ReachWarning,
     Scenario,
     ScenarioError,
@@ -26,6 +26,10 @@ from mtof_gym.scenario import (
 )
 
 SHIPPED = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
+#: The shipped scenarios that are not the paper's (other robots).
+OTHERS = ()
+#: The iCub's task frames.
+FRAMES = {"l_hand": "left", "r_hand": "right"}
 TOP_KEYS = ["deactivation", "deactivation_margin", "description", "hold", "id", "robot", "tasks"]
 TASK_KEYS = ["duration", "frame", "goal", "name", "optimised", "start"]
 
@@ -53,10 +57,13 @@ def raises(data: dict, *fragments: str) -> str:
 # ---------------------------------------------------------------------- shipped files
 def test_shipped_files_are_the_registered_ids():
     files = scenario_files()
-    assert tuple(files) == tuple(sorted(SHIPPED)) and set(mtof_gym.ENV_IDS) == set(SHIPPED)
+    assert tuple(files) == tuple(sorted(SHIPPED + OTHERS)) and mtof_gym.ENV_IDS == SHIPPED
+    assert mtof_gym.SCENARIO_IDS == SHIPPED + OTHERS
+    assert mtof_gym.ENV_ID_CHOICES == (*SHIPPED, *OTHERS, "MTOF-Scenario-v0")
     for env_id, path in files.items():
         assert path.is_file() and path.suffix == ".toml"
         assert env_id in gym.registry
+        assert gym.spec(env_id).kwargs == {"scenario": env_id}
 
 
 @pytest.mark.parametrize("env_id", SHIPPED)
@@ -162,8 +169,8 @@ def test_defaults():
         id="MTOF-Test-v0",
         description="",
         tasks=(
-            TaskSpec("left_hand", "l_hand", (0.3, 0.15, 0.7), 1.0),
-            TaskSpec("right_hand", "r_hand", (0.3, -0.15, 0.7), 0.5),
+            TaskSpec("left_hand", "l_hand", (0.3, 0.15, 0.7), 1.0, hand="left"),
+            TaskSpec("right_hand", "r_hand", (0.3, -0.15, 0.7), 0.5, hand="right"),
         ),
     )
     assert sc.robot == "iCubGazeboV2_5" and sc.hold == 1.0
@@ -432,11 +439,31 @@ def test_reachable_goals_do_not_warn():
         parse_scenario(data)
 
 
-def test_robot_without_reach_data_is_not_checked():
+def test_robot_without_reach_data_is_not_checked(monkeypatch):
+    import mtof_gym.scenario
+
+    icub = load_robot("iCubGazeboV2_5")
+    no_reach = dataclasses.replace(icub, reach={})
+    monkeypatch.setattr(mtof_gym.scenario, "load_robot", lambda name: no_reach)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        sc = parse_scenario({**far_data(), "robot": "SomeOtherRobot"})
+        sc = parse_scenario(far_data())
     assert check_reach(sc) == []
+
+
+def test_unknown_robot_lists_the_robot_files():
+    message = raises({**ok_data(), "robot": "SomeOtherRobot"}, "robot = 'SomeOtherRobot'")
+    for name in robot_files():
+        assert repr(name) in message
+
+
+def test_frames_are_the_robots():
+    """A task frame must be a palm frame of the scenario's robot, not of another one."""
+    data = {**ok_data(), "robot": "g1"}
+    message = raises(data, "tasks[0].frame = 'l_hand'", "robot 'g1'", "left_rubber_hand")
+    assert "'l_hand'" not in message.split("valid frames")[1]
+    data["tasks"][0]["frame"], data["tasks"][1]["frame"] = "left_rubber_hand", "right_rubber_hand"
+    assert [t.hand for t in parse_scenario(data).tasks] == ["left", "right"]
 
 
 def test_reach_warning_is_exported_user_warning():
@@ -444,40 +471,41 @@ def test_reach_warning_is_exported_user_warning():
     assert mtof_gym.ReachWarning is ReachWarning
 
 
-def test_reach_data_matches_the_model():
-    from mtof_gym.robot import DEFAULT_MODEL, assets
-
-    robot = assets(DEFAULT_MODEL)
-    assert set(PALM_REACH[DEFAULT_MODEL]) == set(FRAMES)
-    for frame, stored in PALM_REACH[DEFAULT_MODEL].items():
+def test_reach_data_matches_the_model(each_robot):
+    robot = each_robot
+    reach = robot.spec.reach
+    assert set(reach) == {"left", "right"}
+    for side, stored in reach.items():
+        frame = robot.hand_frames[side]
         measured = measure_palm_reach(robot, frame)
         # Rounded up to the millimetre: still a bound, and no looser than needed.
         assert measured.radius <= stored.radius <= measured.radius + 1e-3, frame
         np.testing.assert_allclose(stored.standing, measured.standing, atol=6e-4)
 
 
-def test_reach_bound_holds_in_random_configurations():
+def test_reach_bound_holds_in_random_configurations(each_robot):
     """No configuration of the legs, torso and arms (limits ignored) puts a palm beyond reach."""
-    from mtof_gym.robot import CONTACT_FRAMES, DEFAULT_MODEL, HAND_FRAMES, assets, build_placo_robot
+    from mtof_gym.robot import build_placo_robot
 
-    robot = assets(DEFAULT_MODEL)
+    robot = each_robot
+    contacts = robot.contact_frames
     wrapper = build_placo_robot(robot.urdf)
     wrapper.state.q = robot.q0
     wrapper.update_kinematics()
-    standing = {c: wrapper.get_T_world_frame(c)[:3, 3].copy() for c in CONTACT_FRAMES.values()}
+    standing = {c: wrapper.get_T_world_frame(c)[:3, 3].copy() for c in contacts.values()}
     rng = np.random.default_rng(0)
     for _ in range(200):
         q = np.array(robot.q0)
         q[7:] = rng.uniform(-np.pi, np.pi, q.size - 7)
         wrapper.state.q = q
         wrapper.update_kinematics()
-        for side, frame in HAND_FRAMES.items():
+        for side, frame in robot.hand_frames.items():
             palm = wrapper.get_T_world_frame(frame)[:3, 3]
-            for contact in CONTACT_FRAMES.values():
+            for contact in contacts.values():
                 # Translate the robot so that this foot's contact frame is where it stands.
                 foot = wrapper.get_T_world_frame(contact)[:3, 3]
                 moved = palm - foot + standing[contact]
-                assert np.linalg.norm(moved) <= PALM_REACH[DEFAULT_MODEL][frame].radius, side
+                assert np.linalg.norm(moved) <= robot.spec.reach[side].radius, side
 
 
 # ---------------------------------------------------------------------- success criterion

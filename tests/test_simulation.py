@@ -1,7 +1,8 @@
 """Tests of mtof_gym.simulation: the per-tick rollout, its recording, terminations, deactivation.
 
 Short episodes (settle 0.1 s, about 1 s of motion) share module-scoped simulators; the 10 s
-standing run is the longest one of the default run (about 2 s).
+standing runs (one per robot) are the longest ones of the default run (about 2 s each). The tests
+that take ``each_robot`` run for every shipped robot.
 """
 
 from __future__ import annotations
@@ -12,8 +13,7 @@ import pytest
 
 import mtof_gym.simulation as simulation
 from mtof_gym.cost import compatibility_cost
-from mtof_gym.robot import HAND_FRAMES
-from mtof_gym.simulation import Recording, SimulationConfig, Simulator
+from mtof_gym.simulation import MAX_CONTACTS, TORSO_COLUMNS, Recording, SimulationConfig, Simulator
 
 SHORT = SimulationConfig(settle=0.1)
 LEFT_GOAL = np.array([0.30, 0.15, 0.70])  # reachable: 10 cm forward and up of the left palm
@@ -24,6 +24,11 @@ G = 9.81
 @pytest.fixture(scope="module")
 def standing_sim(robot_assets) -> Simulator:
     return Simulator(robot_assets, hands=())
+
+
+@pytest.fixture(scope="module")
+def each_standing_sim(each_robot) -> Simulator:
+    return Simulator(each_robot, hands=())
 
 
 @pytest.fixture(scope="module")
@@ -86,8 +91,8 @@ def assert_recordings_equal(a: Recording, b: Recording) -> None:
 
 
 # ---------------------------------------------------------------------- standing
-def test_standing_10s_stays_up(standing_sim):
-    sim = standing_sim
+def test_standing_10s_stays_up(each_standing_sim):
+    sim = each_standing_sim
     n = sim.n_ticks(10.0 - sim.config.settle)
     rec = sim.rollout(np.zeros((0, n, 3, 3)))
     assert rec.n_ticks == n == 5000
@@ -125,7 +130,7 @@ def test_recorded_contact_forces_match_mujoco(standing_sim):
                 mujoco.mj_contactForce(m, d, i, force)
                 expected[k] += force[0]
     got = np.zeros(2)
-    sim._contact_forces(got)
+    sim._contact_forces(got, np.zeros((MAX_CONTACTS, 3)))
     np.testing.assert_allclose(got, expected, rtol=1e-12)
     assert np.all(got > 0)
 
@@ -162,7 +167,6 @@ def test_reset_rebuilds_nothing(two_sim, two_refs, two_rec, monkeypatch):
     import mtof_gym.controller
     import mtof_gym.robot
 
-    monkeypatch.setattr(simulation, "build_mujoco_model", forbidden)
     monkeypatch.setattr(mtof_gym.robot, "build_mujoco_model", forbidden)
     monkeypatch.setattr(mtof_gym.controller, "build_placo_robot", forbidden)
     monkeypatch.setattr(mtof_gym.robot, "build_placo_robot", forbidden)
@@ -193,7 +197,8 @@ def test_reset_restores_standing_state(left_sim, robot_assets, min_jerk_referenc
     q = np.zeros(sim.model.nq)
     sim.smap.to_mujoco(robot_assets.q0, np.zeros(sim.model.nv), q, np.zeros(sim.model.nv))
     np.testing.assert_array_equal(d.qpos, q)
-    np.testing.assert_allclose(sim.hand_start[0], d.site_xpos[sim.model.site("l_hand").id])
+    palm = sim.model.site(robot_assets.hand_frames["left"]).id
+    np.testing.assert_allclose(sim.hand_start[0], d.site_xpos[palm])
 
 
 # ---------------------------------------------------------------------- input validation
@@ -292,7 +297,7 @@ def test_recorded_qpos_replays_positions(two_rec, two_sim):
         data.qpos[:] = two_rec.qpos[k]
         mujoco.mj_kinematics(m, data)
         for i, side in enumerate(two_rec.hands):
-            pos = data.site_xpos[m.site(HAND_FRAMES[side]).id]
+            pos = data.site_xpos[m.site(two_sim.robot.hand_frames[side]).id]
             np.testing.assert_allclose(pos, two_rec.position[i, k], atol=1e-12)
 
 
@@ -303,7 +308,7 @@ def test_to_dataframe_one_row_per_tick(two_rec):
     for side in ("left", "right"):
         expected += [f"{side}_{a}" for a in "xyz"] + [f"{side}_ref_{a}" for a in "xyz"]
         expected.append(f"{side}_active")
-    expected += ["torso_pitch", "torso_roll", "torso_yaw"]
+    expected += list(TORSO_COLUMNS)
     expected += [f"com_{a}" for a in "xyz"] + [f"waist_{a}" for a in "xyz"]
     for side in ("left", "right"):
         expected += [f"{side}_foot_{a}" for a in "xyz"] + [f"{side}_foot_force"]
@@ -511,3 +516,24 @@ def test_reaches_with_deactivation_both_hands(two_sim, two_refs):
     assert rec.termination_reason is None
     assert rec.deactivated_at["right"] is not None and rec.deactivated_at["left"] is not None
     assert rec.deactivated_at["right"] < rec.deactivated_at["left"]
+
+
+def test_single_reach_ends_at_its_goal(each_robot, min_jerk_references):
+    """One palm, 8 cm forward and 5 cm up of where it stands in 0.6 s: reached within 1 cm, the
+    robot standing (every shipped robot, same controller)."""
+    sim = Simulator(each_robot, hands=("left",), config=SHORT)
+    goal = sim.hand_start[0] + np.array([0.08, 0.0, 0.05])
+    rec = sim.rollout(min_jerk_references(sim, [goal], [0.6], 1.0))
+    assert rec.termination_reason is None and rec.qp_failures == 0
+    assert np.linalg.norm(rec.position[0, -1] - goal) < 0.01
+    assert np.linalg.norm(rec.feet[:, :, :2] - rec.feet[:, :1, :2], axis=2).max() < 5e-3
+
+
+def test_fall_height_defaults_to_the_robot_file(each_robot):
+    assert SimulationConfig().fall_height is None
+    sim = Simulator(each_robot, hands=(), config=SHORT)
+    assert sim.fall_height == each_robot.spec.fall_height
+    assert 0.5 * sim.data.site_xpos[sim._waist_site][2] < sim.fall_height
+    assert sim.fall_height < 0.9 * sim.data.site_xpos[sim._waist_site][2]
+    explicit = Simulator(each_robot, hands=(), config=SimulationConfig(settle=0.1, fall_height=0.3))
+    assert explicit.fall_height == 0.3
