@@ -644,3 +644,36 @@ def test_info_success_follows_the_scenario_criterion(short_kwargs):
     assert info["success"] == all(info["goals_reached"].values())
     env.close()
 
+
+# ---------------------------------------------------------------------- a second robot
+G1_ID = "MTOF-G1-Reach-v0"
+
+
+@pytest.fixture(scope="module")
+def g1_env(g1_robot):
+    env = gym.make(G1_ID)
+    yield env
+    env.close()
+
+
+def test_g1_scenario_passes_the_env_checker(g1_env):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(g1_env.unwrapped)
+
+
+def test_g1_scenario_fitted_reaches_succeed(g1_env):
+    """Action 0 (the straight-line reaches): the G1 stands and both palms end within 2 cm; so
+    does each palm alone (the scenario's goals are reachable one by one)."""
+    g1_env.reset(seed=0)
+    _, reward, terminated, truncated, info = g1_env.step(np.zeros(g1_env.action_space.shape))
+    assert terminated and not truncated and np.isfinite(reward)
+    assert info["termination_reason"] is None and not info["fell"] and info["success"]
+    assert max(info["final_errors"].values()) < 0.02
+    assert info["foot_slip"] < 5e-3
+    scenario = g1_env.unwrapped.scenario
+    for name in TASKS:
+        alone = MultiTaskEnv(scenario.with_tasks([name]))
+        alone.reset(seed=0)
+        *_, info = alone.step(np.zeros(alone.action_space.shape))
+        assert info["termination_reason"] is None and info["final_errors"][name] < 0.02, name

@@ -27,7 +27,7 @@ from mtof_gym.scenario import (
 
 SHIPPED = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
 #: The shipped scenarios that are not the paper's (other robots).
-OTHERS = ()
+OTHERS = ("MTOF-G1-Reach-v0",)
 #: The iCub's task frames.
 FRAMES = {"l_hand": "left", "r_hand": "right"}
 TOP_KEYS = ["deactivation", "deactivation_margin", "description", "hold", "id", "robot", "tasks"]
@@ -64,6 +64,16 @@ def test_shipped_files_are_the_registered_ids():
         assert path.is_file() and path.suffix == ".toml"
         assert env_id in gym.registry
         assert gym.spec(env_id).kwargs == {"scenario": env_id}
+
+
+def test_g1_scenario_loads_without_its_model():
+    """Loading reads the scenario and robot files only: no URDF, so no example-robot-data."""
+    sc = load_scenario("MTOF-G1-Reach-v0")
+    assert sc.robot == "g1" and sc.success_goals == ("left_hand", "right_hand")
+    g1 = load_robot("g1")
+    assert [t.frame for t in sc.tasks] == [g1.hand_frames["left"], g1.hand_frames["right"]]
+    assert [t.hand for t in sc.tasks] == ["left", "right"]
+    assert check_reach(sc) == []
 
 
 @pytest.mark.parametrize("env_id", SHIPPED)
