@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import re
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -25,6 +27,7 @@ from mtof_gym.scenario import (
     scenario_files,
 )
 
+ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
 #: The shipped scenarios that are not the paper's (other robots).
 OTHERS = ("MTOF-G1-Reach-v0",)
@@ -74,6 +77,10 @@ def test_g1_scenario_loads_without_its_model():
     assert [t.frame for t in sc.tasks] == [g1.hand_frames["left"], g1.hand_frames["right"]]
     assert [t.hand for t in sc.tasks] == ["left", "right"]
     assert check_reach(sc) == []
+    # Its start scale is the measured one (benchmarks/action_scale.py).
+    results = ROOT / "benchmarks" / "results" / "action_scale_g1.json"
+    measured = json.loads(results.read_text())["recommended_sigma"]["MTOF-G1-Reach-v0"]
+    assert sc.recommended_sigma == measured == 0.2
 
 
 @pytest.mark.parametrize("env_id", SHIPPED)
