@@ -29,7 +29,7 @@ _OBS_BOUND = 10.0  # [m] / [s]: observation box, far beyond any reachable contex
 
 
 class MultiTaskEnv(gym.Env):
-    """A set of simultaneous whole-body tasks on the simulated iCub, as a one-step episode.
+    """A set of simultaneous whole-body tasks on a simulated humanoid, as a one-step episode.
 
     Args:
         scenario: a shipped scenario id (e.g. "MTOF-Configuration-v0"), a TOML file path, or a

@@ -13,6 +13,7 @@ import sys
 import warnings
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env, data_equivalence
@@ -677,3 +678,21 @@ def test_g1_scenario_fitted_reaches_succeed(g1_env):
         alone.reset(seed=0)
         *_, info = alone.step(np.zeros(alone.action_space.shape))
         assert info["termination_reason"] is None and info["final_errors"][name] < 0.02, name
+
+
+def test_g1_renders_with_its_meshes(g1_robot):
+    """The visual model resolves the G1's package:// meshes (example-robot-data's STL files)."""
+    from mtof_gym.render import _visual_model
+
+    model = _visual_model("g1", ())
+    assert np.count_nonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_MESH) > 20
+    env = gym.make(G1_ID, render_mode="rgb_array", render_size=(96, 64))
+    try:
+        env.reset(seed=0)
+        try:
+            frame = env.render()
+        except RenderUnavailable as exc:
+            pytest.skip(f"no offscreen OpenGL on this machine: {exc}")
+        assert frame.shape == (64, 96, 3) and frame.std() > 1.0
+    finally:
+        env.close()
