@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Build a wheel of the repo, install it into a fresh virtual environment, and from a directory
-# outside the repository make all three shipped ids and step each once. Exits non-zero if the
-# package is not imported from the wheel, an id cannot be made, or a step is not a terminated
-# episode with a finite reward.
+# outside the repository make the paper's three ids and step each once, and find the robot
+# files. Exits non-zero if the package is not imported from the wheel, an id cannot be made, a
+# step is not a terminated episode with a finite reward, or a robot file is missing.
 #   bash benchmarks/check_wheel.sh
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
@@ -24,6 +24,9 @@ for env_id in mtof_gym.ENV_IDS:
     _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
     assert terminated and np.isfinite(reward)
     print(f"{env_id}: reward {reward:.4f}, final errors {info['final_errors']}")
+# The robot files ship too; the G1's scenario loads without its model (example-robot-data).
+assert set(mtof_gym.robot_files()) == {"iCubGazeboV2_5", "g1"}, mtof_gym.robot_files()
+assert s.load_scenario("MTOF-G1-Reach-v0").robot == "g1"
 env = gym.make("mtof_gym:MTOF-Configuration-v0")  # no explicit import needed
 print("ok: all ids made and stepped from", s.scenario_files()["MTOF-Configuration-v0"])
 PY

@@ -73,11 +73,14 @@ def test_shipped_robot_files():
 
 
 def test_robot_files_ship_in_the_wheel_and_the_g1_model_in_its_extra():
-    """pyproject installs envs/robots/*.toml, and each file's ``model.extra`` is a real extra
+    """pyproject ships envs/robots/*.toml as mtof_gym.envs.robots, and each file's ``model.extra`` is a real extra
     that installs its distribution (the test extra too, so that CI runs its tests)."""
     with open(ROOT / "pyproject.toml", "rb") as fh:
         project = tomllib.load(fh)
-    assert "robots/*.toml" in project["tool"]["setuptools"]["package-data"]["mtof_gym.envs"]
+    setuptools = project["tool"]["setuptools"]
+    assert "mtof_gym.envs.robots" in setuptools["packages"]
+    assert setuptools["package-dir"]["mtof_gym.envs.robots"] == "envs/robots"
+    assert "*.toml" in setuptools["package-data"]["mtof_gym.envs.robots"]
     extras = project["project"]["optional-dependencies"]
     for name in robot_files():
         spec = load_robot(name)
