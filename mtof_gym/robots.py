@@ -313,8 +313,13 @@ def parse_robot(data: Mapping, source: str | None = None) -> RobotSpec:
     directory = None
     if "directory" in model:
         directory = _name(model["directory"], f"{where}: model.directory")
-        base_dir = Path(source).parent if source else Path.cwd()
-        directory = str((base_dir / directory).resolve())
+        if source is None and not Path(directory).is_absolute():
+            raise RobotError(
+                f"{where}: model.directory = {directory!r}: a relative folder needs a robot file "
+                "to be relative to (give an absolute one)"
+            )
+        if source is not None:
+            directory = str((Path(source).parent / directory).resolve())
     distribution = (
         _name(model["distribution"], f"{where}: model.distribution")
         if "distribution" in model
@@ -345,9 +350,10 @@ def parse_robot(data: Mapping, source: str | None = None) -> RobotSpec:
         raise RobotError(f"{where}: standing.lean must give at least one non-zero coefficient")
 
     torso = data["torso_joints"]
-    if not isinstance(torso, list) or len(torso) != 3:
+    if not isinstance(torso, list) or len(torso) != 3 or len(set(map(str, torso))) != 3:
         raise RobotError(
-            f"{where}: torso_joints = {torso!r}: expected three joint names (pitch, roll, yaw)"
+            f"{where}: torso_joints = {torso!r}: expected three different joint names (pitch, "
+            "roll, yaw)"
         )
     limits = data.get("torque_limits", {})
     if not isinstance(limits, Mapping):

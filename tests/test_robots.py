@@ -73,8 +73,9 @@ def test_shipped_robot_files():
 
 
 def test_robot_files_ship_in_the_wheel_and_the_g1_model_in_its_extra():
-    """pyproject ships envs/robots/*.toml as mtof_gym.envs.robots, and each file's ``model.extra`` is a real extra
-    that installs its distribution (the test extra too, so that CI runs its tests)."""
+    """pyproject ships envs/robots/*.toml as mtof_gym.envs.robots, and each file's
+    ``model.extra`` is a real extra that installs its distribution (the test extra too, so that
+    CI runs its tests)."""
     with open(ROOT / "pyproject.toml", "rb") as fh:
         project = tomllib.load(fh)
     setuptools = project["tool"]["setuptools"]
@@ -157,6 +158,14 @@ def test_model_needs_exactly_one_source():
     raises(data, "exactly one of 'distribution'")
 
 
+def test_relative_directory_needs_a_file():
+    data = icub_data()
+    del data["model"]["distribution"]
+    data["model"]["directory"] = "models"
+    with pytest.raises(RobotError, match="relative folder needs a robot file"):
+        parse_robot(data)
+
+
 def test_sole_kinds():
     data = icub_data()
     data["feet"]["sole"] = "spheres"
@@ -176,7 +185,8 @@ def test_sole_kinds():
 @pytest.mark.parametrize(
     ("edit", "fragments"),
     [
-        (lambda d: d.update(torso_joints=["torso_pitch"]), ("torso_joints", "three joint names")),
+        (lambda d: d.update(torso_joints=["torso_pitch"]), ("torso_joints", "three different")),
+        (lambda d: d.update(torso_joints=["a", "a", "b"]), ("torso_joints", "three different")),
         (lambda d: d.update(fall_height=0.0), ("fall_height = 0.0", "> 0")),
         (lambda d: d.update(fall_height="low"), ("fall_height = 'low'", "finite number")),
         (lambda d: d["base"].update(yaw=float("nan")), ("base.yaw", "finite number")),
