@@ -428,7 +428,15 @@ def _parser() -> argparse.ArgumentParser:
         dest="command", required=True, metavar="COMMAND", parser_class=_Parser
     )
 
-    p = sub.add_parser("optimize", help="optimise the tasks of a scenario (the MTOF loop)")
+    p = sub.add_parser(
+        "optimize",
+        help="optimise the tasks of a scenario (the MTOF loop)",
+        description="Optimise the tasks of a scenario (the MTOF loop). Bounds: actions live in "
+        "[-1, 1]; the optimiser gets bounds=(-1, 1): PI^BB and random search clip every sample "
+        "into the box before it is evaluated, CMA-ES uses pycma's boundary handling, so what is "
+        "evaluated is what the optimiser is told. A run directory is held by one process at a "
+        "time.",
+    )
     _add_env_options(p)
     p.add_argument("--optimizer", choices=optimizers.names(), default="pibb")
     p.add_argument("--updates", type=_non_negative_int, default=15, help="update budget (15)")

@@ -248,21 +248,7 @@ class WholeBodyController:
                 self._torque_task.configure("torque_rate", "soft", config.torque_cost)
         self._tau_prev = np.zeros(len(robot.joint_names))
 
-        self._feet = {}
-        for side, contact in robot.contacts.items():
-            frame = contact.frame
-            task = solver.add_frame_task(frame, self.robot.get_T_world_frame(frame))
-            if config.feet_weight is None:
-                task.configure(f"{side}_foot", "hard", 1.0, 1.0)
-            else:
-                task.configure(f"{side}_foot", "soft", config.feet_weight, config.feet_weight)
-            task.position().kp = config.feet_kp
-            task.orientation().kp = config.feet_kp
-            patch = solver.add_planar_contact(task)
-            patch.length, patch.width, patch.mu = contact.length, contact.width, config.friction
-            patch.weight_forces = config.contact_regularisation
-            patch.weight_moments = config.contact_regularisation
-            self._feet[side] = (task, patch)
+        self._feet = self._add_feet(robot)
 
         self._waist = solver.add_position_task(self._base, np.zeros(3))
         self._waist.mask.set_axises("z")
@@ -296,7 +282,36 @@ class WholeBodyController:
                 task.kd = config.hand_kd
             self._hand_tasks[side] = task
         self._weights = dict.fromkeys(self.hands, config.hand_weight)
-        self._limits = []  # (name, v index, lower, upper, task)
+        self._limits = self._add_limit_avoidance(robot)
+        #: Constraint families whose relaxation alone made the last failed QP feasible.
+        self.last_failure: tuple[str, ...] = ()
+        #: QPs solved without joint limits since the last reset (see ``relax_joint_limits``).
+        self.joint_limit_relaxations = 0
+
+    def _add_feet(self, robot: RobotAssets) -> dict:
+        """The two foot tasks (damping-only unless ``feet_kp``) with their planar contacts."""
+        config, solver = self.config, self.solver
+        feet = {}
+        for side, contact in robot.contacts.items():
+            frame = contact.frame
+            task = solver.add_frame_task(frame, self.robot.get_T_world_frame(frame))
+            if config.feet_weight is None:
+                task.configure(f"{side}_foot", "hard", 1.0, 1.0)
+            else:
+                task.configure(f"{side}_foot", "soft", config.feet_weight, config.feet_weight)
+            task.position().kp = config.feet_kp
+            task.orientation().kp = config.feet_kp
+            patch = solver.add_planar_contact(task)
+            patch.length, patch.width, patch.mu = contact.length, contact.width, config.friction
+            patch.weight_forces = config.contact_regularisation
+            patch.weight_moments = config.contact_regularisation
+            feet[side] = (task, patch)
+        return feet
+
+    def _add_limit_avoidance(self, robot: RobotAssets) -> list:
+        """One joints task per ``limit_joints`` joint, silent until it comes near a stop."""
+        config, solver = self.config, self.solver
+        limits = []  # (name, v index, lower, upper, task, weight)
         if config.limit_band > 0 and config.limit_weight > 0:
             model = self.robot.model
             limit_joints = (
@@ -315,11 +330,8 @@ class WholeBodyController:
                 task.kp = config.limit_kp
                 lo = float(model.lowerPositionLimit[7 + i])
                 hi = float(model.upperPositionLimit[7 + i])
-                self._limits.append([name, 7 + i, lo, hi, task, 0.0])
-        #: Constraint families whose relaxation alone made the last failed QP feasible.
-        self.last_failure: tuple[str, ...] = ()
-        #: QPs solved without joint limits since the last reset (see ``relax_joint_limits``).
-        self.joint_limit_relaxations = 0
+                limits.append([name, 7 + i, lo, hi, task, 0.0])
+        return limits
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Set the initial state and freeze the standing targets at their initial values.
