@@ -270,6 +270,33 @@ def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenar
     }
 
 
+def test_suite_flattens_runs_and_summarises_like_coco():
+    suite = load_script("suite")
+    # One run: update 0 mean fails, update 1 has a successful sample (evaluation 3), mean after.
+    df = pd.DataFrame(
+        {
+            "update": [0, 1, 1, 1, 1],
+            "evaluation": [1, 2, 3, 4, 5],
+            "is_mean": [True, False, False, False, True],
+            "cost": [0.5, 0.4, 0.1, 0.3, 0.2],
+            "success": [False, False, True, False, True],
+        }
+    )
+    rows = suite.flatten("S", "random", 0, df)
+    assert [(r["update"], r["rollouts"], r["mean_success"]) for r in rows] == [
+        (0, 1, False),
+        (1, 5, True),
+    ]
+    assert rows[0]["first_success_rollouts"] == 3 and rows[0]["first_population_success"]
+    failing = suite.flatten("S", "random", 1, df.assign(success=False))
+    summary = suite.summarise(pd.DataFrame(rows + failing))
+    (row,) = summary.to_dict("records")
+    assert row["seeds"] == 2 and row["success_rate_final_mean"] == 0.5
+    assert row["success_rate_any"] == 0.5 and row["median_rollouts_to_first_success"] == 3
+    assert row["median_final_cost"] == pytest.approx(0.2)
+    assert "| S | random | 50% | 50% | 3 | 0.2 |" in suite.markdown(summary)
+
+
 def test_bench_dmp_rolls_out_the_three_reaches(capsys):
     bench_dmp = load_script("bench_dmp")
     dmps = bench_dmp.make_dmps(np.random.default_rng(0))
