@@ -68,7 +68,7 @@ def measure(env_id: str, action: np.ndarray, env_kwargs: Mapping[str, Any]) -> d
         base = env.unwrapped
         rec = info["recording"]
         tasks = base.scenario.tasks
-        names = {t.hand: t.name for t in tasks}
+        names = {t.key: t.name for t in tasks}
         eq10 = compatibility_cost(rec, names, goal_weight=base.runner.goal_weight)
         terms = cost_terms(
             rec,

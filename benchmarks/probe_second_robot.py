@@ -238,10 +238,10 @@ def standing_run(assets, duration: float, options: dict | None = None) -> dict:
 def held_run(assets, duration: float) -> dict:
     """Both palm tasks holding the palms where they start, no settle (as tests/test_controller)."""
     cfg = ControllerConfig()
-    sim = Simulator(assets, ("left", "right"), cfg, SimulationConfig(settle=0.0))
+    sim = Simulator(assets, ("left_hand", "right_hand"), cfg, SimulationConfig(settle=0.0))
     n = sim.n_ticks(duration)
     refs = np.zeros((2, n, 3, 3))
-    refs[:, :, 0, :] = sim.hand_start[:, None, :]
+    refs[:, :, 0, :] = sim.task_start[:, None, :]
     rec = sim.rollout(refs)
     out = episode_metrics(sim, rec)
     out["palm_drift_end"] = float(
@@ -254,8 +254,8 @@ def impossible_reach(assets) -> dict:
     """A left-palm reference 1.3 m ahead in 0.5 s (as tests/test_simulation's far reach): must end
     early and explained, with finite records."""
     cfg = ControllerConfig()
-    sim = Simulator(assets, ("left",), cfg, SimulationConfig(settle=0.2))
-    start = sim.hand_start[0].copy()
+    sim = Simulator(assets, ("left_hand",), cfg, SimulationConfig(settle=0.2))
+    start = sim.task_start[0].copy()
     goal = start + np.array([1.3, 0.0, 0.0])
     t = sim.tick_times(1.0)
     refs = np.zeros((1, len(t), 3, 3))
@@ -274,8 +274,8 @@ def impossible_reach(assets) -> dict:
 def reach_run(assets, side: str, offset: np.ndarray, duration: float, hold: float) -> dict:
     """One palm to ``offset`` [m] from its start in ``duration`` [s], then ``hold`` [s]."""
     cfg = ControllerConfig()
-    sim = Simulator(assets, (side,), cfg, SimulationConfig())
-    start = sim.hand_start[0].copy()
+    sim = Simulator(assets, (f"{side}_hand",), cfg, SimulationConfig())
+    start = sim.task_start[0].copy()
     goal = start + offset
     t = sim.tick_times(duration + hold)
     refs = np.zeros((1, len(t), 3, 3))

@@ -267,19 +267,19 @@ def standing_episode(
         (``"<side>_hand"``) its final distance from its start (``final_errors``) and its mean
         tracking error.
     """
-    sim = Simulator(assets(robot), tuple(hands), controller=controller, config=simulation)
-    refs = np.zeros((len(sim.hands), sim.n_ticks(duration), 3, 3))
-    refs[:, :, 0, :] = sim.hand_start[:, None, :]
+    keys = tuple(f"{side}_hand" for side in hands)
+    sim = Simulator(assets(robot), keys, controller=controller, config=simulation)
+    refs = np.zeros((len(keys), sim.n_ticks(duration), 3, 3))
+    refs[:, :, 0, :] = sim.task_start[:, None, :]
     rec = sim.rollout(refs)
-    names = {side: f"{side}_hand" for side in sim.hands}
     final, tracking = {}, {}
     motion = rec.t >= 0
-    for i, side in enumerate(sim.hands):
-        drift = np.linalg.norm(rec.position[i] - sim.hand_start[i], axis=1)
-        final[names[side]] = float(drift[-1]) if rec.n_ticks else float("inf")
+    for i, key in enumerate(keys):
+        drift = np.linalg.norm(rec.position[i] - sim.task_start[i], axis=1)
+        final[key] = float(drift[-1]) if rec.n_ticks else float("inf")
         err = np.linalg.norm(rec.position[i, motion] - rec.reference[i, motion], axis=1)
-        tracking[names[side]] = float(err.mean()) if err.size else 0.0
-    cost = compatibility_cost(rec, names)
+        tracking[key] = float(err.mean()) if err.size else 0.0
+    cost = compatibility_cost(rec)
     return EpisodeResult(
         cost=cost,
         recording=rec,

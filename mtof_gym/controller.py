@@ -1,16 +1,19 @@
 """Weighted-sum QP whole-body controller (TBRC, paper eq. 1 to 3) on ``placo.DynamicsSolver``.
 
-One call per control tick maps the measured state and the references of the active hand tasks to
+One call per control tick maps the measured state and the references of the active tasks to
 joint torques. The QP (placo) has as decision variables the accelerations, the contact wrenches of
 both feet and, implicitly through the equation of motion, the torques; it enforces joint and
 torque limits and unilateral, friction-coned, rectangular foot contacts.
 
 Tasks, all soft (weighted) except the feet:
-- hand position tasks on the palm frames, weight 1.0 each, PD tracking of the DMP references
-  with position, velocity and acceleration fed forward: ``xdd* = xdd_ref + kp e + kd de``;
+- the scenario's tasks, weight 1.0 each, PD tracking of the DMP references with position,
+  velocity and acceleration fed forward: ``xdd* = xdd_ref + kp e + kd de``; a position task on
+  a frame of the robot file's ``[frames]`` (the palms, the chest, the head), or a 3-D CoM task
+  (docs/model.md, "Task kinds"), each keyed by its task key (the frame's ``[frames]`` key, or
+  "com");
 - the standing task, in three parts with the same weights in every scenario: waist (the robot
   file's base link, the iCub's ``root_link``) height, CoM x-y over the middle of the feet,
-  pelvis orientation;
+  pelvis orientation; a scenario's CoM task replaces the CoM x-y part;
 - a low-weight joint-space regularisation (footnote 3 of the paper; not part of the cost);
 - both feet: hard frame tasks holding the initial contact poses, each carrying a planar contact.
 
@@ -39,6 +42,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .robot import RobotAssets, build_placo_robot, import_placo
+from .robots import COM_KEY
 
 __all__ = [
     "CONSTRAINT_FAMILIES",
@@ -63,11 +67,13 @@ class ControllerConfig:
     """Gains and weights of the QP; the same for every scenario (docs/controller.md).
 
     Attributes:
-        hand_kp: hand task stiffness [1/s^2]; kd = 2 sqrt(kp) unless ``hand_kd`` is given.
-        hand_kd: hand task damping [1/s], or None for critical damping.
-        hand_weight: weight of each hand task (1.0: the point of the method).
+        hand_kp: stiffness of the scenario's tasks (palms, other frames, CoM; the name is the
+            palms') [1/s^2]; kd = 2 sqrt(kp) unless ``hand_kd`` is given.
+        hand_kd: their damping [1/s], or None for critical damping.
+        hand_weight: weight of each of the scenario's tasks (1.0: the point of the method).
         waist_weight: weight of the waist-height part of the standing task.
-        com_weight: weight of the CoM x-y part of the standing task.
+        com_weight: weight of the CoM x-y part of the standing task (absent when the scenario
+            has a CoM task).
         pelvis_weight: weight of the pelvis-orientation part (0 disables it).
         standing_kp: stiffness of the standing parts [1/s^2] (kd critical).
         regularisation: "damping" (joint task, kp 0: damps joint velocities, no attractor),
@@ -85,7 +91,7 @@ class ControllerConfig:
         feet_kp: stiffness of the foot frame tasks [1/s^2]; 0 holds the feet with zero
             acceleration (the contact constraint itself) and no position feedback.
         friction: friction coefficient of the foot contacts in the QP.
-        deactivation_ramp: time over which a deactivated hand task's weight ramps to 0 [s].
+        deactivation_ramp: time over which a deactivated task's weight ramps to 0 [s].
         limit_band: joint-limit avoidance acts on a joint of ``limit_joints`` only within this
             distance of one of its stops [rad] (0 disables it).
         limit_weight: weight of the avoidance at the stop; it rises as the square of the depth
@@ -205,29 +211,27 @@ SHIPPED_VARIANT = "torque_rate"
 
 
 class WholeBodyController:
-    """The weighted-sum QP for one robot and one set of hand tasks, built once and reused.
+    """The weighted-sum QP for one robot and one set of tasks, built once and reused.
 
     Args:
         robot: assets from :func:`mtof_gym.robot.assets`.
         config: gains and weights.
-        hands: sides ("left", "right") that get a hand position task, in a fixed order.
+        tasks: task keys, in a fixed order: keys of the robot file's ``[frames]`` ("left_hand",
+            "right_hand", "chest", "head": a position task on that frame) or "com" (a 3-D CoM
+            task, which replaces the standing task's CoM x-y part).
         dt: control period [s] (used by placo's joint-limit constraints).
     """
 
     def __init__(
-        self, robot: RobotAssets, config: ControllerConfig, hands: tuple[str, ...], dt: float
+        self, robot: RobotAssets, config: ControllerConfig, tasks: tuple[str, ...], dt: float
     ) -> None:
         placo = import_placo()
-        for side in hands:
-            if side not in robot.hand_frames:
-                raise ValueError(
-                    f"unknown hand {side!r}; expected one of {sorted(robot.hand_frames)}"
-                )
+        check_task_keys(robot, tasks)
         self._base = robot.base_frame
-        self._hand_frames = dict(robot.hand_frames)
+        self._frames = dict(robot.frames)
         self._contact_frames = robot.contact_frames
         self.config = config
-        self.hands = tuple(hands)
+        self.tasks = tuple(tasks)
         self.robot = build_placo_robot(robot.urdf)
         self.robot.state.q = robot.q0
         self.robot.update_kinematics()
@@ -254,10 +258,12 @@ class WholeBodyController:
         self._waist.mask.set_axises("z")
         self._waist.configure("waist_height", "soft", config.waist_weight)
         self._waist.kp = config.standing_kp
-        self._com = solver.add_com_task(np.zeros(3))
-        self._com.mask.set_axises("xy")
-        self._com.configure("com_xy", "soft", config.com_weight)
-        self._com.kp = config.standing_kp
+        self._com = None
+        if COM_KEY not in self.tasks:
+            self._com = solver.add_com_task(np.zeros(3))
+            self._com.mask.set_axises("xy")
+            self._com.configure("com_xy", "soft", config.com_weight)
+            self._com.kp = config.standing_kp
         self._pelvis = None
         if config.pelvis_weight > 0:
             self._pelvis = solver.add_orientation_task(self._base, np.eye(3))
@@ -273,15 +279,18 @@ class WholeBodyController:
         self._q0 = np.array(robot.q0)
         self._joint_names = robot.joint_names
 
-        self._hand_tasks = {}
-        for side in self.hands:
-            task = solver.add_position_task(self._hand_frames[side], np.zeros(3))
-            task.configure(f"{side}_hand", "soft", config.hand_weight)
+        self._tasks = {}
+        for key in self.tasks:
+            if key == COM_KEY:
+                task = solver.add_com_task(np.zeros(3))
+            else:
+                task = solver.add_position_task(self._frames[key], np.zeros(3))
+            task.configure(key, "soft", config.hand_weight)
             task.kp = config.hand_kp
             if config.hand_kd is not None:
                 task.kd = config.hand_kd
-            self._hand_tasks[side] = task
-        self._weights = dict.fromkeys(self.hands, config.hand_weight)
+            self._tasks[key] = task
+        self._weights = dict.fromkeys(self.tasks, config.hand_weight)
         self._limits = self._add_limit_avoidance(robot)
         #: Constraint families whose relaxation alone made the last failed QP feasible.
         self.last_failure: tuple[str, ...] = ()
@@ -337,7 +346,8 @@ class WholeBodyController:
         """Set the initial state and freeze the standing targets at their initial values.
 
         The waist height and pelvis orientation are held where they start; the CoM x-y target is
-        the midpoint of the two foot contact frames; the feet are held in place.
+        the midpoint of the two foot contact frames (without a CoM task); the feet are held in
+        place; each task holds its point where it is until its first reference.
         """
         self._set_state(q, v)
         for entry in self._limits:
@@ -347,21 +357,22 @@ class WholeBodyController:
         for side, (task, _) in self._feet.items():
             task.T_world_frame = robot.get_T_world_frame(self._contact_frames[side])
         self._waist.target_world = robot.get_T_world_frame(self._base)[:3, 3]
-        feet = [robot.get_T_world_frame(self._contact_frames[s])[:3, 3] for s in self._feet]
-        com_target = robot.com_world()
-        com_target[:2] = np.mean(feet, axis=0)[:2]
-        self._com.target_world = com_target
+        if self._com is not None:
+            feet = [robot.get_T_world_frame(self._contact_frames[s])[:3, 3] for s in self._feet]
+            com_target = robot.com_world()
+            com_target[:2] = np.mean(feet, axis=0)[:2]
+            self._com.target_world = com_target
         if self._pelvis is not None:
             self._pelvis.R_world_frame = robot.get_T_world_frame(self._base)[:3, :3]
         if self._joints is not None:
             self._joints.set_joints(
                 {name: float(q[7 + i]) for i, name in enumerate(self._joint_names)}
             )
-        for side in self.hands:
-            self.set_hand_weight(side, self.config.hand_weight)
-            # Hold the palm where it is until the first reference arrives: the static torque
+        for key in self.tasks:
+            self.set_task_weight(key, self.config.hand_weight)
+            # Hold the point where it is until the first reference arrives: the static torque
             # below must not see the previous episode's last targets.
-            self.set_hand_reference(side, self.hand_position(side), np.zeros(3), np.zeros(3))
+            self.set_task_reference(key, self.task_position(key), np.zeros(3), np.zeros(3))
         if self._torque_task is not None:
             self._tau_prev[:] = self._static_torque()
         self.last_failure = ()
@@ -392,20 +403,27 @@ class WholeBodyController:
         for name, value in zip(self._joint_names, tau.tolist(), strict=True):
             task.set_torque(name, value, 0.0, 0.0)
 
-    def set_hand_reference(
-        self, side: str, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray
+    def set_task_reference(
+        self, key: str, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray
     ) -> None:
-        """Set a hand task's reference: position [m], velocity [m/s], acceleration [m/s^2], (3,)."""
-        task = self._hand_tasks[side]
+        """Set a task's reference: position [m], velocity [m/s], acceleration [m/s^2], (3,).
+
+        Args:
+            key: the task key (see the class).
+            position: reference position (3,) [m].
+            velocity: reference velocity (3,) [m/s].
+            acceleration: reference acceleration (3,) [m/s^2].
+        """
+        task = self._tasks[key]
         task.target_world = position
         task.dtarget_world = velocity
         task.ddtarget_world = acceleration
 
-    def set_hand_weight(self, side: str, weight: float) -> None:
-        """Change a hand task's QP weight (used to ramp a deactivated task out)."""
-        if weight != self._weights[side]:
-            self._hand_tasks[side].configure(f"{side}_hand", "soft", float(weight))
-            self._weights[side] = weight
+    def set_task_weight(self, key: str, weight: float) -> None:
+        """Change a task's QP weight (used to ramp a deactivated task out)."""
+        if weight != self._weights[key]:
+            self._tasks[key].configure(key, "soft", float(weight))
+            self._weights[key] = weight
 
     def _set_state(self, q: np.ndarray, v: np.ndarray) -> None:
         self.robot.state.q = q
@@ -502,6 +520,23 @@ class WholeBodyController:
             return alone
         return ("combined",) if self._solve_relaxed(*CONSTRAINT_FAMILIES).success else ("unknown",)
 
-    def hand_position(self, side: str) -> np.ndarray:
-        """Palm position (3,) [m] in the controller's model at the last state set."""
-        return self.robot.get_T_world_frame(self._hand_frames[side])[:3, 3]
+    def task_position(self, key: str) -> np.ndarray:
+        """A task's point (its frame's origin, or the CoM) (3,) [m] in the controller's model at
+        the last state set."""
+        if key == COM_KEY:
+            return np.asarray(self.robot.com_world(), dtype=float)
+        return self.robot.get_T_world_frame(self._frames[key])[:3, 3]
+
+
+def check_task_keys(robot: RobotAssets, keys: tuple[str, ...]) -> None:
+    """Every key names a frame of the robot file's ``[frames]`` or the CoM, each once.
+
+    Raises:
+        ValueError: the message names the bad key and the valid ones.
+    """
+    valid = [*robot.frames, COM_KEY]
+    for key in keys:
+        if key not in valid:
+            raise ValueError(f"unknown task {key!r}; expected one of {valid}")
+    if len(set(keys)) != len(keys):
+        raise ValueError(f"task keys must be unique, got {list(keys)}")

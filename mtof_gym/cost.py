@@ -55,8 +55,8 @@ class CostBreakdown:
         goal: sum over tasks of w times the squared error at the last active tick.
         penalty: the failure penalty (0 for a complete episode).
         per_task: task name -> (trajectory part, goal part).
-        end_tracking_errors: task name -> distance from the palm to the reference at its last active
-            tick [m].
+        end_tracking_errors: task name -> distance from the task's point to the reference at its
+            last active tick [m].
     """
 
     total: float
@@ -78,7 +78,8 @@ def compatibility_cost(
 
     Args:
         rec: the rollout's recording.
-        task_names: hand side -> task name for the result's keys (default "<side>_hand").
+        task_names: task key (``rec.tasks``) -> task name for the result's keys (default: the
+            key itself, e.g. "left_hand").
         goal_weight: w, the weight of the goal part.
         penalty: base penalty of an episode that ended early, times (1 + fraction lost).
 
@@ -87,13 +88,13 @@ def compatibility_cost(
     """
     if not (np.isfinite(goal_weight) and goal_weight >= 0):
         raise ValueError(f"goal_weight={goal_weight!r} must be finite and >= 0")
-    names = task_names or {s: f"{s}_hand" for s in rec.hands}
+    names = task_names or {key: key for key in rec.tasks}
     per_task: dict[str, tuple[float, float]] = {}
     final: dict[str, float] = {}
     counted = rec.t >= 0.0
-    for i, side in enumerate(rec.hands):
+    for i, key in enumerate(rec.tasks):
         mask = rec.active[i] & counted
-        name = names[side]
+        name = names[key]
         if not mask.any():
             per_task[name] = (0.0, 0.0)
             final[name] = float("nan") if rec.n_ticks == 0 else 0.0
@@ -161,7 +162,7 @@ def punctuality(rec: Recording, goals: np.ndarray, durations: Sequence[float], w
     part.
 
     Args:
-        rec: the recording (palms in ``rec.position``, one row per task).
+        rec: the recording (each task's point in ``rec.position``, one row per task).
         goals: the tasks' goals [m]  # (n_tasks, 3)
         durations: the tasks' durations T_k [s].
         w: eq. 10's goal weight.

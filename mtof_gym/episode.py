@@ -1,8 +1,8 @@
 """One scenario's episodes: DMPs fitted to the straight-line reaches, references, rollout, cost.
 
 :class:`EpisodeRunner` is what the Gymnasium env, the benchmarks and the goal search share: it
-builds the simulator once, fits one DMP per hand task by LWR to a minimum-jerk demonstration, and
-turns a set of DMPs into a scored episode.
+builds the simulator once, fits one DMP per task (a palm, another frame or the centre of mass) by
+LWR to a minimum-jerk demonstration, and turns a set of DMPs into a scored episode.
 """
 
 from __future__ import annotations
@@ -44,9 +44,9 @@ class EpisodeResult:
         total_cost: the scenario's cost, ``sum weight * term + penalty``: the env's cost.
         success: the scenario's success criterion holds (``Scenario.success_criterion``).
         recording: the per-tick recording.
-        final_errors: task -> palm-to-goal distance at the end of the episode, or at the
-            deactivation tick for a deactivated task [m].
-        errors_at_end_time: task -> palm-to-goal distance at t = the task's duration [m].
+        final_errors: task -> distance of its point (palm, frame or CoM) to its goal at the end
+            of the episode, or at the deactivation tick for a deactivated task [m].
+        errors_at_end_time: task -> that distance at t = the task's duration [m].
         goals_reached: task -> final error < :data:`REACHED`.
         mean_tracking_errors: task -> mean distance to the reference over its active ticks [m].
         deactivated: task -> motion time of its deactivation [s], or None.
@@ -175,7 +175,7 @@ class EpisodeRunner:
         self.n_basis = n_basis
         self.simulator = Simulator(
             assets(scenario.robot),
-            tuple(t.hand for t in scenario.tasks),
+            tuple(t.key for t in scenario.tasks),
             controller=controller,
             config=simulation,
         )
@@ -185,14 +185,14 @@ class EpisodeRunner:
 
     def set_scenario(self, scenario: Scenario) -> None:
         """Switch to a scenario with the same tasks but other goals/starts and refit the DMPs."""
-        if tuple(t.hand for t in scenario.tasks) != self.simulator.hands:
-            raise ValueError("set_scenario needs the same hand tasks, in the same order")
+        if tuple(t.key for t in scenario.tasks) != self.simulator.tasks:
+            raise ValueError("set_scenario needs the same tasks, in the same order")
         if scenario.duration != self.scenario.duration:
             raise ValueError("set_scenario needs the same episode duration")
         self.scenario = scenario
         self.starts = np.array(
             [
-                self.simulator.hand_start[i] if t.start is None else np.asarray(t.start)
+                self.simulator.task_start[i] if t.start is None else np.asarray(t.start)
                 for i, t in enumerate(scenario.tasks)
             ]
         ).reshape(len(scenario.tasks), 3)
@@ -205,7 +205,7 @@ class EpisodeRunner:
         return DMP.fit(ts, pos, n_basis=self.n_basis, yds=vel, ydds=acc)
 
     def references(self, dmps: tuple[DMP, ...] | list[DMP]) -> np.ndarray:
-        """Reference position, velocity, acceleration per hand and tick, (n_hands, n, 3, 3).
+        """Reference position, velocity, acceleration per task and tick, (n_tasks, n, 3, 3).
 
         During the settle period (motion time < 0) each reference rests at its DMP's start.
         """
@@ -229,14 +229,14 @@ class EpisodeRunner:
         sc = self.scenario
         deactivation = (
             {
-                t.hand: (t.duration, sc.deactivation_margin, self.goals[i])
+                t.key: (t.duration, sc.deactivation_margin, self.goals[i])
                 for i, t in enumerate(sc.tasks)
             }
             if sc.deactivation
             else None
         )
         rec = self.simulator.rollout(refs, deactivation=deactivation)
-        names = {t.hand: t.name for t in sc.tasks}
+        names = {t.key: t.name for t in sc.tasks}
         cost = compatibility_cost(
             rec, names, goal_weight=self.goal_weight, penalty=self.failure_penalty
         )
@@ -256,7 +256,7 @@ class EpisodeRunner:
     ) -> EpisodeResult:
         final, at_end, reached, tracking, deact = {}, {}, {}, {}, {}
         for i, task in enumerate(self.scenario.tasks):
-            k_deact = rec.deactivated_at[task.hand]
+            k_deact = rec.deactivated_at[task.key]
             k_last = k_deact if k_deact is not None else rec.n_ticks - 1
             dist = np.linalg.norm(rec.position[i] - self.goals[i], axis=1)  # (n,)
             final[task.name] = float(dist[k_last]) if rec.n_ticks else float("inf")

@@ -400,6 +400,12 @@ class RobotAssets:
         return self.spec.hand_frames
 
     @property
+    def frames(self) -> dict[str, str]:
+        """The robot file's ``[frames]`` table, key -> frame (``RobotSpec.frames``): the task
+        keys of position tasks, each frame with a MuJoCo site."""
+        return self.spec.frames
+
+    @property
     def contact_frames(self) -> dict[str, str]:
         """Side -> foot contact frame."""
         return {side: c.frame for side, c in self.contacts.items()}

@@ -48,6 +48,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
+    "COM_KEY",
     "DEFAULT_ROBOT",
     "SIDES",
     "SOLE_KINDS",
@@ -63,6 +64,10 @@ __all__ = [
 
 #: The robot of a scenario file that names none.
 DEFAULT_ROBOT = "iCubGazeboV2_5"
+
+#: The task key of a centre-of-mass task, beside the ``[frames]`` keys of position tasks
+#: (docs/model.md, "Task kinds").
+COM_KEY = "com"
 
 #: The two sides of the body, in the order of the feet's records (left, right).
 SIDES = ("left", "right")
@@ -168,9 +173,19 @@ class RobotSpec:
     source: str | None = None
 
     @property
+    def frames(self) -> dict[str, str]:
+        """Every frame of the ``[frames]`` table, key -> frame: ``"left_hand"``,
+        ``"right_hand"`` and the optional ``"chest"``, ``"head"`` (the task keys of position
+        tasks, docs/model.md, "Task kinds")."""
+        return {
+            **{f"{side}_hand": frame for side, frame in self.hand_frames.items()},
+            **self.extra_frames,
+        }
+
+    @property
     def task_frames(self) -> dict[str, str]:
-        """The frames a scenario's tasks may name, frame -> hand side."""
-        return {frame: side for side, frame in self.hand_frames.items()}
+        """The frames a scenario's position tasks may name, frame -> its ``[frames]`` key."""
+        return {frame: key for key, frame in self.frames.items()}
 
     @property
     def contact_frames(self) -> dict[str, str]:

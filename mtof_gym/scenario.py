@@ -1,9 +1,13 @@
 """Scenarios as data: a TOML file per scenario, loaded into frozen, validated dataclasses.
 
-A scenario declares its robot, its hand tasks (frame, start, goal, duration, optimised or not) and
-its options. Every scenario also has the standing task (waist height, CoM x-y, pelvis orientation);
-it is never optimised and is the same everywhere, so it is not declared per file. Coordinates are
-in the world frame: +x forward, +y left, +z up, the midpoint of the feet at the origin.
+A scenario declares its robot, its tasks (kind, frame, start, goal, duration, optimised or not)
+and its options. A task's ``kind`` is "position" (the default: the position of a frame the robot
+file's ``[frames]`` table names, a palm, the chest or the head) or "com" (the centre of mass, no
+frame); each is a 3-D DMP, optimised the same way (docs/model.md, "Task kinds"). Every scenario
+also has the standing task (waist height, CoM x-y, pelvis orientation; a scenario's com task
+replaces its CoM x-y part); it is never optimised and is the same everywhere, so it is not
+declared per file. Coordinates are in the world frame: +x forward, +y left, +z up, the midpoint
+of the feet at the origin.
 
 Loading a scenario whose goal (or explicit start) lies beyond its palm's reach warns with a
 :class:`ReachWarning` (see :func:`check_reach`); it builds no model and costs microseconds.
@@ -35,7 +39,7 @@ import numpy as np
 
 from .cost import DEFAULT_COST, check_cost
 from .errors import ReachWarning, RobotError, ScenarioError
-from .robots import DEFAULT_ROBOT, RobotSpec, load_robot, robot_files
+from .robots import COM_KEY, DEFAULT_ROBOT, SIDES, RobotSpec, load_robot, robot_files
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -43,6 +47,8 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
+    "COM_KEY",
+    "TASK_KINDS",
     "ReachWarning",
     "Scenario",
     "ScenarioError",
@@ -54,27 +60,43 @@ __all__ = [
 ]
 
 
+#: The kinds of task a scenario may declare (a ``[[tasks]]`` table's ``kind``; docs/model.md,
+#: "Task kinds"): the position of a named frame, or the centre of mass.
+TASK_KINDS = ("position", "com")
+
+
 @dataclass(frozen=True)
 class TaskSpec:
-    """One hand task: a straight-line minimum-jerk reach, learnt by a DMP.
+    """One task: a straight-line minimum-jerk move of a point of the robot, learnt by a DMP.
 
     Attributes:
         name: task name used in results (e.g. "left_hand").
-        frame: palm frame, one of the robot's (``RobotSpec.task_frames``).
+        frame: the frame whose position the task drives, one of the robot file's ``[frames]``
+            (``RobotSpec.task_frames``), or None for a "com" task.
         goal: goal position [m], (3,).
         duration: movement duration [s] (the DMP's tau).
-        start: start position [m], (3,), or None for the palm's position in the standing pose.
+        start: start position [m], (3,), or None for the point's position in the standing pose.
         optimised: whether the optimiser changes this task's DMP.
-        hand: the hand side ("left" or "right") the frame belongs to (keyword only).
+        key: the task's key through the pipeline (controller task, simulator record,
+            deactivation), keyword only: the frame's ``[frames]`` key ("left_hand",
+            "right_hand", "chest", "head") or :data:`COM_KEY`.
+        kind: "position" or "com" (:data:`TASK_KINDS`), keyword only.
     """
 
     name: str
-    frame: str
+    frame: str | None
     goal: tuple[float, float, float]
     duration: float
     start: tuple[float, float, float] | None = None
     optimised: bool = True
-    hand: str = field(kw_only=True)
+    key: str = field(kw_only=True)
+    kind: str = field(default="position", kw_only=True)
+
+    @property
+    def hand(self) -> str | None:
+        """The hand side ("left" or "right") of a palm task, else None."""
+        side = self.key.removesuffix("_hand")
+        return side if side != self.key and side in SIDES else None
 
 
 @dataclass(frozen=True)
@@ -84,11 +106,12 @@ class Scenario:
     Attributes:
         id: Gymnasium id (e.g. "MTOF-Configuration-v0").
         description: one line for humans.
-        tasks: the hand tasks, in optimiser-vector order.
+        tasks: the tasks, in optimiser-vector order.
         robot: the robot's name (a robot file, :func:`mtof_gym.robots.robot_files`).
         hold: time after the longest task before the episode ends [s].
-        deactivation: remove a hand task from the QP once its duration is over and its palm is
-            within ``deactivation_margin`` of the goal (test case 2, second variant).
+        deactivation: remove a task from the QP once its duration is over and its point (palm,
+            frame or CoM) is within ``deactivation_margin`` of the goal (test case 2, second
+            variant).
         deactivation_margin: see ``deactivation`` [m].
         success: the tasks whose goals must be reached for the episode to succeed (the
             ``[success]`` table's ``goals``; default every optimised task).
@@ -209,13 +232,13 @@ def _fmt_point(point: tuple[float, float, float] | np.ndarray) -> str:
 
 
 def check_reach(scenario: Scenario) -> list[str]:
-    """Why some tasks cannot succeed: goals or explicit starts beyond their palm's reach.
+    """Why some palm tasks cannot succeed: goals or explicit starts beyond their palm's reach.
 
     A palm's reach (the robot file's ``[reach]`` table) bounds its distance from the world origin,
     the midpoint of the feet, in any configuration that keeps a foot where it stands: the leg,
     the torso and the arm stretched out in a line (docs/model.md, "Reach"). A point beyond it is
-    clearly unreachable; a point within it may still be out of reach. Robots without reach data
-    are not checked.
+    clearly unreachable; a point within it may still be out of reach. Robots without reach data,
+    and tasks other than the palms', are not checked.
 
     Args:
         scenario: the scenario to check.
@@ -288,7 +311,6 @@ def _parse(data: dict, source: str | None) -> Scenario:
         where,
     )
     robot = _robot(data.get("robot", DEFAULT_ROBOT), where)
-    frames = robot.task_frames
     raw_tasks = data["tasks"]
     if not isinstance(raw_tasks, list) or not raw_tasks:
         raise ScenarioError(f"{where}: 'tasks' must be a non-empty list of [[tasks]] tables")
@@ -297,12 +319,8 @@ def _parse(data: dict, source: str | None) -> Scenario:
         key = f"{where}: tasks[{i}]"
         if not isinstance(raw, dict):
             raise ScenarioError(f"{key} must be a table")
-        _check_keys(raw, {"name", "frame", "goal", "duration"}, {"start", "optimised"}, key)
-        if not isinstance(raw["frame"], str) or raw["frame"] not in frames:
-            raise ScenarioError(
-                f"{key}.frame = {raw['frame']!r}: unknown frame of robot {robot.name!r}; "
-                f"valid frames: {sorted(frames)}"
-            )
+        _check_keys(raw, {"name", "goal", "duration"}, {"kind", "frame", "start", "optimised"}, key)
+        kind, frame, task_key = _kind_and_frame(raw, robot, key)
         optimised = raw.get("optimised", True)
         if not isinstance(optimised, bool):
             raise ScenarioError(f"{key}.optimised = {optimised!r}: expected true or false")
@@ -312,20 +330,24 @@ def _parse(data: dict, source: str | None) -> Scenario:
         tasks.append(
             TaskSpec(
                 name=str(raw["name"]),
-                frame=raw["frame"],
+                frame=frame,
                 goal=_vec3(raw["goal"], f"{key}.goal"),
                 duration=_positive(raw["duration"], f"{key}.duration"),
                 start=None if start == "initial" else start,
                 optimised=optimised,
-                hand=frames[raw["frame"]],
+                key=task_key,
+                kind=kind,
             )
         )
     names = [t.name for t in tasks]
     if len(set(names)) != len(names):
         raise ScenarioError(f"{where}: task names must be unique, got {names}")
-    frames = [t.frame for t in tasks]
-    if len(set(frames)) != len(frames):
-        raise ScenarioError(f"{where}: one task per frame, got frames {frames}")
+    keys = [t.key for t in tasks]
+    if len(set(keys)) != len(keys):
+        targets = [t.frame or f"({COM_KEY})" for t in tasks]
+        raise ScenarioError(
+            f"{where}: one task per frame and at most one {COM_KEY!r} task, got {targets}"
+        )
     hold = data.get("hold", 1.0)
     if isinstance(hold, bool) or not isinstance(hold, (int, float)) or not 0 <= hold < np.inf:
         raise ScenarioError(f"{where}: hold = {hold!r}: expected a number >= 0 [s]")
@@ -349,6 +371,37 @@ def _parse(data: dict, source: str | None) -> Scenario:
         **_success(data.get("success", {}), names, where),
         source=source,
     )
+
+
+def _kind_and_frame(raw: dict, robot: RobotSpec, key: str) -> tuple[str, str | None, str]:
+    """A task table's kind, frame (None for the CoM) and task key, checked."""
+    kind = raw.get("kind", "position")
+    if kind not in TASK_KINDS:
+        raise ScenarioError(
+            f"{key}.kind = {kind!r}: unknown task kind; valid kinds: {list(TASK_KINDS)}"
+        )
+    frames = robot.task_frames
+    if kind == COM_KEY:
+        if "frame" in raw:
+            raise ScenarioError(
+                f"{key}.frame = {raw['frame']!r}: a {COM_KEY!r} task drives the centre of mass "
+                f"and names no frame; remove 'frame', or use kind = 'position' with one of "
+                f"robot {robot.name!r}'s frames: {sorted(frames)}"
+            )
+        return kind, None, COM_KEY
+    if "frame" not in raw:
+        raise ScenarioError(
+            f"{key}: missing key(s) ['frame']; required keys of a 'position' task: "
+            f"['duration', 'frame', 'goal', 'name']; valid frames of robot {robot.name!r}: "
+            f"{sorted(frames)}"
+        )
+    frame = raw["frame"]
+    if not isinstance(frame, str) or frame not in frames:
+        raise ScenarioError(
+            f"{key}.frame = {frame!r}: unknown frame of robot {robot.name!r}; "
+            f"valid frames: {sorted(frames)}"
+        )
+    return kind, frame, frames[frame]
 
 
 #: When a scenario's success criterion looks at the goals (``[success]`` table, key ``at``).

@@ -1,6 +1,6 @@
 """The per-tick rollout: MuJoCo physics driven by the placo QP, recorded for the cost.
 
-Timeline of an episode (docs/model.md, "Timeline of an episode"): a settle period (hands hold
+Timeline of an episode (docs/model.md, "Timeline of an episode"): a settle period (tasks hold
 their start, not part of the cost), then the motion, where motion time t = 0 is the start of
 every task, then a hold period after the longest task. Physics runs every ``physics_dt``; the
 QP runs every ``control_period`` (zero-order hold of torques in between); the state is recorded
@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from .controller import ControllerConfig, WholeBodyController
+from .controller import ControllerConfig, WholeBodyController, check_task_keys
 from .robot import RobotAssets, state_map
-from .robots import SIDES
+from .robots import COM_KEY, SIDES
 
 __all__ = ["MAX_CONTACTS", "TORSO_COLUMNS", "Recording", "SimulationConfig", "Simulator"]
 
@@ -81,11 +81,13 @@ class Recording:
 
     Attributes:
         t: motion time of each tick [s], (n,); negative during the settle period.
-        hands: hand sides in array order.
-        position: recorded palm positions [m], (n_hands, n, 3).
-        reference: reference palm positions [m], (n_hands, n, 3).
-        active: whether each hand task was in the QP (and the cost) at each tick, (n_hands, n).
-        deactivated_at: per hand, the tick index of its deactivation, or None.
+        tasks: task keys in array order (the frames' ``[frames]`` keys, e.g. "left_hand",
+            "head", or "com"; see :class:`Simulator`).
+        position: each task's recorded point (its frame's origin, or the CoM) [m],
+            (n_tasks, n, 3).
+        reference: each task's reference position [m], (n_tasks, n, 3).
+        active: whether each task was in the QP (and the cost) at each tick, (n_tasks, n).
+        deactivated_at: per task key, the tick index of its deactivation, or None.
         torso: the torso-like joints (robot file's ``torso_joints``: pitch, roll, yaw) [rad],
             (n, 3).
         com: centre of mass [m], (n, 3).
@@ -114,7 +116,7 @@ class Recording:
     """
 
     t: np.ndarray
-    hands: tuple[str, ...]
+    tasks: tuple[str, ...]
     position: np.ndarray
     reference: np.ndarray
     active: np.ndarray
@@ -145,15 +147,16 @@ class Recording:
         return len(self.t)
 
     def to_dataframe(self):
-        """One row per tick, one column per recorded scalar (e.g. ``left_x``, ``left_ref_x``)."""
+        """One row per tick, one column per recorded scalar (e.g. ``left_hand_x``,
+        ``left_hand_ref_x``, ``com_x``; a CoM task's ``com_x`` is the recorded CoM's)."""
         import pandas as pd
 
         columns: dict[str, np.ndarray] = {"t": self.t}
-        for i, side in enumerate(self.hands):
+        for i, key in enumerate(self.tasks):
             for j, axis in enumerate("xyz"):
-                columns[f"{side}_{axis}"] = self.position[i, :, j]
-                columns[f"{side}_ref_{axis}"] = self.reference[i, :, j]
-            columns[f"{side}_active"] = self.active[i]
+                columns[f"{key}_{axis}"] = self.position[i, :, j]
+                columns[f"{key}_ref_{axis}"] = self.reference[i, :, j]
+            columns[f"{key}_active"] = self.active[i]
         for j, name in enumerate(TORSO_COLUMNS):
             columns[name] = self.torso[:, j]
         for j, axis in enumerate("xyz"):
@@ -171,7 +174,9 @@ class Simulator:
 
     Args:
         robot: assets from :func:`mtof_gym.robot.assets`.
-        hands: sides with a hand task ("left", "right"), in array order.
+        tasks: task keys, in array order: keys of the robot file's ``[frames]`` ("left_hand",
+            "right_hand", "chest", "head"; recorded at the frame's MuJoCo site) or "com" (the
+            centre of mass, MuJoCo's ``subtree_com`` of the base, as ``Recording.com``).
         controller: QP gains and weights.
         config: timing and termination settings.
     """
@@ -179,12 +184,13 @@ class Simulator:
     def __init__(
         self,
         robot: RobotAssets,
-        hands: tuple[str, ...],
+        tasks: tuple[str, ...],
         controller: ControllerConfig | None = None,
         config: SimulationConfig | None = None,
     ) -> None:
+        check_task_keys(robot, tuple(tasks))
         self.robot = robot
-        self.hands = tuple(hands)
+        self.tasks = tuple(tasks)
         self.config = config or SimulationConfig()
         self.controller_config = controller or ControllerConfig()
         self.model = robot.mujoco_model(
@@ -197,11 +203,20 @@ class Simulator:
         self.data = mujoco.MjData(self.model)
         self.smap = state_map(self.model, robot.joint_names)
         self.controller = WholeBodyController(
-            robot, self.controller_config, self.hands, self.config.control_period
+            robot, self.controller_config, self.tasks, self.config.control_period
         )
         m = self.model
-        hand_frames, contact_frames = robot.hand_frames, robot.contact_frames
-        self._hand_sites = np.array([m.site(hand_frames[s]).id for s in self.hands], dtype=int)
+        frames, contact_frames = robot.frames, robot.contact_frames
+        # Rows of the recording: frame tasks read their site, a CoM task the base's subtree CoM.
+        self._frame_rows = np.array(
+            [i for i, key in enumerate(self.tasks) if key != COM_KEY], dtype=int
+        )
+        self._com_rows = np.array(
+            [i for i, key in enumerate(self.tasks) if key == COM_KEY], dtype=int
+        )
+        self._task_sites = np.array(
+            [m.site(frames[key]).id for key in self.tasks if key != COM_KEY], dtype=int
+        )
         self._foot_sites = np.array([m.site(contact_frames[s]).id for s in SIDES])
         self._waist_site = m.site(robot.base_frame).id
         self._torso_qpos = np.array([m.joint(n).qposadr[0] for n in robot.torso_joints])
@@ -217,7 +232,16 @@ class Simulator:
         self._q = np.zeros(m.nq)
         self._v = np.zeros(m.nv)
         self.reset()
-        self.hand_start = self.data.site_xpos[self._hand_sites].copy()  # (n_hands, 3)
+        #: Each task's point in the standing pose [m], (n_tasks, 3).
+        self.task_start = np.zeros((len(self.tasks), 3))
+        self._read_points(self.task_start)
+
+    def _read_points(self, out: np.ndarray) -> None:
+        """Write each task's current point (site or CoM) into ``out`` (n_tasks, 3)."""
+        d = self.data
+        out[self._frame_rows] = d.site_xpos[self._task_sites]
+        if self._com_rows.size:
+            out[self._com_rows] = d.subtree_com[1]
 
     def reset(self) -> None:
         """Put the robot back in its standing pose at rest (no model is rebuilt)."""
@@ -258,31 +282,31 @@ class Simulator:
     ) -> tuple[np.ndarray, dict]:
         """The references as a float array and the deactivations, checked (see :meth:`rollout`)."""
         refs = np.asarray(references, dtype=float)
-        n_hands = len(self.hands)
-        if refs.ndim != 4 or refs.shape[0] != n_hands or refs.shape[2:] != (3, 3):
+        n_tasks = len(self.tasks)
+        if refs.ndim != 4 or refs.shape[0] != n_tasks or refs.shape[2:] != (3, 3):
             raise ValueError(
-                f"references have shape {refs.shape}, expected (n_hands={n_hands}, n_ticks, 3, 3)"
+                f"references have shape {refs.shape}, expected (n_tasks={n_tasks}, n_ticks, 3, 3)"
             )
         if not np.all(np.isfinite(refs)):
             bad = np.argwhere(~np.isfinite(refs))[0]
             raise ValueError(f"references contain a non-finite value at index {tuple(bad)}")
         deactivation = deactivation or {}
-        unknown = sorted(set(deactivation) - set(self.hands))
+        unknown = sorted(set(deactivation) - set(self.tasks))
         if unknown:
-            raise ValueError(f"deactivation for unknown hand(s) {unknown}; hands: {self.hands}")
+            raise ValueError(f"deactivation for unknown task(s) {unknown}; tasks: {self.tasks}")
         return refs, deactivation
 
     def _new_recording(self, refs: np.ndarray) -> Recording:
-        """An empty recording for these references (n_hands, n_ticks, 3, 3)."""
-        n_hands, n = refs.shape[:2]
+        """An empty recording for these references (n_tasks, n_ticks, 3, 3)."""
+        n_tasks, n = refs.shape[:2]
         cfg = self.config
         return Recording(
             t=np.arange(n) * cfg.control_period - cfg.settle,
-            hands=self.hands,
-            position=np.zeros((n_hands, n, 3)),
+            tasks=self.tasks,
+            position=np.zeros((n_tasks, n, 3)),
             reference=refs[:, :, 0, :].copy(),
-            active=np.ones((n_hands, n), dtype=bool),
-            deactivated_at=dict.fromkeys(self.hands),
+            active=np.ones((n_tasks, n), dtype=bool),
+            deactivated_at=dict.fromkeys(self.tasks),
             torso=np.zeros((n, 3)),
             com=np.zeros((n, 3)),
             waist=np.zeros((n, 3)),
@@ -307,11 +331,11 @@ class Simulator:
         """Run one episode from the standing pose.
 
         Args:
-            references: per hand, per tick, position, velocity and acceleration [m, m/s, m/s^2],
-                shape (n_hands, n_ticks, 3, 3) (last axis: x, y, z; third axis: p, v, a).
-            deactivation: per hand side, ``(end_time, margin, goal)``: once motion time >=
-                end_time [s] and the palm is within margin [m] of goal (3,) [m], the task ramps
-                out of the QP and stops counting in the cost.
+            references: per task, per tick, position, velocity and acceleration [m, m/s, m/s^2],
+                shape (n_tasks, n_ticks, 3, 3) (last axis: x, y, z; third axis: p, v, a).
+            deactivation: per task key, ``(end_time, margin, goal)``: once motion time >=
+                end_time [s] and the task's point is within margin [m] of goal (3,) [m], the task
+                ramps out of the QP and stops counting in the cost.
 
         Returns:
             The recording (cut at the last tick run if the episode ended early).
@@ -320,15 +344,15 @@ class Simulator:
             ValueError: wrong shape or non-finite references (before anything is simulated).
         """
         refs, deactivation = self._check_references(references, deactivation)
-        n_hands, n = refs.shape[:2]
+        n_tasks, n = refs.shape[:2]
         cfg = self.config
         rec = self._new_recording(refs)
         t = rec.t
         self.reset()
         m, d, smap, ctrl = self.model, self.data, self.smap, self.controller
         q, v = self._q, self._v
-        deact = [deactivation.get(s) for s in self.hands]
-        ramp_start = [None] * n_hands
+        deact = [deactivation.get(key) for key in self.tasks]
+        ramp_start = [None] * n_tasks
         ramp = max(self.controller_config.deactivation_ramp, 1e-9)
         weight = self.controller_config.hand_weight
         substeps = cfg.substeps
@@ -343,8 +367,8 @@ class Simulator:
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
             smap.to_pinocchio(d.qpos, d.qvel, q, v)
-            hand_pos = d.site_xpos[self._hand_sites]
-            rec.position[:, k] = hand_pos
+            points = rec.position[:, k]
+            self._read_points(points)
             rec.torso[k] = d.qpos[self._torso_qpos]
             rec.com[k] = d.subtree_com[1]
             rec.waist[k] = d.site_xpos[self._waist_site]
@@ -361,20 +385,20 @@ class Simulator:
                 rec.termination_reason = "fall"
                 last = k
                 break
-            for i, side in enumerate(self.hands):
+            for i, key in enumerate(self.tasks):
                 if ramp_start[i] is not None:
                     # Ramping out: the task no longer counts in the cost from its deactivation tick.
                     rec.active[i, k] = False
                     frac = min((t[k] - ramp_start[i]) / ramp, 1.0)
-                    ctrl.set_hand_weight(side, weight * (1.0 - frac))
+                    ctrl.set_task_weight(key, weight * (1.0 - frac))
                     continue
                 if deact[i] is not None:
                     end_time, margin, goal = deact[i]
-                    if t[k] >= end_time - 1e-9 and np.linalg.norm(hand_pos[i] - goal) < margin:
+                    if t[k] >= end_time - 1e-9 and np.linalg.norm(points[i] - goal) < margin:
                         # This tick stays active: it is the task's last one in the cost.
                         ramp_start[i] = t[k]
-                        rec.deactivated_at[side] = k
-                ctrl.set_hand_reference(side, refs[i, k, 0], refs[i, k, 1], refs[i, k, 2])
+                        rec.deactivated_at[key] = k
+                ctrl.set_task_reference(key, refs[i, k, 0], refs[i, k, 1], refs[i, k, 2])
             t0 = time.perf_counter()
             tau = ctrl.solve(q, v)
             t1 = time.perf_counter()

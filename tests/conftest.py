@@ -113,9 +113,9 @@ def _min_jerk_references(sim, goals, durations, motion: float) -> np.ndarray:
     from mtof_gym.dmp import minimum_jerk
 
     t = sim.tick_times(motion)
-    refs = np.zeros((len(sim.hands), len(t), 3, 3))
+    refs = np.zeros((len(sim.tasks), len(t), 3, 3))
     for i, (goal, duration) in enumerate(zip(goals, durations, strict=True)):
-        pos, vel, acc = minimum_jerk(sim.hand_start[i], np.asarray(goal, float), duration, t)
+        pos, vel, acc = minimum_jerk(sim.task_start[i], np.asarray(goal, float), duration, t)
         refs[i, :, 0], refs[i, :, 1], refs[i, :, 2] = pos, vel, acc
     return refs
 

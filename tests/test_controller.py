@@ -21,8 +21,8 @@ NO_SETTLE = SimulationConfig(settle=0.0)
 
 def _hold(sim: Simulator, duration: float) -> Recording:
     n = sim.n_ticks(duration)
-    refs = np.zeros((len(sim.hands), n, 3, 3))
-    refs[:, :, 0, :] = sim.hand_start[:, None, :]
+    refs = np.zeros((len(sim.tasks), n, 3, 3))
+    refs[:, :, 0, :] = sim.task_start[:, None, :]
     return sim.rollout(refs)
 
 
@@ -30,8 +30,10 @@ def _hold(sim: Simulator, duration: float) -> Recording:
 def idle_recs(each_robot) -> dict[str, Recording]:
     """10 s standing alone and 10 s with both palms held where they start, no settle."""
     return {
-        "standing": _hold(Simulator(each_robot, hands=(), config=NO_SETTLE), 10.0),
-        "held": _hold(Simulator(each_robot, hands=("left", "right"), config=NO_SETTLE), 10.0),
+        "standing": _hold(Simulator(each_robot, tasks=(), config=NO_SETTLE), 10.0),
+        "held": _hold(
+            Simulator(each_robot, tasks=("left_hand", "right_hand"), config=NO_SETTLE), 10.0
+        ),
     }
 
 
@@ -56,7 +58,7 @@ def test_first_release_controller_folds_the_idle_torso(robot_assets):
     """The comparison the shipped controller was chosen by: placo's ||tau||^2 cost with stiff
     feet lets gravity fold the idle torso (> 0.3 rad within 2 s); the shipped one does not."""
     old = ControllerConfig(**CONTROLLER_VARIANTS["torque_cost_stiff_feet"])
-    rec = _hold(Simulator(robot_assets, hands=(), controller=old, config=NO_SETTLE), 2.0)
+    rec = _hold(Simulator(robot_assets, tasks=(), controller=old, config=NO_SETTLE), 2.0)
     assert np.abs(rec.torso[:, 0] - rec.torso[0, 0]).max() > 0.3
 
 
@@ -74,7 +76,7 @@ def test_standing_pose_puts_the_com_over_the_middle_of_the_feet(each_robot):
 
 def test_failed_qp_is_explained(robot_assets, min_jerk_references):
     """An impossible reach ends in a failed QP whose cause names constraint families."""
-    sim = Simulator(robot_assets, hands=("left",), config=SimulationConfig(settle=0.2))
+    sim = Simulator(robot_assets, tasks=("left_hand",), config=SimulationConfig(settle=0.2))
     refs = min_jerk_references(sim, [[1.5, 0.0, 0.6]], [0.5], 1.0)
     rec = sim.rollout(refs)
     assert rec.termination_reason in ("qp_failure", "fall")
@@ -94,7 +96,7 @@ def test_failed_qp_is_explained(robot_assets, min_jerk_references):
 
 def test_diagnosis_of_a_feasible_qp_names_every_family(robot_assets):
     """Relaxing any family of a feasible QP leaves it feasible (the diagnosis is a re-solve)."""
-    ctrl = WholeBodyController(robot_assets, ControllerConfig(), ("left",), 2e-3)
+    ctrl = WholeBodyController(robot_assets, ControllerConfig(), ("left_hand",), 2e-3)
     q, v = robot_assets.q0.copy(), np.zeros(ctrl.robot.model.nv)
     ctrl.reset(q, v)
     assert ctrl.diagnose_failure() == CONSTRAINT_FAMILIES
@@ -143,7 +145,7 @@ def test_torso_margins_of_a_known_recording():
     torso[:, 2] = [0.0, 0.1, 0.86, 0.86, 0.80, 0.75]  # yaw reaches its stop (0.8727), comes back
     rec = Recording(
         t=t,
-        hands=(),
+        tasks=(),
         position=np.zeros((0, 6, 3)),
         reference=np.zeros((0, 6, 3)),
         active=np.zeros((0, 6), bool),

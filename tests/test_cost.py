@@ -9,17 +9,17 @@ from mtof_gym.cost import FAILURE_PENALTY, compatibility_cost
 from mtof_gym.simulation import Recording
 
 
-def recording(position, reference, t, active=None, hands=("left", "right"), reason=None):
+def recording(position, reference, t, active=None, tasks=("left_hand", "right_hand"), reason=None):
     """A Recording with only what the cost reads filled in (the rest zeros)."""
     position = np.asarray(position, float)
     n = len(t)
     return Recording(
         t=np.asarray(t, float),
-        hands=tuple(hands),
+        tasks=tuple(tasks),
         position=position,
         reference=np.asarray(reference, float),
-        active=np.ones((len(hands), n), bool) if active is None else np.asarray(active, bool),
-        deactivated_at=dict.fromkeys(hands),
+        active=np.ones((len(tasks), n), bool) if active is None else np.asarray(active, bool),
+        deactivated_at=dict.fromkeys(tasks),
         torso=np.zeros((n, 3)),
         com=np.zeros((n, 3)),
         waist=np.zeros((n, 3)),
@@ -117,11 +117,11 @@ def test_settle_ticks_never_count():
 
 
 def test_task_names_and_hand_order():
-    names = {"left": "front", "right": "back"}
+    names = {"left_hand": "front", "right_hand": "back"}
     cost = compatibility_cost(recording(POS, REF, T), names)
     assert set(cost.per_task) == set(cost.end_tracking_errors) == {"front", "back"}
     # Hands in the other order: the same per-task parts, keyed by side.
-    swapped = recording(POS[::-1], REF[::-1], T, hands=("right", "left"))
+    swapped = recording(POS[::-1], REF[::-1], T, tasks=("right_hand", "left_hand"))
     other = compatibility_cost(swapped)
     base = compatibility_cost(recording(POS, REF, T))
     for name, parts in base.per_task.items():
@@ -129,7 +129,7 @@ def test_task_names_and_hand_order():
 
 
 def test_single_hand():
-    cost = compatibility_cost(recording(POS[1:], REF[1:], T, hands=("right",)))
+    cost = compatibility_cost(recording(POS[1:], REF[1:], T, tasks=("right_hand",)))
     assert set(cost.per_task) == {"right_hand"}
     assert cost.total == pytest.approx(0.0025 + 0.025, rel=1e-12)
 
@@ -151,9 +151,9 @@ def test_failure_ranks_below_a_bad_complete_episode():
     t = np.arange(100) * 0.01
     miss = np.zeros((1, 100, 3))
     miss[0, :, 0] = 0.1
-    bad = compatibility_cost(recording(miss, np.zeros_like(miss), t, hands=("left",)))
+    bad = compatibility_cost(recording(miss, np.zeros_like(miss), t, tasks=("left_hand",)))
     fell = compatibility_cost(
-        recording(np.zeros((1, 0, 3)), np.zeros((1, 0, 3)), [], hands=("left",), reason="fall")
+        recording(np.zeros((1, 0, 3)), np.zeros((1, 0, 3)), [], tasks=("left_hand",), reason="fall")
     )
     assert np.isfinite(fell.total) and fell.total == 2 * FAILURE_PENALTY  # lost it all
     assert bad.total < fell.total

@@ -104,7 +104,7 @@ def test_spaces_and_observation(env_id, envs):
         start, goal, duration = obs[7 * i : 7 * i + 3], obs[7 * i + 3 : 7 * i + 6], obs[7 * i + 6]
         np.testing.assert_array_equal(goal, task.goal)
         assert duration == task.duration
-        np.testing.assert_array_equal(start, env.runner.simulator.hand_start[i])
+        np.testing.assert_array_equal(start, env.runner.simulator.task_start[i])
     obs2, _ = env.reset(seed=0)
     assert obs2 is not obs and np.array_equal(obs2, obs)
 
@@ -141,7 +141,7 @@ def test_record_option_adds_recording(short_kwargs):
     rec = info["recording"]
     assert isinstance(rec, Recording)
     assert rec.n_ticks == len(env.runner.ticks)
-    assert rec.hands == ("left", "right")
+    assert rec.tasks == ("left_hand", "right_hand")
     assert info["wall_time"] > 0
     # The straight-line reaches of the short scenario are easy: both goals reached, no failure.
     assert info["goals_reached"] == {"left_hand": True, "right_hand": True}
@@ -442,7 +442,7 @@ def test_goal_noise_reproducible_with_seed(short_kwargs):
             assert np.all(np.abs(goal - task.goal) <= noise)
             assert not np.array_equal(goal, task.goal)
             np.testing.assert_array_equal(
-                obs[7 * i : 7 * i + 3], env.runner.simulator.hand_start[i]
+                obs[7 * i : 7 * i + 3], env.runner.simulator.task_start[i]
             )
             assert obs[7 * i + 6] == task.duration
     # The episode uses the sampled goals: the DMPs are refitted to them.
@@ -550,7 +550,7 @@ def test_render_works_when_mujoco_imported_first(tmp_path):
         "from mtof_gym.render import Renderer\n"
         "from mtof_gym.robot import assets\n"
         "from mtof_gym.simulation import Simulator\n"
-        "frame = Renderer(Simulator(assets(), ('left',)), 32, 24).frame()\n"
+        "frame = Renderer(Simulator(assets(), ('left_hand',)), 32, 24).frame()\n"
         "assert frame.shape == (24, 32, 3), frame.shape\n"
     )
     env = {k: v for k, v in __import__("os").environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
@@ -589,7 +589,7 @@ def test_default_cost_is_eq10_alone_to_the_last_bit():
     env = gym.make("MTOF-Configuration-v0", record=True)
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(env.action_space.shape))
-    names = {t.hand: t.name for t in env.unwrapped.scenario.tasks}
+    names = {t.key: t.name for t in env.unwrapped.scenario.tasks}
     eq10 = compatibility_cost(info["recording"], names)
     assert abs(info["cost"] - eq10.total) <= 1e-12 and reward == -info["cost"]
     assert info["cost_terms"] == {"eq10": eq10.trajectory + eq10.goal}

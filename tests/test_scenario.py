@@ -186,8 +186,8 @@ def test_defaults():
         id="MTOF-Test-v0",
         description="",
         tasks=(
-            TaskSpec("left_hand", "l_hand", (0.3, 0.15, 0.7), 1.0, hand="left"),
-            TaskSpec("right_hand", "r_hand", (0.3, -0.15, 0.7), 0.5, hand="right"),
+            TaskSpec("left_hand", "l_hand", (0.3, 0.15, 0.7), 1.0, key="left_hand"),
+            TaskSpec("right_hand", "r_hand", (0.3, -0.15, 0.7), 0.5, key="right_hand"),
         ),
     )
     assert sc.robot == "iCubGazeboV2_5" and sc.hold == 1.0
@@ -233,7 +233,7 @@ def test_missing_task_field(key):
     data = ok_data()
     del data["tasks"][0][key]
     message = raises(data, "tasks[0]", f"missing key(s) ['{key}']", "required keys")
-    for required in ("duration", "frame", "goal", "name"):
+    for required in ("duration", "goal", "name"):
         assert required in message
 
 

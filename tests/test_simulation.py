@@ -23,22 +23,22 @@ G = 9.81
 
 @pytest.fixture(scope="module")
 def standing_sim(robot_assets) -> Simulator:
-    return Simulator(robot_assets, hands=())
+    return Simulator(robot_assets, tasks=())
 
 
 @pytest.fixture(scope="module")
 def each_standing_sim(each_robot) -> Simulator:
-    return Simulator(each_robot, hands=())
+    return Simulator(each_robot, tasks=())
 
 
 @pytest.fixture(scope="module")
 def left_sim(robot_assets) -> Simulator:
-    return Simulator(robot_assets, hands=("left",), config=SHORT)
+    return Simulator(robot_assets, tasks=("left_hand",), config=SHORT)
 
 
 @pytest.fixture(scope="module")
 def two_sim(robot_assets) -> Simulator:
-    return Simulator(robot_assets, hands=("left", "right"), config=SHORT)
+    return Simulator(robot_assets, tasks=("left_hand", "right_hand"), config=SHORT)
 
 
 @pytest.fixture(scope="module")
@@ -143,7 +143,7 @@ def test_rollout_bit_identical_when_repeated(two_sim, two_refs, two_rec):
 
 
 def test_rollout_bit_identical_on_second_simulator(robot_assets, two_refs, two_rec):
-    other = Simulator(robot_assets, hands=("left", "right"), config=SHORT)
+    other = Simulator(robot_assets, tasks=("left_hand", "right_hand"), config=SHORT)
     assert_recordings_equal(other.rollout(two_refs), two_rec)
 
 
@@ -198,7 +198,7 @@ def test_reset_restores_standing_state(left_sim, robot_assets, min_jerk_referenc
     sim.smap.to_mujoco(robot_assets.q0, np.zeros(sim.model.nv), q, np.zeros(sim.model.nv))
     np.testing.assert_array_equal(d.qpos, q)
     palm = sim.model.site(robot_assets.hand_frames["left"]).id
-    np.testing.assert_allclose(sim.hand_start[0], d.site_xpos[palm])
+    np.testing.assert_allclose(sim.task_start[0], d.site_xpos[palm])
 
 
 # ---------------------------------------------------------------------- input validation
@@ -210,7 +210,7 @@ def test_wrong_reference_shape_raises_before_simulating(left_sim, monkeypatch, s
     counter = StepCounter()
     monkeypatch.setattr(simulation.mujoco, "mj_step", counter)
     left_sim.reset()
-    with pytest.raises(ValueError, match=r"expected \(n_hands=1, n_ticks, 3, 3\)"):
+    with pytest.raises(ValueError, match=r"expected \(n_tasks=1, n_ticks, 3, 3\)"):
         left_sim.rollout(np.zeros(shape))
     assert counter.calls == 0
     assert left_sim.data.time == 0.0
@@ -234,13 +234,16 @@ def test_deactivation_of_unknown_hand_raises(left_sim, monkeypatch):
     counter = StepCounter()
     monkeypatch.setattr(simulation.mujoco, "mj_step", counter)
     with pytest.raises(ValueError, match="right"):
-        left_sim.rollout(np.zeros((1, 10, 3, 3)), deactivation={"right": (0.1, 0.02, LEFT_GOAL)})
+        left_sim.rollout(
+            np.zeros((1, 10, 3, 3)), deactivation={"right_hand": (0.1, 0.02, LEFT_GOAL)}
+        )
     assert counter.calls == 0
 
 
-def test_unknown_hand_side_raises(robot_assets):
-    with pytest.raises(ValueError, match=r"unknown hand 'middle'.*\['left', 'right'\]"):
-        Simulator(robot_assets, hands=("middle",), config=SHORT)
+def test_unknown_task_key_raises(robot_assets):
+    match = r"unknown task 'middle'.*\['left_hand', 'right_hand', 'chest', 'head', 'com'\]"
+    with pytest.raises(ValueError, match=match):
+        Simulator(robot_assets, tasks=("middle",), config=SHORT)
 
 
 @pytest.mark.parametrize(
@@ -280,7 +283,7 @@ def test_recording_tracks_reachable_reaches(two_rec, two_refs, two_sim):
     assert rec.qpos.shape == (n, two_sim.model.nq)
     np.testing.assert_array_equal(rec.reference, two_refs[:, :, 0, :])
     # Recorded positions are the palm sites at each tick: the first one is the standing palm.
-    np.testing.assert_allclose(rec.position[:, 0], two_sim.hand_start, atol=1e-12)
+    np.testing.assert_allclose(rec.position[:, 0], two_sim.task_start, atol=1e-12)
     err = np.linalg.norm(rec.position - rec.reference, axis=2)  # (2, n)
     assert err.max() < 0.03
     assert err[:, -1].max() < 0.01  # both goals reached after the hold
@@ -296,8 +299,8 @@ def test_recorded_qpos_replays_positions(two_rec, two_sim):
     for k in (0, two_rec.n_ticks // 2, two_rec.n_ticks - 1):
         data.qpos[:] = two_rec.qpos[k]
         mujoco.mj_kinematics(m, data)
-        for i, side in enumerate(two_rec.hands):
-            pos = data.site_xpos[m.site(two_sim.robot.hand_frames[side]).id]
+        for i, key in enumerate(two_rec.tasks):
+            pos = data.site_xpos[m.site(two_sim.robot.frames[key]).id]
             np.testing.assert_allclose(pos, two_rec.position[i, k], atol=1e-12)
 
 
@@ -305,9 +308,9 @@ def test_to_dataframe_one_row_per_tick(two_rec):
     df = two_rec.to_dataframe()
     assert len(df) == two_rec.n_ticks
     expected = ["t"]
-    for side in ("left", "right"):
-        expected += [f"{side}_{a}" for a in "xyz"] + [f"{side}_ref_{a}" for a in "xyz"]
-        expected.append(f"{side}_active")
+    for key in ("left_hand", "right_hand"):
+        expected += [f"{key}_{a}" for a in "xyz"] + [f"{key}_ref_{a}" for a in "xyz"]
+        expected.append(f"{key}_active")
     expected += list(TORSO_COLUMNS)
     expected += [f"com_{a}" for a in "xyz"] + [f"waist_{a}" for a in "xyz"]
     for side in ("left", "right"):
@@ -315,13 +318,13 @@ def test_to_dataframe_one_row_per_tick(two_rec):
     assert sorted(df.columns) == sorted(expected)
     assert len(set(df.columns)) == len(df.columns)
     np.testing.assert_array_equal(df["t"], two_rec.t)
-    np.testing.assert_array_equal(df["right_ref_y"], two_rec.reference[1, :, 1])
-    np.testing.assert_array_equal(df["left_z"], two_rec.position[0, :, 2])
+    np.testing.assert_array_equal(df["right_hand_ref_y"], two_rec.reference[1, :, 1])
+    np.testing.assert_array_equal(df["left_hand_z"], two_rec.position[0, :, 2])
     np.testing.assert_array_equal(df["torso_roll"], two_rec.torso[:, 1])
     np.testing.assert_array_equal(df["waist_z"], two_rec.waist[:, 2])
     np.testing.assert_array_equal(df["right_foot_force"], two_rec.contact_force[:, 1])
-    assert df["left_active"].dtype == bool
-    assert np.isfinite(df.drop(columns=["left_active", "right_active"]).to_numpy()).all()
+    assert df["left_hand_active"].dtype == bool
+    assert np.isfinite(df.drop(columns=["left_hand_active", "right_hand_active"]).to_numpy()).all()
 
 
 def test_recording_with_no_hands_has_hand_free_dataframe(standing_sim):
@@ -329,7 +332,7 @@ def test_recording_with_no_hands_has_hand_free_dataframe(standing_sim):
     rec = sim.rollout(np.zeros((0, 25, 3, 3)))
     assert rec.position.shape == (0, 25, 3)
     df = rec.to_dataframe()
-    assert len(df) == 25 and "left_x" not in df.columns and "left_foot_x" in df.columns
+    assert len(df) == 25 and "left_hand_x" not in df.columns and "left_foot_x" in df.columns
     assert compatibility_cost(rec).total == 0.0
 
 
@@ -338,14 +341,14 @@ def test_recording_with_no_hands_has_hand_free_dataframe(standing_sim):
 def deactivated(left_sim, min_jerk_references):
     end_time = 0.5
     refs = min_jerk_references(left_sim, [LEFT_GOAL], [end_time], 1.0)
-    rec = left_sim.rollout(refs, deactivation={"left": (end_time, 0.02, LEFT_GOAL)})
+    rec = left_sim.rollout(refs, deactivation={"left_hand": (end_time, 0.02, LEFT_GOAL)})
     return rec, refs, end_time
 
 
 def test_deactivation_after_end_time_within_margin(deactivated):
     rec, _, end_time = deactivated
     assert rec.termination_reason is None
-    k = rec.deactivated_at["left"]
+    k = rec.deactivated_at["left_hand"]
     assert k is not None
     assert rec.t[k] >= end_time - 1e-12
     assert np.linalg.norm(rec.position[0, k] - LEFT_GOAL) < 0.02
@@ -360,7 +363,7 @@ def test_deactivation_after_end_time_within_margin(deactivated):
 
 def test_deactivated_task_stops_counting_in_cost(deactivated):
     rec, _, _ = deactivated
-    k = rec.deactivated_at["left"]
+    k = rec.deactivated_at["left_hand"]
     cost = compatibility_cost(rec)
     mask = (rec.t >= 0) & (np.arange(rec.n_ticks) <= k)
     sq = np.sum((rec.position[0, mask] - rec.reference[0, mask]) ** 2, axis=1)
@@ -374,7 +377,7 @@ def test_deactivated_task_released_robot_stays_up(deactivated):
     """After the ramp-out the palm is free: no fall, no QP failure; it stays near where it was."""
     rec, _, _ = deactivated
     assert not rec.fell and rec.qp_failures == 0
-    k = rec.deactivated_at["left"]
+    k = rec.deactivated_at["left_hand"]
     drift = np.linalg.norm(rec.position[0, k:] - rec.position[0, k], axis=1).max()
     assert drift < 0.1
 
@@ -382,17 +385,17 @@ def test_deactivated_task_released_robot_stays_up(deactivated):
 def test_no_deactivation_when_goal_not_within_margin(left_sim, min_jerk_references):
     refs = min_jerk_references(left_sim, [LEFT_GOAL], [0.3], 0.5)
     far_goal = LEFT_GOAL + np.array([0.0, 0.0, 0.2])  # the palm never gets there
-    rec = left_sim.rollout(refs, deactivation={"left": (0.3, 0.02, far_goal)})
-    assert rec.deactivated_at == {"left": None}
+    rec = left_sim.rollout(refs, deactivation={"left_hand": (0.3, 0.02, far_goal)})
+    assert rec.deactivated_at == {"left_hand": None}
     assert rec.active.all()
 
 
 def test_no_deactivation_before_end_time(left_sim, min_jerk_references):
     """A palm already at its goal is not deactivated before the task's end time."""
-    refs = min_jerk_references(left_sim, [left_sim.hand_start[0]], [0.3], 0.5)
-    start = left_sim.hand_start[0]
-    rec = left_sim.rollout(refs, deactivation={"left": (0.2, 0.02, start)})
-    k = rec.deactivated_at["left"]
+    refs = min_jerk_references(left_sim, [left_sim.task_start[0]], [0.3], 0.5)
+    start = left_sim.task_start[0]
+    rec = left_sim.rollout(refs, deactivation={"left_hand": (0.2, 0.02, start)})
+    k = rec.deactivated_at["left_hand"]
     assert k is not None
     assert rec.active[0, : k + 1].all() and not rec.active[0, k + 1 :].any()
     # At the end time's tick (t = 0.2 s up to round-off: tick times are k * dt - settle, so the
@@ -438,7 +441,7 @@ def test_impossible_reach_ends_with_finite_penalised_cost(left_sim, min_jerk_ref
 def test_fall_ends_episode(robot_assets, min_jerk_references):
     """A waist below the fall height is a fall at once (here: a threshold above the waist)."""
     sim = Simulator(
-        robot_assets, hands=("left",), config=SimulationConfig(settle=0.1, fall_height=0.7)
+        robot_assets, tasks=("left_hand",), config=SimulationConfig(settle=0.1, fall_height=0.7)
     )
     rec = sim.rollout(min_jerk_references(sim, [LEFT_GOAL], [0.3], 0.3))
     assert rec.fell and rec.termination_reason == "fall" and rec.qp_failures == 0
@@ -453,7 +456,7 @@ def test_push_ends_episode_finite(left_sim, min_jerk_references, monkeypatch):
         data.xfrc_applied[1, :3] = (0.0, 2000.0, 0.0) if 250 <= calls < 350 else 0.0
 
     monkeypatch.setattr(simulation.mujoco, "mj_step", StepCounter(before=push))
-    refs = min_jerk_references(left_sim, [left_sim.hand_start[0]], [0.5], 1.5)
+    refs = min_jerk_references(left_sim, [left_sim.task_start[0]], [0.5], 1.5)
     rec = left_sim.rollout(refs)
     assert_failed_finite(rec)
     assert rec.t[-1] > 0.025  # nothing went wrong before the push (step 250 = t 0.025 s)
@@ -503,7 +506,7 @@ def test_standing_task_alone_holds_10s_for_every_regularisation(robot_assets):
     from mtof_gym.controller import REGULARISATIONS, ControllerConfig
 
     for reg in REGULARISATIONS:
-        sim = Simulator(robot_assets, hands=(), controller=ControllerConfig(regularisation=reg))
+        sim = Simulator(robot_assets, tasks=(), controller=ControllerConfig(regularisation=reg))
         n = sim.n_ticks(10.0)
         rec = sim.rollout(np.zeros((0, n, 3, 3)))
         assert rec.termination_reason is None, reg
@@ -511,18 +514,20 @@ def test_standing_task_alone_holds_10s_for_every_regularisation(robot_assets):
 
 
 def test_reaches_with_deactivation_both_hands(two_sim, two_refs):
-    deact = {"left": (0.6, 0.02, LEFT_GOAL), "right": (0.4, 0.02, RIGHT_GOAL)}
+    deact = {"left_hand": (0.6, 0.02, LEFT_GOAL), "right_hand": (0.4, 0.02, RIGHT_GOAL)}
     rec = two_sim.rollout(two_refs, deactivation=deact)
     assert rec.termination_reason is None
-    assert rec.deactivated_at["right"] is not None and rec.deactivated_at["left"] is not None
-    assert rec.deactivated_at["right"] < rec.deactivated_at["left"]
+    assert (
+        rec.deactivated_at["right_hand"] is not None and rec.deactivated_at["left_hand"] is not None
+    )
+    assert rec.deactivated_at["right_hand"] < rec.deactivated_at["left_hand"]
 
 
 def test_single_reach_ends_at_its_goal(each_robot, min_jerk_references):
     """One palm, 8 cm forward and 5 cm up of where it stands in 0.6 s: reached within 1 cm, the
     robot standing (every shipped robot, same controller)."""
-    sim = Simulator(each_robot, hands=("left",), config=SHORT)
-    goal = sim.hand_start[0] + np.array([0.08, 0.0, 0.05])
+    sim = Simulator(each_robot, tasks=("left_hand",), config=SHORT)
+    goal = sim.task_start[0] + np.array([0.08, 0.0, 0.05])
     rec = sim.rollout(min_jerk_references(sim, [goal], [0.6], 1.0))
     assert rec.termination_reason is None and rec.qp_failures == 0
     assert np.linalg.norm(rec.position[0, -1] - goal) < 0.01
@@ -531,9 +536,9 @@ def test_single_reach_ends_at_its_goal(each_robot, min_jerk_references):
 
 def test_fall_height_defaults_to_the_robot_file(each_robot):
     assert SimulationConfig().fall_height is None
-    sim = Simulator(each_robot, hands=(), config=SHORT)
+    sim = Simulator(each_robot, tasks=(), config=SHORT)
     assert sim.fall_height == each_robot.spec.fall_height
     assert 0.5 * sim.data.site_xpos[sim._waist_site][2] < sim.fall_height
     assert sim.fall_height < 0.9 * sim.data.site_xpos[sim._waist_site][2]
-    explicit = Simulator(each_robot, hands=(), config=SimulationConfig(settle=0.1, fall_height=0.3))
+    explicit = Simulator(each_robot, tasks=(), config=SimulationConfig(settle=0.1, fall_height=0.3))
     assert explicit.fall_height == 0.3
