@@ -305,7 +305,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
             {
                 "id": env_id,
                 "robot": sc.robot,
-                "tasks": ", ".join(f"{t.name} ({t.frame})" for t in sc.optimised_tasks),
+                "tasks": ", ".join(f"{t.name} ({t.frame or t.kind})" for t in sc.optimised_tasks),
                 "action dim": dims * len(sc.optimised_tasks),
                 "success": sc.success_criterion,
             }
