@@ -696,3 +696,23 @@ def test_g1_renders_with_its_meshes(g1_robot):
         assert frame.shape == (64, 96, 3) and frame.std() > 1.0
     finally:
         env.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", mtof_gym.SCENARIO_IDS)
+def test_every_listed_scenario_passes_check_env_and_stands_at_action_0(env_id):
+    """Every id ``mtof list`` shows, on its own settings (slow: whole shipped episodes)."""
+    from conftest import robot_or_skip
+
+    robot_or_skip(mtof_gym.load_scenario(env_id).robot)
+    env = gym.make(env_id)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(env.unwrapped)
+        env.reset(seed=0)
+        _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+        assert terminated and np.isfinite(reward) and not info["fell"], info["termination_reason"]
+        assert info["termination_reason"] is None
+    finally:
+        env.close()
