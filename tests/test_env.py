@@ -696,3 +696,24 @@ def test_g1_renders_with_its_meshes(g1_robot):
         assert frame.shape == (64, 96, 3) and frame.std() > 1.0
     finally:
         env.close()
+
+
+G1_CONFIGURATION_ID = "MTOF-G1-Configuration-v0"
+
+
+def test_g1_configuration_scenario_checks_and_interferes(g1_robot):
+    """The G1's test case 1 (envs/g1_configuration.toml): it passes the env checker, and action 0
+    (the straight-line reaches) completes without a fall with one palm > 5 cm off its goal."""
+    env = gym.make(G1_CONFIGURATION_ID)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(env.unwrapped)
+        assert env.unwrapped.scenario.robot == "g1"
+        env.reset(seed=0)
+        _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+        assert terminated and np.isfinite(reward)
+        assert info["termination_reason"] is None and not info["fell"]
+        assert max(info["final_errors"].values()) > 0.05 and not info["success"]
+    finally:
+        env.close()
