@@ -30,7 +30,7 @@ from mtof_gym.scenario import (
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
 #: The shipped scenarios that are not the paper's (other robots).
-OTHERS = ("MTOF-G1-Reach-v0",)
+OTHERS = ("MTOF-G1-Configuration-v0", "MTOF-G1-Reach-v0")
 #: The iCub's task frames.
 FRAMES = {"l_hand": "left", "r_hand": "right"}
 TOP_KEYS = ["deactivation", "deactivation_margin", "description", "hold", "id", "robot", "tasks"]
