@@ -32,6 +32,7 @@ SHIPPED = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactiva
 #: The shipped scenarios that are not the paper's (other robots).
 OTHERS = (
     "MTOF-G1-CoMShift-v0",
+    "MTOF-G1-Configuration-v0",
     "MTOF-G1-HeadAndPalms-v0",
     "MTOF-G1-Reach-v0",
     "MTOF-HeadAndPalms-v0",
