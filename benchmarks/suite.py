@@ -34,7 +34,7 @@ from pathlib import Path
 import pandas as pd
 
 import mtof_gym
-from mtof_gym.optimize import run_optimization
+from mtof_gym.optimize import CHECKPOINT, load_checkpoint, run_optimization
 
 ROOT = Path(__file__).resolve().parents[1]
 OPTIMIZERS = ("pibb", "cmaes", "random")
@@ -49,6 +49,8 @@ def run_one(env_id: str, optimizer: str, seed: int, args: argparse.Namespace) ->
     """One resumable run; returns its ``results.csv`` rows."""
     out = args.out / "runs" / f"{env_id}-{optimizer}-s{seed}"
     updates = max((args.budget - 1) // (POPSIZE + 1), 0)
+    if (out / CHECKPOINT).is_file() and load_checkpoint(out)["update"] >= updates:
+        return pd.read_csv(out / "results.csv")  # finished: read it, build nothing
     run_optimization(
         env_id,
         optimizer=optimizer,
