@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import sys
 import threading
 from abc import ABC, abstractmethod
 from collections import deque
@@ -380,7 +381,14 @@ class RayEvaluator(Evaluator):
         self._owns_ray = not ray.is_initialized()
         if self._owns_ray:
             if address is None:
-                ray.init(include_dashboard=False, log_to_driver=False)
+                # A local instance: the actors see this process's import path, as spawned
+                # process workers do, so an episode function from the caller's modules loads.
+                path = os.pathsep.join(p for p in sys.path if p)
+                ray.init(
+                    include_dashboard=False,
+                    log_to_driver=False,
+                    runtime_env={"env_vars": {"PYTHONPATH": path}},
+                )
             else:
                 ray.init(address=address, log_to_driver=False)
         if workers is None:
