@@ -31,7 +31,7 @@ import numpy as np
 import optimizers
 
 from . import ENV_ID_CHOICES
-from .defaults import BACKENDS, DEFAULT_MARGIN, DEFAULT_TOLERANCE
+from .defaults import BACKENDS, DEFAULT_MARGIN, DEFAULT_N_BASIS, DEFAULT_TOLERANCE
 from .errors import RenderUnavailable, WorkerError
 
 __all__ = ["main"]
@@ -300,7 +300,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
     rows = []
     for env_id in ENV_ID_CHOICES[:-1]:  # "MTOF-Scenario-v0" takes a file
         sc = load_scenario(env_id)
-        dims = 3 * len(PARAM_GROUPS) * 5  # per task: x, y, z; four groups; 5 kernels (defaults)
+        dims = 3 * len(PARAM_GROUPS) * DEFAULT_N_BASIS  # per task: x, y, z; groups; kernels
         rows.append(
             {
                 "id": env_id,

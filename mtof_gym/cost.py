@@ -188,11 +188,16 @@ def energy(rec: Recording) -> float:
     return float(np.einsum("ij,ij->i", rel, rel).mean())
 
 
-def joint_margins(rec: Recording) -> np.ndarray:
-    """Per tick, the smallest distance of an actuated joint to one of its stops [rad], (n,)."""
+def _joint_distances(rec: Recording) -> np.ndarray:
+    """Per tick and actuated joint, the distance to its nearer stop [rad], (n, nj)."""
     q = rec.qpos[:, rec.joint_qpos]
     lo, hi = rec.joint_range[:, 0], rec.joint_range[:, 1]
-    return np.minimum(q - lo, hi - q).min(axis=1)
+    return np.minimum(q - lo, hi - q)
+
+
+def joint_margins(rec: Recording) -> np.ndarray:
+    """Per tick, the smallest distance of an actuated joint to one of its stops [rad], (n,)."""
+    return _joint_distances(rec).min(axis=1)
 
 
 def joint_limits(rec: Recording, band: float = JOINT_LIMIT_BAND) -> float:
@@ -207,9 +212,7 @@ def joint_limits(rec: Recording, band: float = JOINT_LIMIT_BAND) -> float:
     motion = rec.t >= 0.0
     if not motion.any():
         return 0.0
-    q = rec.qpos[motion][:, rec.joint_qpos]
-    lo, hi = rec.joint_range[:, 0], rec.joint_range[:, 1]
-    d = np.minimum(q - lo, hi - q)
+    d = _joint_distances(rec)[motion]
     return float((np.clip(1.0 - d / band, 0.0, None) ** 2).sum(axis=1).mean())
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from .controller import ControllerConfig
 from .cost import FAILURE_PENALTY, check_cost
+from .defaults import DEFAULT_N_BASIS
 from .dmp import PARAM_GROUPS
 from .episode import EpisodeResult, EpisodeRunner
 from .params import ParameterSpace
@@ -75,7 +76,7 @@ class MultiTaskEnv(gym.Env):
         deactivation: bool | None = None,
         deactivation_margin: float | None = None,
         param_groups: Sequence[str] = PARAM_GROUPS,
-        n_basis: int = 5,
+        n_basis: int = DEFAULT_N_BASIS,
         goal_noise: float = 0.0,
         cost: Mapping[str, float] | None = None,
         record: bool = False,

@@ -14,6 +14,7 @@ import numpy as np
 
 from .controller import ControllerConfig
 from .cost import FAILURE_PENALTY, CostBreakdown, compatibility_cost, cost_terms, weighted_cost
+from .defaults import DEFAULT_N_BASIS
 from .dmp import DMP, minimum_jerk
 from .robot import assets
 from .scenario import Scenario
@@ -165,7 +166,7 @@ class EpisodeRunner:
         *,
         controller: ControllerConfig | None = None,
         simulation: SimulationConfig | None = None,
-        n_basis: int = 5,
+        n_basis: int = DEFAULT_N_BASIS,
         goal_weight: float = 10.0,
         failure_penalty: float = FAILURE_PENALTY,
     ) -> None:

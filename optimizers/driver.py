@@ -169,7 +169,7 @@ def drive(
     if start is not None and (reason := _first_reason(callbacks, optimizer, start)):
         return finish(reason)
     if start is None and initial_mean:
-        mean_result = _evaluate(evaluate, optimizer.mean[None, :])[0]
+        mean_result = _evaluate(evaluate, optimizer.mean[None, :])[0][0]
         evaluations += 1
         last = Step(0, evaluations, None, None, mean_result, time.perf_counter() - t0)
         if reason := publish(last):
@@ -180,12 +180,12 @@ def drive(
         if optimizer.n_updates >= budget:
             return finish("budget")
         samples = optimizer.ask()
-        results = _evaluate(evaluate, samples)
-        optimizer.tell(samples, np.array([r["cost"] for r in results]))
+        results, costs = _evaluate(evaluate, samples)
+        optimizer.tell(samples, costs)
         evaluations += len(results)
         mean_result = None
         if eval_mean:
-            mean_result = _evaluate(evaluate, optimizer.mean[None, :])[0]
+            mean_result = _evaluate(evaluate, optimizer.mean[None, :])[0][0]
             evaluations += 1
         elapsed = elapsed0 + time.perf_counter() - t0
         last = Step(optimizer.n_updates, evaluations, samples, results, mean_result, elapsed)
@@ -201,7 +201,10 @@ def _first_reason(callbacks: Sequence[Callback], optimizer: Optimizer, step: Ste
     return None
 
 
-def _evaluate(evaluate: BatchEvaluate, xs: NDArray[np.float64]) -> list[Mapping[str, Any]]:
+def _evaluate(
+    evaluate: BatchEvaluate, xs: NDArray[np.float64]
+) -> tuple[list[Mapping[str, Any]], NDArray[np.float64]]:
+    """The batch's results and their costs (n,), checked finite."""
     results = list(evaluate([row.copy() for row in xs]))
     if len(results) != len(xs):
         raise OptimizerError(
@@ -211,8 +214,9 @@ def _evaluate(evaluate: BatchEvaluate, xs: NDArray[np.float64]) -> list[Mapping[
     for r in results:
         if not isinstance(r, Mapping) or "cost" not in r:
             raise OptimizerError(f"an evaluation result must be a mapping with a 'cost', got {r!r}")
-    check_finite_costs(np.array([float(r["cost"]) for r in results]))
-    return results
+    costs = np.array([float(r["cost"]) for r in results])
+    check_finite_costs(costs)
+    return results, costs
 
 
 def history_row(optimizer: Optimizer, step: Step) -> dict[str, Any]:
