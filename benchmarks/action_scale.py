@@ -2,9 +2,13 @@
 
 For every shipped scenario and each sigma, draws ``--samples`` seeded Gaussian actions
 N(0, sigma^2 I), clipped to the action box, steps the env once for each, and counts the
-episodes that complete (no fall, no failed QP, finite state). The recommended sigma of a
-scenario is the largest sigma whose completed fraction is at least ``--target`` (0.9); it is
-what the scenario file declares as ``recommended_sigma`` and what ``mtof optimize`` starts with.
+episodes that complete (no fall, no failed QP, finite state) and those that meet the
+scenario's success criterion (``info["success"]``). The recommended sigma of a scenario is the
+sigma at which the most samples succeed, when some do: a scale too small to reach the solution
+leaves an optimiser nothing to move towards (test case 1: none of 50 at sigma 0.05). When no
+sample succeeds at any sigma, it is the largest sigma whose completed fraction is at least
+``--target`` (0.9). It is what the scenario file declares as ``recommended_sigma`` and what
+``mtof optimize`` starts with.
 
     python benchmarks/action_scale.py --json > benchmarks/results/action_scale.json
     python benchmarks/action_scale.py --variant torque_cost_stiff_feet   # the first controller
@@ -48,6 +52,7 @@ def _episode(args: tuple[str, str, np.ndarray]) -> dict:
         "detail": info.get("qp_failure_detail", []),
         "relaxations": info.get("joint_limit_relaxations", 0),
         "cost": -reward,
+        "success": bool(info.get("success", False)),
     }
 
 
@@ -72,7 +77,7 @@ def measure(
     Returns:
         Scenario -> str(sigma) -> ``samples``, ``completed_fraction``, ``reasons`` (how the
         episodes ended), ``qp_failure_detail``, ``episodes_with_joint_limit_relaxation``,
-        ``median_cost``.
+        ``median_cost``, ``success_fraction``.
     """
     import gymnasium as gym
 
@@ -103,12 +108,18 @@ def measure(
                 "qp_failure_detail": dict(details),
                 "episodes_with_joint_limit_relaxation": sum(r["relaxations"] > 0 for r in cell),
                 "median_cost": float(np.median([r["cost"] for r in cell])),
+                "success_fraction": sum(r.get("success", False) for r in cell) / len(cell),
             }
     return summary
 
 
 def recommended(summary_env: dict, target: float) -> float | None:
-    """The largest sigma of a scenario's summary whose completed fraction is >= ``target``."""
+    """A scenario's recommended sigma: where the most samples succeed (the smaller sigma on a
+    tie), or, when none does, the largest sigma whose completed fraction is >= ``target``."""
+    success = {float(s): c.get("success_fraction", 0.0) for s, c in summary_env.items()}
+    if max(success.values(), default=0.0) > 0:
+        best = max(success.values())
+        return min(s for s, f in success.items() if f == best)
     ok = [float(s) for s, c in summary_env.items() if c["completed_fraction"] >= target]
     return max(ok) if ok else None
 

@@ -80,6 +80,13 @@ GRIDS = {
         "left": goal_grid((0.33, 0.36, 0.39), (-0.20, -0.15, -0.10), (0.80, 0.85, 0.90)),
         "right": goal_grid((-0.02, -0.05, -0.08), (-0.15, -0.10, -0.05, 0.0), (0.78, 0.82, 0.86)),
     },
+    # Round 3: around the pairs of the fine stage that the controller can hold together (the
+    # pelvis held, benchmarks/joint_reach.py): right goals farther behind and lower.
+    "configuration_v3": {
+        "base": "MTOF-Configuration-v0",
+        "left": goal_grid((0.33, 0.36, 0.39), (-0.20, -0.15), (0.80, 0.85, 0.90)),
+        "right": goal_grid((-0.06, -0.08, -0.10, -0.12), (-0.20, -0.15, -0.10), (0.74, 0.78, 0.82)),
+    },
     "workspace_v2": {
         "base": "MTOF-Workspace-v0",
         "left": goal_grid((0.0, 0.04, 0.08), (0.46, 0.49, 0.52), (0.6, 0.65, 0.7)),

@@ -14,7 +14,10 @@ scenarios' goals (``mtof_gym.analysis.scenario_criteria``):
   torso joint >= 0.05 rad from a stop) and still over the last second (< 0.02 rad);
 - both together do not (configuration: at least one hand > 5 cm; workspace: both > 5 cm);
 - configuration: both goals are jointly reachable by static whole-body IK
-  (``mtof_gym.analysis.static_ik``), with the torso free and kept 0.05 rad from its stops.
+  (``mtof_gym.analysis.static_ik``), with the torso free and kept 0.05 rad from its stops,
+  and *holdable*: started in the best posture of an IK that holds the pelvis orientation as
+  the standing task does (``mtof_gym.joint_reach.joint_ik``, 16 starts), the controller keeps
+  both palms within 2 cm of their goals for 3 s (``hold_configuration``).
 
 ``all_criteria_hold`` is their conjunction. For the configuration scenario it also reports
 whether the single-hand runs pull the torso roll / yaw in opposite directions (the paper's
@@ -43,6 +46,7 @@ from mtof_gym.analysis import (
     torso_drift,
 )
 from mtof_gym.episode import EpisodeRunner
+from mtof_gym.joint_reach import hold_configuration, joint_ik, pelvis_turn
 from mtof_gym.scenario import Scenario, load_scenario
 
 SIDES = {"left_hand": "left", "right_hand": "right"}
@@ -119,7 +123,7 @@ def run_scenario(env_id: str, scenario: Scenario | None = None) -> dict:
         ("both", ["left_hand", "right_hand"]),
     ):
         res[combo], records[combo] = combination(sc, names)
-    ik = ik_margin = None
+    ik = ik_margin = hold = None
     if kind == "configuration":
         goals = {t.name: np.array(t.goal) for t in sc.tasks}
         ik = static_ik(goals["left_hand"], goals["right_hand"])
@@ -127,6 +131,16 @@ def run_scenario(env_id: str, scenario: Scenario | None = None) -> dict:
         # ... and without a saturated torso (the margin the single tasks keep).
         ik_margin = static_ik(goals["left_hand"], goals["right_hand"], torso_margin=END_MARGIN)
         res["joint_reachability_torso_margin_0.05"] = ik_margin
+        # ... and held by the controller itself (the pelvis orientation held, as it holds it).
+        held = joint_ik(goals["left_hand"], goals["right_hand"], pelvis_weight=1.0)
+        hold = hold_configuration(held["q"], goals)
+        res["jointly_holdable"] = {
+            "ik_errors": [held["left"], held["right"]],
+            "ik_pelvis_turn": held["pelvis_turn"],
+            # the pelvis turn of the IK above (pelvis free), which the controller does not keep
+            "ik_pelvis_free_turn": pelvis_turn(ik["q"]),
+            **hold,
+        }
         # Paper Fig. 4: do the single-hand runs pull the torso roll / yaw in opposite
         # directions? Read at mid-motion (the demand while the hands move) and at the end.
         for when, key in (("mid_motion", "torso_mid_motion"), ("at_end", "torso_final")):
@@ -140,6 +154,7 @@ def run_scenario(env_id: str, scenario: Scenario | None = None) -> dict:
         both=records["both"],
         ik=ik,
         ik_torso_margin=ik_margin,
+        hold=hold,
     )
     res["all_criteria_hold"] = all(res["criteria"].values())
     return res

@@ -8,8 +8,10 @@ its tasks show the interference it is about:
   error < :data:`~mtof_gym.episode.REACHED`), ending with every torso joint at least
   :data:`END_MARGIN` from its stops and the torso still (:data:`HOLD_DRIFT`);
 - both together do not: for *configuration* interference at least one hand ends more than
-  :data:`NOT_REACHED` away although the two goals are jointly reachable (:func:`static_ik`);
-  for *workspace* interference both do.
+  :data:`NOT_REACHED` away although the two goals are jointly reachable (:func:`static_ik`)
+  and the controller can hold both palms on them (:mod:`mtof_gym.joint_reach`: started in a
+  posture that reaches both, with the pelvis held as the standing task holds it, it keeps both
+  within ``REACHED``); for *workspace* interference both do.
 
 The criteria read episode records (:meth:`mtof_gym.episode.EpisodeResult.to_record`) and the
 results of :func:`static_ik`, so they apply to any run of the scenarios or of candidate goals.
@@ -187,6 +189,7 @@ def scenario_criteria(
     both: Mapping[str, Any],
     ik: Mapping[str, Any] | None = None,
     ik_torso_margin: Mapping[str, Any] | None = None,
+    hold: Mapping[str, Any] | None = None,
 ) -> dict[str, bool]:
     """Every criterion of a scenario's goals (see the module docstring), each by name.
 
@@ -199,16 +202,20 @@ def scenario_criteria(
         ik: configuration only: :func:`static_ik` of the two goals.
         ik_torso_margin: configuration only: :func:`static_ik` of the two goals with the torso
             kept :data:`END_MARGIN` from its stops.
+        hold: configuration only: :func:`mtof_gym.joint_reach.hold_configuration` from the
+            posture of :func:`mtof_gym.joint_reach.joint_ik` with the pelvis held, i.e.
+            whether the controller itself keeps both palms on their goals.
 
     Returns:
         Criterion name -> whether it holds. Every kind has ``never_falls``,
         ``standing_waist_within_1cm``, ``left_alone_reaches``, ``right_alone_reaches``,
         ``singles_hold_drift_below_0.02`` and ``singles_torso_end_margin_at_least_0.05``;
-        configuration adds ``both_at_least_one_not_reached``, ``jointly_reachable`` and
-        ``jointly_reachable_torso_off_stops``; workspace adds ``both_neither_reached``.
+        configuration adds ``both_at_least_one_not_reached``, ``jointly_reachable``,
+        ``jointly_reachable_torso_off_stops`` and ``jointly_holdable``; workspace adds
+        ``both_neither_reached``.
 
     Raises:
-        ValueError: a configuration scenario without both IK results.
+        ValueError: a configuration scenario without both IK results and the hold.
     """
     singles = (left, right)
     crit = {
@@ -222,11 +229,16 @@ def scenario_criteria(
         ),
     }
     if kind == "configuration":
-        if ik is None or ik_torso_margin is None:
-            raise ValueError("configuration criteria need the static IK with and without margin")
+        if ik is None or ik_torso_margin is None or hold is None:
+            raise ValueError(
+                "configuration criteria need the static IK with and without margin and the hold"
+            )
         crit["both_at_least_one_not_reached"] = interferes(both, kind)
         crit["jointly_reachable"] = jointly_reachable(ik)
         crit["jointly_reachable_torso_off_stops"] = jointly_reachable(ik_torso_margin)
+        crit["jointly_holdable"] = hold["termination_reason"] is None and all(
+            e < REACHED for e in hold["final_errors"].values()
+        )
     else:
         crit["both_neither_reached"] = interferes(both, kind)
     return crit
@@ -302,6 +314,8 @@ def static_ik(
     torso_margin: float = 0.0,
     *,
     robot: str = DEFAULT_ROBOT,
+    pelvis_weight: float = 0.0,
+    start: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Whole-body IK from the standing pose: feet fixed, CoM x-y over the feet, palms on goals.
 
@@ -316,11 +330,16 @@ def static_ik(
         torso_margin: shrinks the torso joints' ranges (the robot file's ``torso_joints``) by
             this at both ends [rad].
         robot: the robot (a robot file's name).
+        pelvis_weight: weight of a soft task holding the pelvis orientation of the standing
+            pose, as the controller's standing task does (0: the pelvis is free).
+        start: the configuration the IK starts from (pinocchio order; default the standing
+            pose). The feet, CoM and waist targets are always the standing pose's.
 
     Returns:
         ``left`` / ``right``: each palm's distance to its goal at the end [m]; ``torso``: the
         torso joints [rad]; ``torso_margin``; ``com_error_xy`` [m]; ``n_joints``;
-        ``foot_drift``: the feet's largest displacement [m]; ``qp_error``: None, or the
+        ``foot_drift``: the feet's largest displacement [m]; ``q``: the whole configuration
+        (pinocchio order, floating base first); ``qp_error``: None, or the
         iteration and message of a failed solve (the result is then that iteration's).
     """
     placo = import_placo()
@@ -349,11 +368,19 @@ def static_ik(
     waist = solver.add_position_task(a.base_frame, robot.get_T_world_frame(a.base_frame)[:3, 3])
     waist.mask.set_axises("z")
     waist.configure("waist", "soft", 1.0)
+    if pelvis_weight > 0:
+        pelvis = solver.add_orientation_task(
+            a.base_frame, robot.get_T_world_frame(a.base_frame)[:3, :3]
+        )
+        pelvis.configure("pelvis", "soft", float(pelvis_weight))
     hands = {}
     for side, goal in (("left", left), ("right", right)):
         hands[side] = solver.add_position_task(a.hand_frames[side], np.asarray(goal, float))
         hands[side].configure(side, "soft", 1.0)
     solver.add_regularization_task(1e-4)
+    if start is not None:
+        robot.state.q = np.asarray(start, dtype=float)
+        robot.update_kinematics()
     failed = None
     for i in range(iterations):
         try:
@@ -368,6 +395,7 @@ def static_ik(
     }
     names = list(robot.joint_names())
     out["torso"] = [float(robot.get_joint(n)) for n in a.torso_joints]
+    out["q"] = [float(x) for x in robot.state.q]
     out["torso_margin"] = float(torso_margin)
     out["com_error_xy"] = float(np.linalg.norm(robot.com_world()[:2] - com[:2]))
     out["n_joints"] = len(names)

@@ -378,6 +378,23 @@ class WholeBodyController:
         self.last_failure = ()
         self.joint_limit_relaxations = 0
 
+    def restart_from(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Move the controller to another state, keeping the standing targets of :meth:`reset`.
+
+        Each task holds its point where it now is until its next reference, and the torque-rate
+        cost starts from the torques that hold this state. Used to test whether a configuration
+        is an equilibrium of the controller (``mtof_gym.analysis.hold_configuration``).
+
+        Args:
+            q: pinocchio configuration (nq,).
+            v: pinocchio velocity (nv,).
+        """
+        self._set_state(q, v)
+        for key in self.tasks:
+            self.set_task_reference(key, self.task_position(key), np.zeros(3), np.zeros(3))
+        if self._torque_task is not None:
+            self._tau_prev[:] = self._static_torque()
+
     def _static_torque(self) -> np.ndarray:
         """Torques holding the initial state, for the torque-rate cost's first tick.
 

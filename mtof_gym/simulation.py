@@ -243,14 +243,31 @@ class Simulator:
         if self._com_rows.size:
             out[self._com_rows] = d.subtree_com[1]
 
-    def reset(self) -> None:
-        """Put the robot back in its standing pose at rest (no model is rebuilt)."""
+    def reset(self, start: np.ndarray | None = None) -> None:
+        """Put the robot back in its standing pose at rest (no model is rebuilt).
+
+        Args:
+            start: None, or a configuration (pinocchio order, (nq,)) to start from at rest
+                instead; the standing task's targets (waist height, pelvis orientation, CoM
+                over the feet, feet) stay the standing pose's.
+        """
         d = self.data
         mujoco.mj_resetData(self.model, d)
         self.smap.to_mujoco(self.robot.q0, np.zeros(self.model.nv), d.qpos, d.qvel)
         mujoco.mj_forward(self.model, d)
         self.smap.to_pinocchio(d.qpos, d.qvel, self._q, self._v)
         self.controller.reset(self._q, self._v)
+        if start is not None:
+            start = np.asarray(start, dtype=float)
+            if start.shape != self._q.shape or not np.all(np.isfinite(start)):
+                raise ValueError(
+                    f"start has shape {start.shape} (finite: {bool(np.all(np.isfinite(start)))}),"
+                    f" expected a finite configuration of shape {self._q.shape}"
+                )
+            self.smap.to_mujoco(start, np.zeros(self.model.nv), d.qpos, d.qvel)
+            mujoco.mj_forward(self.model, d)
+            self.smap.to_pinocchio(d.qpos, d.qvel, self._q, self._v)
+            self.controller.restart_from(self._q, self._v)
 
     def n_ticks(self, duration: float) -> int:
         """Control ticks in an episode whose motion lasts ``duration`` [s] after the settle."""
@@ -327,8 +344,9 @@ class Simulator:
         references: np.ndarray,
         *,
         deactivation: dict[str, tuple[float, float, np.ndarray]] | None = None,
+        start: np.ndarray | None = None,
     ) -> Recording:
-        """Run one episode from the standing pose.
+        """Run one episode from the standing pose (or from ``start``, see :meth:`reset`).
 
         Args:
             references: per task, per tick, position, velocity and acceleration [m, m/s, m/s^2],
@@ -336,6 +354,7 @@ class Simulator:
             deactivation: per task key, ``(end_time, margin, goal)``: once motion time >=
                 end_time [s] and the task's point is within margin [m] of goal (3,) [m], the task
                 ramps out of the QP and stops counting in the cost.
+            start: None, or the configuration to start from (see :meth:`reset`).
 
         Returns:
             The recording (cut at the last tick run if the episode ended early).
@@ -348,7 +367,7 @@ class Simulator:
         cfg = self.config
         rec = self._new_recording(refs)
         t = rec.t
-        self.reset()
+        self.reset(start)
         m, d, smap, ctrl = self.model, self.data, self.smap, self.controller
         q, v = self._q, self._v
         deact = [deactivation.get(key) for key in self.tasks]

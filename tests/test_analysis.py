@@ -114,6 +114,14 @@ def test_opposing_torso_compares_roll_and_yaw_signs():
     assert opposing_torso([0.0, 0.1, -0.2], [0.0, 0.2, 0.3]) == {"roll": False, "yaw": True}
 
 
+def hold(*errors: float, reason: str | None = None) -> dict:
+    """A synthetic ``hold_configuration`` result: final errors of tasks "t0", "t1" [m]."""
+    return {
+        "final_errors": {f"t{i}": e for i, e in enumerate(errors)},
+        "termination_reason": reason,
+    }
+
+
 def _good(kind: str) -> dict:
     """Records of a scenario whose goals meet every criterion of ``kind``."""
     both = record(0.06, 0.01) if kind == "configuration" else record(0.06, 0.07)
@@ -123,7 +131,11 @@ def _good(kind: str) -> dict:
         "left": record(0.01),
         "right": record(0.012),
         "both": both,
-        **({"ik": ik, "ik_torso_margin": ik} if kind == "configuration" else {}),
+        **(
+            {"ik": ik, "ik_torso_margin": ik, "hold": hold(0.012, 0.019)}
+            if kind == "configuration"
+            else {}
+        ),
     }
 
 
@@ -131,7 +143,12 @@ def _good(kind: str) -> dict:
 def test_scenario_criteria_all_hold_for_good_goals(kind):
     crit = scenario_criteria(kind, **_good(kind))
     extra = (
-        {"both_at_least_one_not_reached", "jointly_reachable", "jointly_reachable_torso_off_stops"}
+        {
+            "both_at_least_one_not_reached",
+            "jointly_reachable",
+            "jointly_reachable_torso_off_stops",
+            "jointly_holdable",
+        }
         if kind == "configuration"
         else {"both_neither_reached"}
     )
@@ -160,6 +177,8 @@ def test_scenario_criteria_all_hold_for_good_goals(kind):
         ({"both": record(0.04, 0.03)}, "both_at_least_one_not_reached"),
         ({"ik": {"left": 0.02, "right": 0.0}}, "jointly_reachable"),
         ({"ik_torso_margin": {"left": 0.0, "right": 0.03}}, "jointly_reachable_torso_off_stops"),
+        ({"hold": hold(0.01, 0.021)}, "jointly_holdable"),
+        ({"hold": hold(0.01, 0.01, reason="qp_failure")}, "jointly_holdable"),
     ],
 )
 def test_scenario_criteria_each_failure_is_named(change, fails):

@@ -217,6 +217,19 @@ def test_action_scale_recommended_is_the_largest_sigma_on_target():
     assert action_scale.recommended(summary, 1.01) is None
 
 
+def test_action_scale_recommended_is_where_most_samples_succeed():
+    action_scale = load_script("action_scale")
+    summary = {
+        "0.05": {"completed_fraction": 1.0, "success_fraction": 0.0},
+        "0.1": {"completed_fraction": 0.7, "success_fraction": 0.08},
+        "0.2": {"completed_fraction": 0.2, "success_fraction": 0.08},  # a tie: the smaller
+        "0.3": {"completed_fraction": 0.02, "success_fraction": 0.0},
+    }
+    assert action_scale.recommended(summary, 0.9) == 0.1
+    none = {k: {**v, "success_fraction": 0.0} for k, v in summary.items()}
+    assert action_scale.recommended(none, 0.9) == 0.05
+
+
 def test_compare_optimizers_success_and_markdown():
     compare = load_script("compare_optimizers")
     row = {
@@ -352,8 +365,9 @@ def test_action_scale_counts_completed_episodes():
     cell = out["scenarios"]["MTOF-Configuration-v0"]["0.05"]
     assert cell["samples"] == 2 and sum(cell["reasons"].values()) == 2
     assert cell["completed_fraction"] == cell["reasons"].get("complete", 0) / 2
+    assert 0.0 <= cell["success_fraction"] <= cell["completed_fraction"]
     assert out["recommended_sigma"]["MTOF-Configuration-v0"] == (
-        0.05 if cell["completed_fraction"] >= 0.9 else None
+        0.05 if cell["completed_fraction"] >= 0.9 or cell["success_fraction"] > 0 else None
     )
 
 
