@@ -95,7 +95,9 @@ def test_every_shipped_file_loads(env_id):
     assert sc.id == env_id
     assert sc.source == str(scenario_files()[env_id])
     assert load_scenario(sc.source) == sc  # by path too
-    assert sc.robot == "iCubGazeboV2_5" and sc.hold == 2.0 and sc.description
+    # Test case 1 holds 3 s: its optimised references may arrive late (envs/configuration.toml).
+    hold = 3.0 if env_id == "MTOF-Configuration-v0" else 2.0
+    assert sc.robot == "iCubGazeboV2_5" and sc.hold == hold and sc.description
     assert [t.name for t in sc.tasks] == ["left_hand", "right_hand"]
     assert [t.hand for t in sc.tasks] == ["left", "right"]
     assert all(t.optimised and t.start is None for t in sc.tasks)
@@ -111,7 +113,7 @@ def test_configuration_goals_front_and_back():
     assert left.goal[0] > 0.3  # in front of the robot (palms start at x = 0.22)
     assert right.goal[0] < 0.0  # behind it
     assert not sc.deactivation
-    assert sc.duration == 6.0
+    assert sc.duration == 7.0
 
 
 @pytest.mark.parametrize("env_id", ["MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0"])
