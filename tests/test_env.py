@@ -8,9 +8,11 @@ episodes of the shipped ids are marked slow, except one.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -23,6 +25,8 @@ from mtof_gym.dmp import DMP, minimum_jerk
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.render import RenderUnavailable
 from mtof_gym.simulation import Recording
+
+ROOT = Path(__file__).resolve().parents[1]
 
 SHIPPED = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
 ALL_IDS = (*SHIPPED, "MTOF-Scenario-v0")
@@ -573,11 +577,15 @@ def test_render_large_frame(short_kwargs):
 
 @pytest.mark.parametrize("env_id", mtof_gym.ENV_IDS)
 def test_shipped_envs_publish_the_measured_start_scale(env_id):
-    """0.05: the largest sigma at which >= 90 % of Gaussian actions complete
-    (benchmarks/results/action_scale.json)."""
+    """benchmarks/results/action_scale.json: test case 1, 0.1, where the most Gaussian actions
+    around 0 reach both goals; test case 2, 0.05, the largest sigma at which >= 90 % of them
+    complete (none reaches both goals)."""
     import gymnasium as gym
 
-    assert gym.make(env_id).unwrapped.recommended_sigma == 0.05
+    expected = 0.1 if env_id == "MTOF-Configuration-v0" else 0.05
+    assert gym.make(env_id).unwrapped.recommended_sigma == expected
+    measured = json.loads((ROOT / "benchmarks/results/action_scale.json").read_text())
+    assert measured["recommended_sigma"][env_id] == expected
 
 
 # --- the cost's named terms ------------------------------------------------------------------

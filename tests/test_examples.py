@@ -15,7 +15,7 @@ def test_gym_pibb_client_smoke(capsys, monkeypatch):
 
     code = gym_pibb_client.main(["--updates", "1", "--popsize", "2", "--json"])
     out = json.loads(capsys.readouterr().out)
-    assert out["recommended_sigma"] == 0.05 and out["rollouts"] == 4
+    assert out["recommended_sigma"] == 0.1 and out["rollouts"] == 4
     assert set(out["goals_reached_after"]) == {"left_hand", "right_hand"}  # no "_" masks
     assert set(out["final_errors_after"]) == {"left_hand", "right_hand"}
     assert out["cost_of_mean_before"] > 0 and out["cost_of_mean_after"] > 0
