@@ -162,7 +162,8 @@ def hold_configuration(
     Returns:
         ``start_errors`` and ``final_errors`` (task key -> distance to its goal [m]),
         ``termination_reason`` (None for a complete run), ``torso_end`` [rad] and
-        ``pelvis_turn_end`` [rad].
+        ``pelvis_turn_end`` [rad]. A posture that is already a fall gives infinite errors,
+        its ``termination_reason`` and None angles.
     """
     keys = tuple(goals)
     sim = Simulator(assets(robot), keys, controller=controller, config=simulation)
@@ -170,8 +171,15 @@ def hold_configuration(
     refs = np.zeros((len(keys), sim.n_ticks(duration), 3, 3))
     refs[:, :, 0, :] = target[:, None, :]
     rec = sim.rollout(refs, start=np.asarray(q, float))
-    if rec.t.size == 0:
-        raise RuntimeError("the hold ended before its first tick")
+    if rec.t.size == 0:  # the posture itself is a fall (or not finite): a result, not an error
+        inf = dict.fromkeys(keys, float("inf"))
+        return {
+            "start_errors": inf,
+            "final_errors": dict(inf),
+            "termination_reason": rec.termination_reason or "no_tick",
+            "torso_end": None,
+            "pelvis_turn_end": None,
+        }
     err = np.linalg.norm(rec.position - target[:, None, :], axis=2)
     q_end, v_end = np.zeros(sim.model.nq), np.zeros(sim.model.nv)
     sim.smap.to_pinocchio(rec.qpos[-1], np.zeros(sim.model.nv), q_end, v_end)

@@ -68,3 +68,11 @@ def test_a_start_of_the_wrong_shape_is_refused():
     sim = Simulator(assets(), ("left_hand",))
     with pytest.raises(ValueError, match=r"start has shape \(3,\)"):
         sim.reset(np.zeros(3))
+
+
+def test_a_posture_that_is_a_fall_is_a_result():
+    q = assets().q0.copy()
+    q[2] -= 0.3  # the base 30 cm lower: below the fall height at the first tick
+    hold = hold_configuration(q, {"left_hand": [0.3, 0.1, 0.7]}, duration=0.1)
+    assert hold["termination_reason"] == "fall" and not holdable(hold)
+    assert hold["final_errors"]["left_hand"] == float("inf")
