@@ -36,6 +36,7 @@ from .simulation import Recording, SimulationConfig, Simulator
 __all__ = [
     "END_MARGIN",
     "HOLD_DRIFT",
+    "IK_MAX_STEP",
     "IK_TOLERANCE",
     "NOT_REACHED",
     "STANDING_WAIST",
@@ -66,6 +67,12 @@ HOLD_DRIFT = 0.02
 STANDING_WAIST = 0.01
 #: Two goals are jointly reachable when the static IK puts both palms within this of them [m].
 IK_TOLERANCE = 0.01
+#: The static IK's largest step per iteration, on any joint or base coordinate [rad or m].
+#: placo's solve applies the full Gauss-Newton step of the tasks' linearisation; when the soft
+#: tasks cannot all be met (a residual of centimetres, as for the G1's low palm goals), that step
+#: overshoots (rad-sized, joints thrown stop to stop) and the iterations never settle. Scaled down
+#: to this, they converge (the G1 in 300 iterations; the iCub's results move < 0.3 mm).
+IK_MAX_STEP = 0.05
 
 #: The interference a scenario is to show: "configuration" (test case 1: the goals are jointly
 #: reachable, yet at least one is missed) or "workspace" (test case 2: both are missed).
@@ -326,7 +333,8 @@ def static_ik(
     Args:
         left: the left palm's goal (3,) [m].
         right: the right palm's goal (3,) [m].
-        iterations: IK iterations (solves of placo's ``KinematicsSolver``).
+        iterations: IK iterations (solves of placo's ``KinematicsSolver``, each step scaled
+            down to at most :data:`IK_MAX_STEP`).
         torso_margin: shrinks the torso joints' ranges (the robot file's ``torso_joints``) by
             this at both ends [rad].
         robot: the robot (a robot file's name).
@@ -343,6 +351,7 @@ def static_ik(
         iteration and message of a failed solve (the result is then that iteration's).
     """
     placo = import_placo()
+    import pinocchio  # a dependency of placo's
 
     a = assets(robot)
     robot = build_placo_robot(a.urdf)
@@ -384,10 +393,13 @@ def static_ik(
     failed = None
     for i in range(iterations):
         try:
-            solver.solve(True)
+            dq = solver.solve(False)
         except RuntimeError as exc:  # placo raises QPError as RuntimeError
             failed = f"iteration {i}: {exc}"
             break
+        # A damped step (IK_MAX_STEP); scaling keeps q + dq within the joint limits.
+        dq *= min(1.0, IK_MAX_STEP / max(float(np.max(np.abs(dq))), 1e-12))
+        robot.state.q = pinocchio.integrate(robot.model, robot.state.q, dq)
         robot.update_kinematics()
     out: dict[str, Any] = {
         side: float(np.linalg.norm(robot.get_T_world_frame(a.hand_frames[side])[:3, 3] - g))

@@ -208,7 +208,8 @@ def test_static_ik_reaches_reachable_goals():
 
 def test_static_ik_does_not_reach_a_goal_out_of_reach():
     ik = static_ik(np.array([1.0, 0.15, 0.70]), np.array([0.30, -0.15, 0.70]), iterations=100)
-    assert ik["left"] > 0.3 and not jointly_reachable(ik)
+    # The damped IK settles on the compromise (the left palm 0.25 m short) instead of diverging.
+    assert ik["left"] > 0.2 and not jointly_reachable(ik)
 
 
 def test_static_ik_torso_margin_keeps_the_torso_off_its_stops():
