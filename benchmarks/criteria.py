@@ -17,7 +17,8 @@ The four demonstrations compare the cases:
    right goal (within 2 cm at its end time, 3 s);
 3. test case 1 with ``energy`` added (two weights): lower energy than with eq. 10 alone, at
    equal success (every goal eq. 10 alone reaches after the hold, reached too);
-4. test case 1 with ``balance`` added: a larger centre-of-pressure margin than with eq. 10 alone.
+4. test case 1 with ``balance`` added: a larger centre-of-pressure margin than with eq. 10 alone,
+   and than with punctuality alone when added to punctuality.
 
     python benchmarks/criteria.py [--updates 25] [--workers 2] [--out benchmarks/results/criteria]
 """
@@ -54,6 +55,12 @@ CASES: dict[str, tuple[str, dict[str, float]]] = {
     "tc1_energy": ("MTOF-Configuration-v0", {"eq10": 1.0, "energy": 0.1}),
     "tc1_energy_low": ("MTOF-Configuration-v0", {"eq10": 1.0, "energy": 0.02}),
     "tc1_balance": ("MTOF-Configuration-v0", {"eq10": 1.0, "balance": 0.1}),
+    # Punctual reaches are brisk and take the centre of pressure near the edge of the feet:
+    # balance on top of punctuality.
+    "tc1_punctuality_balance": (
+        "MTOF-Configuration-v0",
+        {"eq10": 1.0, "punctuality": 1.0, "balance": 0.1},
+    ),
     "tc2_eq10": ("MTOF-Workspace-v0", {"eq10": 1.0}),
     "tc2_punctuality": ("MTOF-Workspace-v0", {"eq10": 1.0, "punctuality": 1.0}),
 }
@@ -165,14 +172,21 @@ def demonstrations(cases: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str
             "goals_reached": e["goals_reached"],
             "goals_reached_eq10_alone": b["goals_reached"],
         }
-    if {"tc1_balance", "tc1_eq10"} <= set(cases):
-        e, b = cases["tc1_balance"]["after"], cases["tc1_eq10"]["after"]
-        out["tc1_balance_larger_cop_margin"] = {
+    for name, base in (
+        ("tc1_balance", "tc1_eq10"),
+        ("tc1_punctuality_balance", "tc1_punctuality"),
+    ):
+        if not {name, base} <= set(cases):
+            continue
+        e, b = cases[name]["after"], cases[base]["after"]
+        out[f"{name}_larger_cop_margin"] = {
             "holds": bool(e["min_support_margin"] > b["min_support_margin"] and e["complete"]),
+            "compared_with": base,
             "min_support_margin": e["min_support_margin"],
-            "min_support_margin_eq10_alone": b["min_support_margin"],
+            "min_support_margin_without_balance": b["min_support_margin"],
             "final_errors": e["final_errors"],
-            "final_errors_eq10_alone": b["final_errors"],
+            "final_errors_without_balance": b["final_errors"],
+            "errors_at_end_time": e["errors_at_end_time"],
         }
     return out
 

@@ -271,6 +271,7 @@ def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenar
             "tc1_punctuality": case((0.015, 0.03), 0.20, 0.010),
             "tc1_energy": case((0.1, 0.1), 0.15, 0.010),
             "tc1_balance": case((0.1, 0.1), 0.20, 0.020),
+            "tc1_punctuality_balance": case((0.015, 0.03), 0.20, 0.005),  # narrower: fails
             "tc2_punctuality": case((0.05, 0.01), 0.2, 0.05),
         }
     )
@@ -280,7 +281,11 @@ def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenar
         "tc2_punctuality_right_attained_at_3s": True,
         "tc1_energy_lower_at_equal_success": True,
         "tc1_balance_larger_cop_margin": True,
+        "tc1_punctuality_balance_larger_cop_margin": False,
     }
+    assert verdicts["tc1_punctuality_balance_larger_cop_margin"]["compared_with"] == (
+        "tc1_punctuality"
+    )
 
 
 def test_suite_flattens_runs_and_summarises_like_coco():
