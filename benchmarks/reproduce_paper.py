@@ -154,9 +154,9 @@ def fig5(out: Path, figdir: Path) -> Path:
 
 def _palm_distance(df: pd.DataFrame) -> pd.Series:
     """Palm-to-palm distance [m] vs motion time while both hand tasks are active."""
-    left = df[["left_x", "left_y", "left_z"]].to_numpy()
-    right = df[["right_x", "right_y", "right_z"]].to_numpy()
-    both = df["left_active"].astype(bool) & df["right_active"].astype(bool) & (df.t >= 0)
+    left = df[["left_hand_x", "left_hand_y", "left_hand_z"]].to_numpy()
+    right = df[["right_hand_x", "right_hand_y", "right_hand_z"]].to_numpy()
+    both = df["left_hand_active"].astype(bool) & df["right_hand_active"].astype(bool) & (df.t >= 0)
     return pd.Series(np.linalg.norm(left - right, axis=1), index=df.t)[both.to_numpy()]
 
 
@@ -206,8 +206,7 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
 
 def fig6(out: Path, figdir: Path) -> list[str]:
     """Time-lapses before / after of each optimisation (offscreen MuJoCo); the files written."""
-    from mtof_gym.cli import render_run
-    from mtof_gym.render import RenderUnavailable
+    from mtof_gym.render import RenderUnavailable, render_run
 
     written = []
     for short in SHORT.values():
