@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -25,9 +24,7 @@ import numpy as np
 from mtof_gym.analysis import NOT_REACHED
 from mtof_gym.episode import REACHED
 from mtof_gym.rundir import write_json_atomic
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from screen_goals import scenario_file
+from mtof_gym.scenario import load_scenario
 
 _ENVS: dict = {}
 
@@ -40,16 +37,25 @@ def margin(pair: dict) -> float:
     )
 
 
-def _episode(args: tuple[str, np.ndarray]) -> dict:
-    path, action = args
-    if path not in _ENVS:
+def _env(base: str, left: list[float], right: list[float]):
+    """The base scenario's env with the pair's goals (cached per process)."""
+    key = (base, tuple(left), tuple(right))
+    if key not in _ENVS:
         import gymnasium as gym
 
         import mtof_gym  # noqa: F401  (registers the ids)
 
-        _ENVS[path] = gym.make("MTOF-Scenario-v0", scenario=path)
-        _ENVS[path].reset(seed=0)
-    _, _, _, _, info = _ENVS[path].step(action)
+        sc = load_scenario(base).with_goals(
+            {"left_hand": np.asarray(left), "right_hand": np.asarray(right)}
+        )
+        _ENVS[key] = gym.make("MTOF-Scenario-v0", scenario=sc)
+        _ENVS[key].reset(seed=0)
+    return _ENVS[key]
+
+
+def _episode(args: tuple[str, list[float], list[float], np.ndarray]) -> dict:
+    base, left, right, action = args
+    _, _, _, _, info = _env(base, left, right).step(action)
     return {
         "reason": info["termination_reason"],
         "final_errors": info["final_errors"],
@@ -76,9 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     pairs = sorted(pairs, key=lambda r: -margin(r))[: args.top]
     print(f"probing {len(pairs)} holdable pairs", flush=True)
     rows = []
-    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.workers) as pool:
+    with ProcessPoolExecutor(args.workers) as pool:
         for k, pair in enumerate(pairs):
-            path = str(scenario_file(args.base, pair["left_goal"], pair["right_goal"], Path(tmp)))
+            goals = (pair["left_goal"], pair["right_goal"])
             row = {
                 "left_goal": pair["left_goal"],
                 "right_goal": pair["right_goal"],
@@ -88,15 +94,11 @@ def main(argv: list[str] | None = None) -> int:
                 "hold": pair["pelvis_held"]["hold_final_errors"],
                 "sigmas": {},
             }
-            import gymnasium as gym
-
-            import mtof_gym  # noqa: F401
-
-            dim = gym.make("MTOF-Scenario-v0", scenario=path).action_space.shape[0]
+            dim = _env(args.base, *goals).action_space.shape[0]
             for j, sigma in enumerate(args.sigmas):
                 rng = np.random.default_rng([args.seed, j])
                 actions = np.clip(rng.normal(0.0, sigma, (args.samples, dim)), -1.0, 1.0)
-                res = list(pool.map(_episode, [(path, a) for a in actions]))
+                res = list(pool.map(_episode, [(args.base, *goals, a) for a in actions]))
                 done = [r for r in res if r["reason"] is None]
                 row["sigmas"][str(sigma)] = {
                     "samples": len(res),

@@ -464,3 +464,34 @@ def test_reproduce_paper_reads_the_recording_columns():
     )
     dist = load_script("reproduce_paper")._palm_distance(rec.to_dataframe())
     assert list(dist.index) == [0.0, 0.1] and np.allclose(dist.to_numpy(), 0.5)
+
+
+def test_joint_reach_keeps_interfering_pairs_and_basin_probe_ranks_by_margin(tmp_path):
+    joint_reach, basin_probe = load_script("joint_reach"), load_script("basin_probe")
+    cand = {
+        "left_goal": [0.3, 0.0, 0.8],
+        "right_goal": [-0.1, -0.1, 0.8],
+        "alone": [0.01, 0.015],
+        "together": [0.06, 0.03],
+        "together_reason": None,
+        "torso_end_margin_alone": [0.1, 0.1],
+    }
+    results = {
+        "regularisations": {
+            "torque_rate": {
+                "candidates": [
+                    cand,
+                    {**cand, "left_goal": [0.4, 0.0, 0.8], "alone": [0.01, 0.025]},  # fails alone
+                    {**cand, "left_goal": [0.5, 0.0, 0.8], "together_reason": "qp_failure"},
+                    {**cand, "left_goal": [0.6, 0.0, 0.8], "together": [0.04, 0.03]},  # reached
+                ]
+            }
+        }
+    }
+    path = tmp_path / "find_goals_x.json"
+    path.write_text(json.dumps(results))
+    pairs = joint_reach.interfering_pairs([path])
+    assert [p["left_goal"] for p in pairs] == [[0.3, 0.0, 0.8]]
+    held = {**pairs[0], "pelvis_held": {"hold_final_errors": [0.012, 0.018]}}
+    # margins: alone 2 - 1.5 = 0.5 cm, together 6 - 5 = 1 cm, hold 2 - 1.8 = 0.2 cm
+    assert basin_probe.margin(held) == pytest.approx(0.002)
