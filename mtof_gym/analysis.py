@@ -45,6 +45,7 @@ __all__ = [
     "interference_kind",
     "interference_margin",
     "interferes",
+    "jointly_holdable",
     "jointly_reachable",
     "meets_single_task_criteria",
     "opposing_torso",
@@ -154,6 +155,14 @@ def jointly_reachable(ik: Mapping[str, Any]) -> bool:
     return max(ik["left"], ik["right"]) < IK_TOLERANCE
 
 
+def jointly_holdable(hold: Mapping[str, Any]) -> bool:
+    """Whether a :func:`mtof_gym.joint_reach.hold_configuration` result kept every palm within
+    ``REACHED`` to the end of a complete run."""
+    return hold["termination_reason"] is None and all(
+        e < REACHED for e in hold["final_errors"].values()
+    )
+
+
 def interference_margin(
     alone: Sequence[float], together: Sequence[float], kind: InterferenceKind
 ) -> float:
@@ -243,9 +252,7 @@ def scenario_criteria(
         crit["both_at_least_one_not_reached"] = interferes(both, kind)
         crit["jointly_reachable"] = jointly_reachable(ik)
         crit["jointly_reachable_torso_off_stops"] = jointly_reachable(ik_torso_margin)
-        crit["jointly_holdable"] = hold["termination_reason"] is None and all(
-            e < REACHED for e in hold["final_errors"].values()
-        )
+        crit["jointly_holdable"] = jointly_holdable(hold)
     else:
         crit["both_neither_reached"] = interferes(both, kind)
     return crit

@@ -370,11 +370,8 @@ class WholeBodyController:
             )
         for key in self.tasks:
             self.set_task_weight(key, self.config.hand_weight)
-            # Hold the point where it is until the first reference arrives: the static torque
-            # below must not see the previous episode's last targets.
-            self.set_task_reference(key, self.task_position(key), np.zeros(3), np.zeros(3))
-        if self._torque_task is not None:
-            self._tau_prev[:] = self._static_torque()
+        # The static torque must not see the previous episode's last targets.
+        self._hold_here()
         self.last_failure = ()
         self.joint_limit_relaxations = 0
 
@@ -390,6 +387,11 @@ class WholeBodyController:
             v: pinocchio velocity (nv,).
         """
         self._set_state(q, v)
+        self._hold_here()
+
+    def _hold_here(self) -> None:
+        """Each task holds its point where it is until its next reference, and the torque-rate
+        cost starts from the torques that hold the current state."""
         for key in self.tasks:
             self.set_task_reference(key, self.task_position(key), np.zeros(3), np.zeros(3))
         if self._torque_task is not None:

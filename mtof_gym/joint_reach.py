@@ -20,14 +20,14 @@ it turned the pelvis by 70 degrees on the hip yaws (``benchmarks/joint_reach.py`
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from .analysis import static_ik
+from .analysis import jointly_holdable, static_ik
 from .controller import ControllerConfig
-from .episode import REACHED
 from .robot import assets
 from .robots import DEFAULT_ROBOT
 from .simulation import SimulationConfig, Simulator
@@ -41,6 +41,12 @@ def upper_body_joints(robot: str = DEFAULT_ROBOT) -> tuple[str, ...]:
     Args:
         robot: the robot (a robot file's name).
     """
+    return _upper_body(robot)[0]
+
+
+@functools.cache
+def _upper_body(robot: str) -> tuple[tuple[str, ...], np.ndarray]:
+    """:func:`upper_body_joints` and their ranges [rad], (n, 2), from one compiled model."""
     a = assets(robot)
     m = a.mujoco_model()
     legs: set[int] = set()
@@ -49,7 +55,10 @@ def upper_body_joints(robot: str = DEFAULT_ROBOT) -> tuple[str, ...]:
         while body > 0:
             legs.add(int(body))
             body = int(m.body_parentid[body])
-    return tuple(n for n in a.joint_names if int(m.jnt_bodyid[m.joint(n).id]) not in legs)
+    names = tuple(n for n in a.joint_names if int(m.jnt_bodyid[m.joint(n).id]) not in legs)
+    ranges = np.array([m.jnt_range[m.joint(n).id] for n in names], dtype=float)
+    ranges.setflags(write=False)
+    return names, ranges
 
 
 def pelvis_turn(q: Sequence[float], robot: str = DEFAULT_ROBOT) -> float:
@@ -106,12 +115,10 @@ def joint_ik(
     if not 0.0 < spread <= 1.0:
         raise ValueError(f"spread={spread!r} must be in (0, 1]")
     a = assets(robot)
-    m = a.mujoco_model()
     rng = np.random.default_rng(seed)
     index = {n: 7 + i for i, n in enumerate(a.joint_names)}
-    upper = upper_body_joints(robot)
+    upper, ranges = _upper_body(robot)
     cols = np.array([index[n] for n in upper])
-    ranges = np.array([m.jnt_range[m.joint(n).id] for n in upper], dtype=float)
     left, right = np.asarray(left, float), np.asarray(right, float)
     best, per_start = None, []
     for k in range(int(starts)):
@@ -192,8 +199,6 @@ def hold_configuration(
     }
 
 
-def holdable(hold: Mapping[str, Any]) -> bool:
-    """Whether a :func:`hold_configuration` result kept every palm within ``REACHED``."""
-    return hold["termination_reason"] is None and all(
-        e < REACHED for e in hold["final_errors"].values()
-    )
+#: Whether a :func:`hold_configuration` result kept every palm within ``REACHED`` (the
+#: criterion of ``mtof_gym.analysis``).
+holdable = jointly_holdable
