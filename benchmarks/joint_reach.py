@@ -23,7 +23,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from mtof_gym.analysis import END_MARGIN, NOT_REACHED
+from mtof_gym.analysis import END_MARGIN
 from mtof_gym.episode import REACHED
 from mtof_gym.joint_reach import hold_configuration, holdable, joint_ik
 from mtof_gym.rundir import write_json_atomic
@@ -40,11 +40,11 @@ def interfering_pairs(paths: list[Path]) -> list[dict]:
         data = json.loads(path.read_text())
         for reg in data["regularisations"].values():
             for c in reg["candidates"]:
+                # find_goals.py's own verdict (mtof_gym.analysis.interferes) for the pair.
                 if (
-                    max(c["alone"]) < REACHED
+                    c["interferes"]
+                    and max(c["alone"]) < REACHED
                     and min(c.get("torso_end_margin_alone", [1.0])) >= END_MARGIN
-                    and c.get("together_reason") is None
-                    and max(c["together"]) > NOT_REACHED
                 ):
                     key = (tuple(c["left_goal"]), tuple(c["right_goal"]))
                     found[key] = {

@@ -474,6 +474,7 @@ def test_joint_reach_keeps_interfering_pairs_and_basin_probe_ranks_by_margin(tmp
         "alone": [0.01, 0.015],
         "together": [0.06, 0.03],
         "together_reason": None,
+        "interferes": True,
         "torso_end_margin_alone": [0.1, 0.1],
     }
     results = {
@@ -482,8 +483,18 @@ def test_joint_reach_keeps_interfering_pairs_and_basin_probe_ranks_by_margin(tmp
                 "candidates": [
                     cand,
                     {**cand, "left_goal": [0.4, 0.0, 0.8], "alone": [0.01, 0.025]},  # fails alone
-                    {**cand, "left_goal": [0.5, 0.0, 0.8], "together_reason": "qp_failure"},
-                    {**cand, "left_goal": [0.6, 0.0, 0.8], "together": [0.04, 0.03]},  # reached
+                    {
+                        **cand,
+                        "left_goal": [0.5, 0.0, 0.8],
+                        "together_reason": "qp_failure",
+                        "interferes": False,
+                    },
+                    {  # reached
+                        **cand,
+                        "left_goal": [0.6, 0.0, 0.8],
+                        "together": [0.04, 0.03],
+                        "interferes": False,
+                    },
                 ]
             }
         }
