@@ -7,8 +7,11 @@ import signal
 from typing import Any
 
 import numpy as np
+import pytest
 
 from mtof_gym.evaluators import evaluate_action
+from mtof_gym.scenario import ScenarioError, parse_scenario
+from mtof_gym.simulation import Recording
 
 
 class KillWorkerOnce:
@@ -34,3 +37,36 @@ class KillWorkerOnce:
         os.close(fd)
         os.kill(os.getpid(), signal.SIGKILL)
         raise AssertionError("unreachable")  # pragma: no cover
+
+
+def recording(position, reference, t, active=None, tasks=("left_hand", "right_hand"), reason=None):
+    """A Recording with only what the cost reads filled in (the rest zeros)."""
+    position = np.asarray(position, float)
+    n = len(t)
+    return Recording(
+        t=np.asarray(t, float),
+        tasks=tuple(tasks),
+        position=position,
+        reference=np.asarray(reference, float),
+        active=np.ones((len(tasks), n), bool) if active is None else np.asarray(active, bool),
+        deactivated_at=dict.fromkeys(tasks),
+        torso=np.zeros((n, 3)),
+        com=np.zeros((n, 3)),
+        waist=np.zeros((n, 3)),
+        feet=np.zeros((2, n, 3)),
+        contact_force=np.zeros((n, 2)),
+        qpos=np.zeros((n, 39)),
+        fell=reason == "fall",
+        qp_failures=int(reason == "qp_failure"),
+        termination_reason=reason,
+    )
+
+
+def scenario_raises(data: dict, *fragments: str) -> str:
+    """parse_scenario(data) raises a ScenarioError whose message holds every fragment."""
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(data)
+    message = str(err.value)
+    for fragment in fragments:
+        assert fragment in message, f"{fragment!r} not in {message!r}"
+    return message

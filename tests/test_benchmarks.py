@@ -23,6 +23,7 @@ from types import ModuleType
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import recording
 
 import mtof_gym
 import mtof_gym.cost
@@ -443,25 +444,10 @@ def test_time_to_threshold_smoke(tmp_path):
 
 def test_reproduce_paper_reads_the_recording_columns():
     """Fig. 7's palm distance reads the columns ``Recording.to_dataframe`` writes."""
-    from mtof_gym.simulation import Recording
-
-    n = 4
-    position = np.zeros((2, n, 3))
+    position = np.zeros((2, 4, 3))
     position[1, :, 1] = -0.5  # the right palm 0.5 m to the right of the left one
-    rec = Recording(
-        t=np.array([-0.1, 0.0, 0.1, 0.2]),
-        tasks=("left_hand", "right_hand"),
-        position=position,
-        reference=position.copy(),
-        active=np.array([[True] * 4, [True, True, True, False]]),
-        deactivated_at={"left_hand": None, "right_hand": 3},
-        torso=np.zeros((n, 3)),
-        com=np.zeros((n, 3)),
-        waist=np.zeros((n, 3)),
-        feet=np.zeros((2, n, 3)),
-        contact_force=np.zeros((n, 2)),
-        qpos=np.zeros((n, 7)),
-    )
+    active = [[True] * 4, [True, True, True, False]]
+    rec = recording(position, position.copy(), [-0.1, 0.0, 0.1, 0.2], active=active)
     dist = load_script("reproduce_paper")._palm_distance(rec.to_dataframe())
     assert list(dist.index) == [0.0, 0.1] and np.allclose(dist.to_numpy(), 0.5)
 

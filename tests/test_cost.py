@@ -4,33 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import recording
 
 from mtof_gym.cost import FAILURE_PENALTY, compatibility_cost
-from mtof_gym.simulation import Recording
-
-
-def recording(position, reference, t, active=None, tasks=("left_hand", "right_hand"), reason=None):
-    """A Recording with only what the cost reads filled in (the rest zeros)."""
-    position = np.asarray(position, float)
-    n = len(t)
-    return Recording(
-        t=np.asarray(t, float),
-        tasks=tuple(tasks),
-        position=position,
-        reference=np.asarray(reference, float),
-        active=np.ones((len(tasks), n), bool) if active is None else np.asarray(active, bool),
-        deactivated_at=dict.fromkeys(tasks),
-        torso=np.zeros((n, 3)),
-        com=np.zeros((n, 3)),
-        waist=np.zeros((n, 3)),
-        feet=np.zeros((2, n, 3)),
-        contact_force=np.zeros((n, 2)),
-        qpos=np.zeros((n, 39)),
-        fell=reason == "fall",
-        qp_failures=int(reason == "qp_failure"),
-        termination_reason=reason,
-    )
-
 
 # Two hands, five ticks; the first tick is in the settle period (t < 0) and never counts.
 T = np.array([-0.002, 0.0, 0.002, 0.004, 0.006])

@@ -12,6 +12,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import scenario_raises as raises
 
 import mtof_gym
 from mtof_gym.reach import measure_palm_reach
@@ -51,16 +52,6 @@ def ok_data() -> dict:
             {"name": "right_hand", "frame": "r_hand", "goal": [0.3, -0.15, 0.7], "duration": 0.5},
         ],
     }
-
-
-def raises(data: dict, *fragments: str) -> str:
-    """parse_scenario(data) raises a ScenarioError whose message holds every fragment."""
-    with pytest.raises(ScenarioError) as err:
-        parse_scenario(data)
-    message = str(err.value)
-    for fragment in fragments:
-        assert fragment in message, f"{fragment!r} not in {message!r}"
-    return message
 
 
 # ---------------------------------------------------------------------- shipped files

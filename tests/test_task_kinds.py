@@ -11,10 +11,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from helpers import scenario_raises as raises
 
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.episode import REACHED, EpisodeRunner
-from mtof_gym.scenario import COM_KEY, TASK_KINDS, ScenarioError, load_scenario, parse_scenario
+from mtof_gym.scenario import COM_KEY, TASK_KINDS, load_scenario, parse_scenario
 
 #: Three short position tasks on the iCub: both palms forward and the head 4 cm forward, 2 cm
 #: down from where it stands (-0.001, 0, 0.853) [m].
@@ -43,15 +44,6 @@ COM_SHIFT = {
     "hold": 0.5,
     "tasks": [{"name": "com", "kind": "com", "goal": [0.02, 0.02, 0.547], "duration": 1.0}],
 }
-
-
-def raises(data: dict, *fragments: str) -> str:
-    with pytest.raises(ScenarioError) as info:
-        parse_scenario(data)
-    message = str(info.value)
-    for fragment in fragments:
-        assert fragment in message, f"{fragment!r} not in {message!r}"
-    return message
 
 
 # ---------------------------------------------------------------------- scenario keys
@@ -169,38 +161,37 @@ def test_the_icubs_shipped_costs_are_unchanged(env_id, cost):
     env.close()
 
 
-def test_head_and_palms_is_shipped_and_checked():
-    sc = load_scenario("MTOF-HeadAndPalms-v0")
-    assert [t.key for t in sc.tasks] == ["left_hand", "right_hand", "head"]
-    assert sc.success_goals == ("left_hand", "right_hand", "head")
-    env = gym.make("MTOF-HeadAndPalms-v0")
+def _checked_step(env_id: str) -> tuple[tuple[int, ...], dict]:
+    """A shipped env through Gymnasium's checker (warnings as errors), then one step with action
+    0: its action shape and the step's info."""
+    env = gym.make(env_id)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             check_env(env.unwrapped)
         env.reset(seed=0)
         *_, info = env.step(np.zeros(env.action_space.shape))
-        assert env.action_space.shape == (180,)
-        assert info["termination_reason"] is None and not info["fell"]
+        return env.action_space.shape, info
     finally:
         env.close()
+
+
+def test_head_and_palms_is_shipped_and_checked():
+    sc = load_scenario("MTOF-HeadAndPalms-v0")
+    assert [t.key for t in sc.tasks] == ["left_hand", "right_hand", "head"]
+    assert sc.success_goals == ("left_hand", "right_hand", "head")
+    shape, info = _checked_step("MTOF-HeadAndPalms-v0")
+    assert shape == (180,)
+    assert info["termination_reason"] is None and not info["fell"]
 
 
 def test_g1_com_shift_is_shipped_and_checked(g1_robot):
     sc = load_scenario("MTOF-G1-CoMShift-v0")
     assert [t.key for t in sc.tasks] == [COM_KEY, "right_hand"]
-    env = gym.make("MTOF-G1-CoMShift-v0")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            check_env(env.unwrapped)
-        env.reset(seed=0)
-        *_, info = env.step(np.zeros(env.action_space.shape))
-        assert info["termination_reason"] is None and not info["fell"] and info["success"]
-        for name in ("com", "right_hand"):
-            alone = MultiTaskEnv(sc.with_tasks([name]))
-            alone.reset(seed=0)
-            *_, info = alone.step(np.zeros(alone.action_space.shape))
-            assert info["final_errors"][name] < REACHED, name
-    finally:
-        env.close()
+    _, info = _checked_step("MTOF-G1-CoMShift-v0")
+    assert info["termination_reason"] is None and not info["fell"] and info["success"]
+    for name in ("com", "right_hand"):
+        alone = MultiTaskEnv(sc.with_tasks([name]))
+        alone.reset(seed=0)
+        *_, info = alone.step(np.zeros(alone.action_space.shape))
+        assert info["final_errors"][name] < REACHED, name
