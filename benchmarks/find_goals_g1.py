@@ -1,9 +1,10 @@
-"""Seeded search of configuration-interference goals for the Unitree G1 (test case 1 on the G1).
+"""Seeded search of interference goals for the Unitree G1 (test cases 1 and 2 on the G1).
 
 The G1's reaching scenario (``MTOF-G1-Reach-v0``) shows no interference: its palms end within a
 millimetre of their goals, alone and together. This script looks for a goal pair (left palm,
 right palm) that shows the paper's *configuration* interference on the G1 under the shipped
-controller, with the criteria of ``mtof_gym.analysis`` (the same as the iCub's test case 1):
+controller, with the criteria of ``mtof_gym.analysis`` (the same as the iCub's test cases). A
+grid names the interference it looks for (``kind``; configuration unless it says workspace):
 
 1. singles: each goal of a grid (``--grid``, a key of ``GRIDS``) is run with its hand alone and the
    standing task (straight-line minimum-jerk reach of ``--duration`` s, ``--hold`` s hold). It
@@ -14,12 +15,15 @@ controller, with the criteria of ``mtof_gym.analysis`` (the same as the iCub's t
    waist angles oppose each other (sum over pitch / roll / yaw of max(0, -l * r): two demands of
    opposite signs), and the ``--pairs`` most opposed are run together (ties broken by a seeded
    permutation). A pair *interferes* (``interferes``) when, in a complete episode, at least one
-   palm ends > 5 cm from its goal;
-3. for the interfering pairs (at most ``--ik``, the most clearly interfering first), the static
-   whole-body IK (``static_ik(..., robot="g1")``: feet fixed, CoM over the feet) with the waist
-   free and kept 0.05 rad inside its stops tells whether they are jointly reachable; the pairs
+   palm (configuration) or both palms (workspace) end > 5 cm from their goals;
+3. for the interfering pairs (at most ``--ik``, the most clearly interfering first), the pairs
    meeting every criterion (``scenario_criteria``, with a standing episode of the same length)
-   are listed under ``qualifying``, best interference margin first.
+   are listed under ``qualifying``, best interference margin first. Configuration criteria add
+   joint reachability and holdability: the static whole-body IK (``static_ik(..., robot="g1")``:
+   feet fixed, CoM over the feet) with the waist free and kept 0.05 rad inside its stops, and the
+   hold of ``mtof_gym.joint_reach``: the simulator starts in the posture of ``joint_ik`` (pelvis
+   orientation held, as the standing task holds it, ``--starts`` starting postures) with both
+   references on the goals, and both palms must stay within 2 cm for ``--hold-check`` s.
 
 Every run's record goes to ``<out>/find_goals_g1_<grid>.json``. One process, serial (a G1
 episode of 4 s takes about 0.6 s here). Run:
@@ -51,12 +55,12 @@ from mtof_gym.analysis import (
     torso_at,
 )
 from mtof_gym.episode import EpisodeRunner
+from mtof_gym.joint_reach import hold_configuration, joint_ik
 from mtof_gym.scenario import Scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = "MTOF-G1-Reach-v0"
 ROBOT = "g1"
-KIND = "configuration"
 
 #: Goal grids [m], world frame (x forward, y left, z up; the palms start at (0.20, +-0.15, 0.86)
 #: and the shoulders are at (-0.04, +-0.10, 1.06)).
@@ -81,6 +85,21 @@ GRIDS = {
         "left": goal_grid((0.46, 0.52, 0.58), (0.05, 0.15, 0.25), (0.75, 0.85, 0.95)),
         "right": goal_grid((0.46, 0.52, 0.58), (-0.05, -0.15, -0.25), (0.75, 0.85, 0.95)),
         "uncrossed": True,
+    },
+    # Test case 1's geometry (the iCub's shipped pair: left palm in front across the body, right
+    # palm behind on its side): the left palm's reach yaws and rolls the waist one way, the
+    # right palm's the other. The three grids above gave interference only low in front, where
+    # no posture holds both palms (find_goals_g1_low.json; joint_reach: 6 / 9.5 cm short).
+    # Test case 2's geometry (the iCub's: each palm far out on its own side, beyond the arm's
+    # reach from the upright torso): each palm alone rolls the waist to its side.
+    "workspace": {
+        "kind": "workspace",
+        "left": goal_grid((-0.05, 0.05, 0.15), (0.50, 0.56, 0.62), (0.75, 0.90, 1.05)),
+        "right": goal_grid((-0.05, 0.05, 0.15), (-0.50, -0.56, -0.62), (0.75, 0.90, 1.05)),
+    },
+    "behind": {
+        "left": goal_grid((0.20, 0.35, 0.50), (-0.30, -0.15, 0.0, 0.15), (0.75, 0.95, 1.15)),
+        "right": goal_grid((-0.25, -0.10, 0.05), (-0.45, -0.30, -0.15), (0.70, 0.90, 1.10)),
     },
 }
 
@@ -127,11 +146,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--hold", type=float, default=1.0, help="hold after the reach [s]")
     p.add_argument("--pairs", type=int, default=150, help="pairs run together")
     p.add_argument("--ik", type=int, default=40, help="static IK checks of interfering pairs")
+    p.add_argument("--starts", type=int, default=16, help="joint IK starting postures per pair")
+    p.add_argument("--hold-check", type=float, default=2.0, help="hold from the joint IK [s]")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = p.parse_args(argv)
 
     grid = GRIDS[args.grid]
+    kind = grid.get("kind", "configuration")
     rng = np.random.default_rng(args.seed)
     start = time.perf_counter()
     singles = {"left_hand": [], "right_hand": []}
@@ -168,8 +190,8 @@ def main(argv: list[str] | None = None) -> int:
                 "opposition": opposition(sl["torso_final"], sr["torso_final"]),
                 "alone": alone,
                 "together": together,
-                "interferes": interferes(both, KIND),
-                "margin": interference_margin(alone, together, KIND),
+                "interferes": interferes(both, kind),
+                "margin": interference_margin(alone, together, kind),
                 "left_alone": sl,
                 "right_alone": sr,
                 "both": both,
@@ -185,16 +207,26 @@ def main(argv: list[str] | None = None) -> int:
     qualifying = []
     for cand in interfering[: args.ik]:
         goals = np.array(cand["left_goal"]), np.array(cand["right_goal"])
-        cand["static_ik"] = static_ik(*goals, robot=ROBOT)
-        cand["static_ik_torso_margin"] = static_ik(*goals, torso_margin=END_MARGIN, robot=ROBOT)
+        if kind == "configuration":
+            cand["static_ik"] = static_ik(*goals, robot=ROBOT)
+            cand["static_ik_torso_margin"] = static_ik(*goals, torso_margin=END_MARGIN, robot=ROBOT)
+            held = joint_ik(*goals, starts=args.starts, seed=args.seed, robot=ROBOT)
+            cand["joint_ik"] = {k: held[k] for k in ("left", "right", "start", "pelvis_turn")}
+            cand["hold"] = hold_configuration(
+                held["q"],
+                {"left_hand": goals[0], "right_hand": goals[1]},
+                duration=args.hold_check,
+                robot=ROBOT,
+            )
         cand["criteria"] = scenario_criteria(
-            KIND,
+            kind,
             standing=standing,
             left=cand["left_alone"],
             right=cand["right_alone"],
             both=cand["both"],
-            ik=cand["static_ik"],
-            ik_torso_margin=cand["static_ik_torso_margin"],
+            ik=cand.get("static_ik"),
+            ik_torso_margin=cand.get("static_ik_torso_margin"),
+            hold=cand.get("hold"),
         )
         cand["all_criteria_hold"] = all(cand["criteria"].values())
         if cand["all_criteria_hold"]:
@@ -206,6 +238,8 @@ def main(argv: list[str] | None = None) -> int:
         "duration": args.duration,
         "hold": args.hold,
         "seed": args.seed,
+        "starts": args.starts,
+        "hold_check": args.hold_check,
         "wall_time": time.perf_counter() - start,
         "standing": standing,
         "singles": singles,
@@ -226,12 +260,21 @@ def main(argv: list[str] | None = None) -> int:
     path.write_text(json.dumps(results, indent=1))
     print(f"[{time.perf_counter() - start:5.0f}s] qualifying (every criterion): {len(qualifying)}")
     for c in interfering[: args.ik][:15]:
+        if kind != "configuration":
+            print(
+                f"  L {c['left_goal']} R {c['right_goal']}: alone {c['alone'][0] * 100:.1f}/"
+                f"{c['alone'][1] * 100:.1f} together {c['together'][0] * 100:.1f}/"
+                f"{c['together'][1] * 100:.1f} cm; all criteria {c['all_criteria_hold']}",
+                flush=True,
+            )
+            continue
         ik, ikm = c["static_ik"], c["static_ik_torso_margin"]
         print(
             f"  L {c['left_goal']} R {c['right_goal']}: alone {c['alone'][0] * 100:.1f}/"
             f"{c['alone'][1] * 100:.1f} together {c['together'][0] * 100:.1f}/"
             f"{c['together'][1] * 100:.1f} cm; IK {max(ik['left'], ik['right']) * 100:.2f}, "
-            f"margin IK {max(ikm['left'], ikm['right']) * 100:.2f} cm; "
+            f"margin IK {max(ikm['left'], ikm['right']) * 100:.2f} cm; hold "
+            f"{max(c['hold']['final_errors'].values()) * 100:.1f} cm; "
             f"all criteria {c['all_criteria_hold']}",
             flush=True,
         )
