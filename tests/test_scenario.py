@@ -36,6 +36,7 @@ OTHERS = (
     "MTOF-G1-Configuration-v0",
     "MTOF-G1-HeadAndPalms-v0",
     "MTOF-G1-Reach-v0",
+    "MTOF-G1-WorkspaceDeactivation-v0",
     "MTOF-HeadAndPalms-v0",
 )
 #: The iCub's task frames.
