@@ -252,13 +252,15 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     columns: dict[str, np.ndarray | None] = {"before": None}
     title = f"{args.id}: the fitted tasks (action 0)"
     meta: dict[str, Any] = {}
+    if args.best and args.params is None:
+        raise _UsageError("--best needs --params (the run whose best sample to evaluate)")
     if args.params is not None:
-        action, meta = load_params(args.params)
+        action, meta = load_params(args.params, "best" if args.best else "mean")
         if meta.get("env_id", args.id) != args.id:
             raise _UsageError(f"{args.params} holds parameters of {meta['env_id']}, not {args.id}")
-        columns["after"] = action
+        columns["best" if args.best else "after"] = action
         update = f", update {meta['update']}" if "update" in meta else ""
-        title += f" vs {args.params}{update}"
+        title += f" vs {args.params}{update}" + (" (its best sample)" if args.best else "")
     kwargs = _env_kwargs(args, meta.get("env_kwargs"))
     env = _spec(args.id, kwargs).make()
     try:
@@ -470,6 +472,11 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="evaluate the fitted tasks, or a run's parameters")
     _add_env_options(p)
     p.add_argument("--params", metavar="FILE", help="a run directory, checkpoint.json or params")
+    p.add_argument(
+        "--best",
+        action="store_true",
+        help="with --params: the run's best sample told (by the cost it optimised), not its mean",
+    )
     p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("list", help="the registered scenarios: robot, tasks, action, success")

@@ -123,20 +123,31 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return data
 
 
-def load_params(path: str | os.PathLike) -> tuple[np.ndarray, dict[str, Any]]:
+def load_params(
+    path: str | os.PathLike, solution: str = "mean"
+) -> tuple[np.ndarray, dict[str, Any]]:
     """The action of a run: ``path`` is a run directory, its ``checkpoint.json`` or ``params.json``
     (or any JSON file with an ``"action"`` list).
 
+    Args:
+        path: the run directory or file.
+        solution: "mean" (the final mean, the run's result) or "best" (the best sample told,
+            by the cost the run optimised; only a checkpoint has it).
+
     Returns:
-        (action (dim,), metadata: ``env_id`` and ``env_kwargs`` when the file has them, ``update``)
+        (action (dim,), metadata: ``env_id`` and ``env_kwargs`` when the file has them, ``update``;
+        with "best", ``best_cost`` too)
 
     Raises:
-        OptimizationError: missing or unreadable file, no action in it.
+        OptimizationError: missing or unreadable file, no action in it, an unknown ``solution``,
+            or "best" from a file without a best sample.
     """
+    if solution not in ("mean", "best"):
+        raise OptimizationError(f"solution={solution!r}: expected 'mean' or 'best'")
     path = Path(path)
     if path.is_dir():
         has_checkpoint = (path / CHECKPOINT).is_file()
-        return load_params(path / (CHECKPOINT if has_checkpoint else PARAMS))
+        return load_params(path / (CHECKPOINT if has_checkpoint else PARAMS), solution)
     if not path.is_file():
         raise OptimizationError(
             f"{path}: no such file or directory (expected a run directory, {CHECKPOINT} or "
@@ -146,7 +157,17 @@ def load_params(path: str | os.PathLike) -> tuple[np.ndarray, dict[str, Any]]:
     if isinstance(data, dict) and data.get("format") == FORMAT:
         settings = data["settings"]
         meta = {"env_id": settings["env_id"], "env_kwargs": settings["env_kwargs"]}
-        return np.asarray(data["mean"], dtype=float), {**meta, "update": data["update"]}
+        meta["update"] = data["update"]
+        if solution == "mean":
+            return np.asarray(data["mean"], dtype=float), meta
+        best = (data.get("optimizer") or {}).get("best")
+        if not best:
+            raise OptimizationError(f"{path}: no best sample yet (the run has no update)")
+        return np.asarray(best["x"], dtype=float), {**meta, "best_cost": float(best["cost"])}
+    if solution == "best":
+        raise OptimizationError(
+            f"{path}: only a run's {CHECKPOINT} holds its best sample (solution='best')"
+        )
     if isinstance(data, dict) and isinstance(data.get("action"), list):
         meta = {k: data[k] for k in ("env_id", "env_kwargs", "update") if k in data}
         try:

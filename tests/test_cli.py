@@ -45,6 +45,7 @@ def test_bad_id_exits_2_naming_the_ids(capsys, command):
         (["frobnicate"], "invalid choice: 'frobnicate'"),
         (["render", "/nonexistent/run"], "no such file or directory"),
         (["evaluate", "MTOF-Configuration-v0", "--params", "/nonexistent.json"], "no such file"),
+        (["evaluate", "MTOF-Configuration-v0", "--best"], "--best needs --params"),
     ],
 )
 def test_bad_options_exit_2_with_one_line(capsys, argv, expected):
@@ -129,6 +130,9 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     assert "before" in table and "after" in table and "left_hand final error [cm]" in table
     mean = json.loads((out / "checkpoint.json").read_text())["mean"]
     assert np.asarray(mean).shape == (120,)
+    assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out), "--best"]) == 0
+    table = capsys.readouterr().out
+    assert "(its best sample)" in table and "best" in table.splitlines()[1]
     assert main(["evaluate", "MTOF-Configuration-v0", "--params", str(out)]) == 2
     assert "holds parameters of MTOF-Scenario-v0" in _error_line(capsys)
 

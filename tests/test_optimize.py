@@ -99,6 +99,14 @@ def test_tiny_run_records_costs_and_files(serial_run):
     assert np.array_equal(ckpt["mean"], result.mean)
     action, meta = load_params(result.out / PARAMS)
     assert np.array_equal(action, result.mean) and meta["env_id"] == ID
+    # The best sample told, from the checkpoint: the row of results.csv with the least cost.
+    best, meta = load_params(result.out, "best")
+    assert np.array_equal(best, result.best.x) and meta["best_cost"] == result.best.cost
+    assert meta["best_cost"] == df.loc[~df["is_mean"], "cost"].min()
+    with pytest.raises(OptimizationError, match=r"only a run's checkpoint\.json holds its best"):
+        load_params(result.out / PARAMS, "best")
+    with pytest.raises(OptimizationError, match="solution='last': expected 'mean' or 'best'"):
+        load_params(result.out, "last")
     assert not list(result.out.glob(".*.tmp"))  # atomic writes leave no temp file
 
 
