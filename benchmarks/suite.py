@@ -12,7 +12,8 @@ the hold or at each task's end time), read from every evaluation's record (``suc
 
 - ``suite.csv``: one flat row per evaluation of a mean (scenario, optimizer, seed, update,
   rollouts so far, cost, success) plus, per run, the rollouts to its first successful
-  evaluation (sample or mean);
+  evaluation (sample or mean); a suite run on some scenarios (``--scenarios``), optimisers or
+  seeds replaces those runs' rows and keeps the others';
 - ``summary.csv`` and ``summary.md``: per scenario and optimiser, in the manner of COCO and
   nevergrad: success rate of the final mean, success rate of any evaluation within the budget,
   median rollouts to the first success (over the seeds that succeed), median final cost; and for
@@ -88,6 +89,27 @@ def flatten(env_id: str, optimizer: str, seed: int, df: pd.DataFrame) -> list[di
             }
         )
     return rows
+
+
+def merge(new: pd.DataFrame, path: Path) -> pd.DataFrame:
+    """``new`` with the rows of the runs it does not hold kept from an earlier ``suite.csv``.
+
+    A suite run on some scenarios, optimisers or seeds replaces their rows only; the rows are
+    ordered as the registered scenarios and ``OPTIMIZERS``.
+    """
+    if path.is_file():
+        old = pd.read_csv(path)
+        runs = ["scenario", "optimizer", "seed"]
+        done = set(map(tuple, new[runs].drop_duplicates().itertuples(index=False)))
+        keep = [tuple(r) not in done for r in old[runs].itertuples(index=False)]
+        new = pd.concat([old[keep], new], ignore_index=True)
+    order = {sid: i for i, sid in enumerate(mtof_gym.SCENARIO_IDS)}
+    new = new.assign(
+        _s=new["scenario"].map(order).fillna(len(order)),
+        _o=new["optimizer"].map({o: i for i, o in enumerate(OPTIMIZERS)}),
+    )
+    new = new.sort_values(["_s", "_o", "seed", "update"], kind="stable")
+    return new.drop(columns=["_s", "_o"]).reset_index(drop=True)
 
 
 def summarise(suite: pd.DataFrame) -> pd.DataFrame:
@@ -187,7 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     file=sys.stderr,
                     flush=True,
                 )
-    suite = pd.DataFrame(rows)
+    suite = merge(pd.DataFrame(rows), args.out / "suite.csv")
     suite.to_csv(args.out / "suite.csv", index=False)
     summary = summarise(suite)
     summary.to_csv(args.out / "summary.csv", index=False)

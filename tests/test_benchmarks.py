@@ -316,6 +316,33 @@ def test_suite_flattens_runs_and_summarises_like_coco():
     assert "| S | random | 50% | 50% | 3 | 0.2 |" in suite.markdown(summary)
 
 
+def test_suite_run_on_some_scenarios_keeps_the_other_runs_rows(tmp_path):
+    suite = load_script("suite")
+    ids = mtof_gym.SCENARIO_IDS
+
+    def rows(env_id, opt, seed, cost):
+        return [
+            {"scenario": env_id, "optimizer": opt, "seed": seed, "update": u, "cost_of_mean": cost}
+            for u in (0, 1)
+        ]
+
+    old = pd.DataFrame(
+        rows(ids[1], "pibb", 0, 1.0) + rows(ids[0], "random", 0, 1.0) + rows(ids[0], "pibb", 1, 1.0)
+    )
+    old.to_csv(tmp_path / "suite.csv", index=False)
+    new = pd.DataFrame(rows(ids[0], "random", 0, 2.0))  # one run re-run
+    merged = suite.merge(new, tmp_path / "suite.csv")
+    runs = list(merged[["scenario", "optimizer", "seed"]].drop_duplicates().itertuples(index=False))
+    assert [tuple(r) for r in runs] == [
+        (ids[0], "pibb", 1),
+        (ids[0], "random", 0),
+        (ids[1], "pibb", 0),
+    ]
+    assert merged.loc[merged["optimizer"] == "random", "cost_of_mean"].tolist() == [2.0, 2.0]
+    assert len(merged) == 6
+    assert suite.merge(new, tmp_path / "absent.csv").equals(new)
+
+
 def test_bench_dmp_rolls_out_the_three_reaches(capsys):
     bench_dmp = load_script("bench_dmp")
     dmps = bench_dmp.make_dmps(np.random.default_rng(0))
