@@ -20,6 +20,10 @@ The four demonstrations compare the cases:
 4. test case 1 with ``balance`` added: a larger centre-of-pressure margin than with eq. 10 alone,
    and than with punctuality alone when added to punctuality.
 
+Each is judged twice: on the run's final mean (``demonstrations``) and on its best sample told,
+by the cost the run optimised (``demonstrations_best``: the incumbent a noise-free black-box
+run recommends).
+
     python benchmarks/criteria.py [--updates 25] [--workers 2] [--out benchmarks/results/criteria]
 """
 
@@ -60,6 +64,11 @@ CASES: dict[str, tuple[str, dict[str, float]]] = {
     "tc1_punctuality_balance": (
         "MTOF-Configuration-v0",
         {"eq10": 1.0, "punctuality": 1.0, "balance": 0.1},
+    ),
+    # A fifth of that balance weight: how much of the punctuality survives a light margin term.
+    "tc1_punctuality_balance_low": (
+        "MTOF-Configuration-v0",
+        {"eq10": 1.0, "punctuality": 1.0, "balance": 0.02},
     ),
     "tc2_eq10": ("MTOF-Workspace-v0", {"eq10": 1.0}),
     "tc2_punctuality": ("MTOF-Workspace-v0", {"eq10": 1.0, "punctuality": 1.0}),
@@ -118,6 +127,10 @@ def run_case(name: str, args: argparse.Namespace) -> dict[str, Any]:
     )
     before = measure(env_id, np.zeros_like(result.mean), args.env_kwargs)
     after = measure(env_id, result.mean, args.env_kwargs)
+    # The optimiser's incumbent: the best sample told, by the cost the run optimised (the
+    # recommendation of a noise-free black-box run, pycma's xbest); the simulation is
+    # deterministic, so its replay is the episode that was scored.
+    best = None if result.best is None else measure(env_id, result.best.x, args.env_kwargs)
     print(
         f"{name}: cost {result.initial_cost:.4f} -> {result.cost_of_mean:.4f}; at end time "
         + ", ".join(f"{n} {100 * e:.1f} cm" for n, e in after["errors_at_end_time"].items())
@@ -132,13 +145,26 @@ def run_case(name: str, args: argparse.Namespace) -> dict[str, Any]:
         "updates": result.updates,
         "rollouts": result.evaluations,
         "cost_of_mean": {"before": result.initial_cost, "after": result.cost_of_mean},
+        "best_cost": None if result.best is None else float(result.best.cost),
         "before": before,
         "after": after,
+        "best": best,
     }
 
 
-def demonstrations(cases: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    """The four demonstrations' verdicts from the measured cases (missing cases are skipped)."""
+def demonstrations(
+    cases: Mapping[str, Mapping[str, Any]], solution: str = "after"
+) -> dict[str, dict[str, Any]]:
+    """The four demonstrations' verdicts from the measured cases (missing cases are skipped).
+
+    Args:
+        cases: case name -> its record (``run_case``).
+        solution: which solution of each run is judged: "after" (the final mean) or "best" (the
+            best sample told).
+    """
+    if solution not in ("after", "best"):
+        raise ValueError(f"solution={solution!r}: expected 'after' or 'best'")
+    cases = {n: dict(c, after=c[solution]) for n, c in cases.items() if c.get(solution)}
     out: dict[str, dict[str, Any]] = {}
     if "tc1_punctuality" in cases:
         at_end = cases["tc1_punctuality"]["after"]["errors_at_end_time"]
@@ -146,6 +172,13 @@ def demonstrations(cases: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str
             "holds": bool(all(e < REACHED for e in at_end.values())),
             "errors_at_end_time": at_end,
             "eq10_alone": cases.get("tc1_eq10", {}).get("after", {}).get("errors_at_end_time"),
+            # The test case 1 cases that add balance to punctuality, for the record (the verdict
+            # is the punctuality case's).
+            "with_balance": {
+                name: cases[name]["after"]["errors_at_end_time"]
+                for name in ("tc1_punctuality_balance", "tc1_punctuality_balance_low")
+                if name in cases
+            },
         }
     if "tc2_punctuality" in cases:
         after = cases["tc2_punctuality"]["after"]
@@ -213,9 +246,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "settings": {"popsize": args.popsize, "optimizer": "pibb", "seed": 0},
         "cases": {name: cases[name] for name in CASES if name in cases},
         "demonstrations": demonstrations(cases),
+        "demonstrations_best": demonstrations(cases, "best"),
     }
     file.write_text(json.dumps(summary, indent=1) + "\n")
-    print(json.dumps(summary["demonstrations"], indent=1))
+    for key in ("demonstrations", "demonstrations_best"):
+        print(key, {name: d["holds"] for name, d in summary[key].items()})
     return 0
 
 

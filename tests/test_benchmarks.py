@@ -287,6 +287,17 @@ def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenar
     assert verdicts["tc1_punctuality_balance_larger_cop_margin"]["compared_with"] == (
         "tc1_punctuality"
     )
+    # Judged on the best sample told instead: a punctual best sample holds where the mean does not.
+    punctual = {
+        "after": case((0.03, 0.03), 0.2, 0.01)["after"],
+        "best": case((0.015, 0.01), 0.2, 0.0)["after"],
+    }
+    for solution, holds in (("after", False), ("best", True)):
+        v = crit.demonstrations({"tc1_punctuality": punctual}, solution)
+        assert v["tc1_punctuality_both_within_2cm_at_4s"]["holds"] is holds
+    assert crit.demonstrations({"tc1_punctuality": {"after": punctual["after"]}}, "best") == {}
+    with pytest.raises(ValueError, match="solution='last'"):
+        crit.demonstrations({}, "last")
 
 
 def test_suite_flattens_runs_and_summarises_like_coco():
