@@ -579,7 +579,9 @@ def test_render_large_frame(short_kwargs):
 def test_shipped_envs_publish_the_measured_start_scale(env_id):
     """benchmarks/results/action_scale.json: test case 1, 0.1, where the most Gaussian actions
     around 0 reach both goals; test case 2, 0.05, the largest sigma at which >= 90 % of them
-    complete (none reaches both goals)."""
+    complete, measured before successes were counted (re-measured with them,
+    results/action_scale_workspace.json gives 0.1; the files keep 0.05 until their results are
+    re-run: README, "The scale to start from")."""
     import gymnasium as gym
 
     expected = 0.1 if env_id == "MTOF-Configuration-v0" else 0.05
