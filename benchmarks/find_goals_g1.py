@@ -86,10 +86,6 @@ GRIDS = {
         "right": goal_grid((0.46, 0.52, 0.58), (-0.05, -0.15, -0.25), (0.75, 0.85, 0.95)),
         "uncrossed": True,
     },
-    # Test case 1's geometry (the iCub's shipped pair: left palm in front across the body, right
-    # palm behind on its side): the left palm's reach yaws and rolls the waist one way, the
-    # right palm's the other. The three grids above gave interference only low in front, where
-    # no posture holds both palms (find_goals_g1_low.json; joint_reach: 6 / 9.5 cm short).
     # Test case 2's geometry (the iCub's: each palm far out on its own side, beyond the arm's
     # reach from the upright torso): each palm alone rolls the waist to its side.
     "workspace": {
@@ -97,6 +93,10 @@ GRIDS = {
         "left": goal_grid((-0.05, 0.05, 0.15), (0.50, 0.56, 0.62), (0.75, 0.90, 1.05)),
         "right": goal_grid((-0.05, 0.05, 0.15), (-0.50, -0.56, -0.62), (0.75, 0.90, 1.05)),
     },
+    # Test case 1's geometry (the iCub's shipped pair: left palm in front across the body, right
+    # palm behind on its side): the left palm's reach yaws and rolls the waist one way, the
+    # right palm's the other. The first three grids gave interference only low in front, where
+    # no posture holds both palms (find_goals_g1_low.json; joint_reach: 6 / 9.5 cm short).
     "behind": {
         "left": goal_grid((0.20, 0.35, 0.50), (-0.30, -0.15, 0.0, 0.15), (0.75, 0.95, 1.15)),
         "right": goal_grid((-0.25, -0.10, 0.05), (-0.45, -0.30, -0.15), (0.70, 0.90, 1.10)),
@@ -260,24 +260,19 @@ def main(argv: list[str] | None = None) -> int:
     path.write_text(json.dumps(results, indent=1))
     print(f"[{time.perf_counter() - start:5.0f}s] qualifying (every criterion): {len(qualifying)}")
     for c in interfering[: args.ik][:15]:
-        if kind != "configuration":
-            print(
-                f"  L {c['left_goal']} R {c['right_goal']}: alone {c['alone'][0] * 100:.1f}/"
-                f"{c['alone'][1] * 100:.1f} together {c['together'][0] * 100:.1f}/"
-                f"{c['together'][1] * 100:.1f} cm; all criteria {c['all_criteria_hold']}",
-                flush=True,
-            )
-            continue
-        ik, ikm = c["static_ik"], c["static_ik_torso_margin"]
-        print(
+        line = (
             f"  L {c['left_goal']} R {c['right_goal']}: alone {c['alone'][0] * 100:.1f}/"
             f"{c['alone'][1] * 100:.1f} together {c['together'][0] * 100:.1f}/"
-            f"{c['together'][1] * 100:.1f} cm; IK {max(ik['left'], ik['right']) * 100:.2f}, "
-            f"margin IK {max(ikm['left'], ikm['right']) * 100:.2f} cm; hold "
-            f"{max(c['hold']['final_errors'].values()) * 100:.1f} cm; "
-            f"all criteria {c['all_criteria_hold']}",
-            flush=True,
+            f"{c['together'][1] * 100:.1f} cm; "
         )
+        if kind == "configuration":
+            ik, ikm = c["static_ik"], c["static_ik_torso_margin"]
+            line += (
+                f"IK {max(ik['left'], ik['right']) * 100:.2f}, margin IK "
+                f"{max(ikm['left'], ikm['right']) * 100:.2f} cm; hold "
+                f"{max(c['hold']['final_errors'].values()) * 100:.1f} cm; "
+            )
+        print(line + f"all criteria {c['all_criteria_hold']}", flush=True)
     print(f"wrote {path}")
     return 0
 
