@@ -36,6 +36,7 @@ than about 1e-7 (it asks the CoM to sink). So the shipped controller:
 
 from __future__ import annotations
 
+import collections
 from contextlib import contextmanager
 from dataclasses import dataclass, fields
 
@@ -250,7 +251,10 @@ class WholeBodyController:
             if config.torque_cost > 0:
                 self._torque_task = solver.add_torque_task()
                 self._torque_task.configure("torque_rate", "soft", config.torque_cost)
-        self._tau_prev = np.zeros(len(robot.joint_names))
+                self._set_torque = self._torque_task.set_torque
+        #: The torques of the last solve (the torque-rate cost's reference at the next one):
+        #: the only state the controller carries from tick to tick.
+        self.torque_memory = np.zeros(len(robot.joint_names))
 
         self._feet = self._add_feet(robot)
 
@@ -395,7 +399,7 @@ class WholeBodyController:
         for key in self.tasks:
             self.set_task_reference(key, self.task_position(key), np.zeros(3), np.zeros(3))
         if self._torque_task is not None:
-            self._tau_prev[:] = self._static_torque()
+            self.torque_memory[:] = self._static_torque()
 
     def _static_torque(self) -> np.ndarray:
         """Torques holding the initial state, for the torque-rate cost's first tick.
@@ -411,16 +415,15 @@ class WholeBodyController:
         solver.torque_cost = 0.0
         task.configure("torque_rate", "soft", weight)
         if not result.success:
-            return np.zeros_like(self._tau_prev)
+            return np.zeros_like(self.torque_memory)
         tau = np.asarray(result.tau)[6:]
         self._set_torque_reference(tau)
         result = solver.solve(False)
         return np.asarray(result.tau)[6:] if result.success else tau
 
     def _set_torque_reference(self, tau: np.ndarray) -> None:
-        task = self._torque_task
-        for name, value in zip(self._joint_names, tau.tolist(), strict=True):
-            task.set_torque(name, value, 0.0, 0.0)
+        # One placo call per joint (its only setter); map keeps the Python around them thin.
+        collections.deque(map(self._set_torque, self._joint_names, tau.tolist()), maxlen=0)
 
     def set_task_reference(
         self, key: str, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray
@@ -461,7 +464,7 @@ class WholeBodyController:
         """
         self._set_state(q, v)
         if self._torque_task is not None:
-            self._set_torque_reference(self._tau_prev)
+            self._set_torque_reference(self.torque_memory)
         if self._limits:
             self._update_limit_avoidance(q)
         result = self.solver.solve(False)
@@ -472,7 +475,7 @@ class WholeBodyController:
             result = self._solve_relaxed("joint_limits")
             self.joint_limit_relaxations += 1
         tau = np.asarray(result.tau)[6:]
-        self._tau_prev[:] = tau
+        self.torque_memory[:] = tau
         return tau
 
     def _update_limit_avoidance(self, q: np.ndarray) -> None:

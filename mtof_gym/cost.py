@@ -24,6 +24,7 @@ __all__ = [
     "COST_TERMS",
     "DEFAULT_COST",
     "FAILURE_PENALTY",
+    "GOAL_WEIGHT",
     "JOINT_LIMIT_BAND",
     "CostBreakdown",
     "balance",
@@ -43,6 +44,9 @@ __all__ = [
 #: accumulated so far would reward failing at once). A complete episode whose hands miss their
 #: goals by 10 cm costs about 0.1; a failure costs 0.5 to 1.0 more than its cost so far.
 FAILURE_PENALTY = 0.5
+
+#: w of eq. 10: the weight of each task's squared error at its last active tick.
+GOAL_WEIGHT = 10.0
 
 
 @dataclass(frozen=True)
@@ -71,7 +75,7 @@ def compatibility_cost(
     rec: Recording,
     task_names: dict[str, str] | None = None,
     *,
-    goal_weight: float = 10.0,
+    goal_weight: float = GOAL_WEIGHT,
     penalty: float = FAILURE_PENALTY,
 ) -> CostBreakdown:
     """Eq. 10 from a recording.

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from .controller import ControllerConfig
-from .cost import FAILURE_PENALTY, check_cost
+from .cost import FAILURE_PENALTY, GOAL_WEIGHT, check_cost
 from .defaults import DEFAULT_N_BASIS
 from .dmp import PARAM_GROUPS
 from .episode import EpisodeResult, EpisodeRunner
@@ -65,13 +65,13 @@ class MultiTaskEnv(gym.Env):
         scenario: str | Scenario = "MTOF-Configuration-v0",
         render_mode: str | None = None,
         *,
-        control_period: float = 2e-3,
-        physics_dt: float = 1e-3,
-        settle: float = 0.5,
-        hand_kp: float = 200.0,
-        regularisation: str = "damping",
+        control_period: float = SimulationConfig.control_period,
+        physics_dt: float = SimulationConfig.physics_dt,
+        settle: float = SimulationConfig.settle,
+        hand_kp: float = ControllerConfig.hand_kp,
+        regularisation: str = ControllerConfig.regularisation,
         controller_options: dict | None = None,
-        goal_weight: float = 10.0,
+        goal_weight: float = GOAL_WEIGHT,
         failure_penalty: float = FAILURE_PENALTY,
         deactivation: bool | None = None,
         deactivation_margin: float | None = None,

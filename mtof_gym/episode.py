@@ -13,7 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .controller import ControllerConfig
-from .cost import FAILURE_PENALTY, CostBreakdown, compatibility_cost, cost_terms, weighted_cost
+from .cost import (
+    FAILURE_PENALTY,
+    GOAL_WEIGHT,
+    CostBreakdown,
+    compatibility_cost,
+    cost_terms,
+    weighted_cost,
+)
 from .defaults import DEFAULT_N_BASIS
 from .dmp import DMP, minimum_jerk
 from .robot import assets
@@ -167,7 +174,7 @@ class EpisodeRunner:
         controller: ControllerConfig | None = None,
         simulation: SimulationConfig | None = None,
         n_basis: int = DEFAULT_N_BASIS,
-        goal_weight: float = 10.0,
+        goal_weight: float = GOAL_WEIGHT,
         failure_penalty: float = FAILURE_PENALTY,
     ) -> None:
         self.scenario = scenario

@@ -334,15 +334,27 @@ class StateMap:
     mj_ctrl: np.ndarray  # (n_joints,) MuJoCo actuator index of each pinocchio joint
     _quat: np.ndarray = field(default_factory=lambda: np.zeros(4), repr=False)
 
-    def to_pinocchio(self, qpos: np.ndarray, qvel: np.ndarray, q: np.ndarray, v: np.ndarray):
-        """Write the pinocchio configuration ``q`` (nq,) and velocity ``v`` (nv,) in place."""
+    def to_pinocchio(
+        self,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        q: np.ndarray,
+        v: np.ndarray,
+        base_xmat: np.ndarray | None = None,
+    ):
+        """Write the pinocchio configuration ``q`` (nq,) and velocity ``v`` (nv,) in place.
+
+        Args:
+            base_xmat: the base body's rotation matrix as MuJoCo computed it for this ``qpos``
+                (``MjData.xmat[1]``, (9,)), if at hand; else it comes from the quaternion.
+        """
         q[0:3] = qpos[0:3]
-        w, x, y, z = qpos[3:7]
-        q[3], q[4], q[5], q[6] = x, y, z, w
+        q[3:7] = qpos[_XYZW]
         q[7:] = qpos[self.mj_qpos]
         # Rotate the world-frame linear velocity into the base frame: R^T v.
-        rot = _quat_to_matrix(w, x, y, z)
-        v[0:3] = rot.T @ qvel[0:3]
+        if base_xmat is None:
+            base_xmat = _quat_to_matrix(*qpos[3:7]).reshape(9)
+        mujoco.mju_mulMatTVec3(v[0:3], base_xmat, qvel[0:3])
         v[3:6] = qvel[3:6]
         v[6:] = qvel[self.mj_qvel]
 
@@ -355,6 +367,10 @@ class StateMap:
         qvel[0:3] = _quat_to_matrix(w, x, y, z) @ v[0:3]
         qvel[3:6] = v[3:6]
         qvel[self.mj_qvel] = v[6:]
+
+
+#: MuJoCo's free-joint quaternion (w, x, y, z) entries in pinocchio's order (x, y, z, w).
+_XYZW = np.array([4, 5, 6, 3])
 
 
 def _quat_to_matrix(w: float, x: float, y: float, z: float) -> np.ndarray:

@@ -9,6 +9,7 @@ at every control tick, at the instant the controller measures it.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -38,6 +39,8 @@ class SimulationConfig:
             fall [m]; None: the robot file's ``fall_height`` (the iCub's 0.45 m).
         fall_tilt: a waist tilt from vertical beyond this ends the episode as a fall [rad].
         friction: foot-floor friction coefficient in MuJoCo.
+        reuse_settle: simulate the settle period once per set of task starts and start later
+            episodes from a copy of its end state (the same recording to the bit, faster).
     """
 
     physics_dt: float = 1e-3
@@ -46,6 +49,7 @@ class SimulationConfig:
     fall_height: float | None = None
     fall_tilt: float = 0.7
     friction: float = 1.0
+    reuse_settle: bool = True
 
     def __post_init__(self) -> None:
         for name in ("physics_dt", "control_period"):
@@ -111,6 +115,8 @@ class Recording:
         joint_limit_relaxations: control ticks solved without the QP's joint-limit constraints
             (``ControllerConfig.relax_joint_limits``).
         torso_range: the torso joints' stops [rad], (3, 2) (pitch, roll, yaw; lower, upper).
+        settle_reused: the settle period was not simulated: the episode started from the
+            kept end state of an earlier one (``SimulationConfig.reuse_settle``).
         wall_time: wall-clock time of the rollout [s].
         timing: seconds spent in the QP, the physics and everything else.
     """
@@ -139,6 +145,7 @@ class Recording:
     qp_failure_detail: tuple[str, ...] = ()
     joint_limit_relaxations: int = 0
     torso_range: np.ndarray = field(default_factory=lambda: np.full((3, 2), np.nan))
+    settle_reused: bool = False
     wall_time: float = 0.0
     timing: dict[str, float] = field(default_factory=dict)
 
@@ -229,6 +236,14 @@ class Simulator:
         self._joint_qpos = m.jnt_qposadr[hinges].astype(int)
         self._joint_range = m.jnt_range[hinges].astype(float)
         self._torque_limit = np.abs(m.actuator_ctrlrange[:, 1]).astype(float)
+        # One gather per tick reads every site the recording needs: the frame tasks' (in task
+        # order), the two feet, the waist (last).
+        frame_ids = [m.site(frames[key]).id for key in self.tasks if key != COM_KEY]
+        self._site_ids = np.array([*frame_ids, *self._foot_sites, self._waist_site], dtype=int)
+        rows = iter(range(len(frame_ids)))
+        #: Per task, its row in the site gather, or -1 for the CoM.
+        self._point_rows = [-1 if key == COM_KEY else next(rows) for key in self.tasks]
+        self._settled: dict[bytes, _Settled] = {}
         self._q = np.zeros(m.nq)
         self._v = np.zeros(m.nv)
         self.reset()
@@ -278,22 +293,6 @@ class Simulator:
         n = self.n_ticks(duration)
         return np.arange(n) * self.config.control_period - self.config.settle
 
-    def _contact_forces(self, out: np.ndarray, contacts: np.ndarray) -> None:
-        # Elliptic cones: a contact's first constraint row is its normal force, so the per-foot
-        # totals come from one gather instead of a mj_contactForce call per contact.
-        d = self.data
-        out[:] = 0.0
-        if d.ncon == 0:
-            return
-        con = d.contact
-        foot = np.maximum(self._foot_of_geom[con.geom1], self._foot_of_geom[con.geom2])
-        ok = (foot >= 0) & (con.efc_address >= 0)
-        force = d.efc_force[con.efc_address[ok]]
-        np.add.at(out, foot[ok], force)
-        m = min(len(force), MAX_CONTACTS)
-        contacts[:m, :2] = con.pos[ok, :2][:m]
-        contacts[:m, 2] = force[:m]
-
     def _check_references(
         self, references: np.ndarray, deactivation: dict | None
     ) -> tuple[np.ndarray, dict]:
@@ -313,32 +312,6 @@ class Simulator:
             raise ValueError(f"deactivation for unknown task(s) {unknown}; tasks: {self.tasks}")
         return refs, deactivation
 
-    def _new_recording(self, refs: np.ndarray) -> Recording:
-        """An empty recording for these references (n_tasks, n_ticks, 3, 3)."""
-        n_tasks, n = refs.shape[:2]
-        cfg = self.config
-        return Recording(
-            t=np.arange(n) * cfg.control_period - cfg.settle,
-            tasks=self.tasks,
-            position=np.zeros((n_tasks, n, 3)),
-            reference=refs[:, :, 0, :].copy(),
-            active=np.ones((n_tasks, n), dtype=bool),
-            deactivated_at=dict.fromkeys(self.tasks),
-            torso=np.zeros((n, 3)),
-            com=np.zeros((n, 3)),
-            waist=np.zeros((n, 3)),
-            feet=np.zeros((2, n, 3)),
-            contact_force=np.zeros((n, 2)),
-            qpos=np.zeros((n, self.model.nq)),
-            contacts=np.zeros((n, MAX_CONTACTS, 3)),
-            tau=np.zeros((n, self.model.nu)),
-            torque_limit=self._torque_limit.copy(),
-            joint_qpos=self._joint_qpos.copy(),
-            joint_range=self._joint_range.copy(),
-            n_planned=n,
-            torso_range=self.torso_range.copy(),
-        )
-
     def rollout(
         self,
         references: np.ndarray,
@@ -347,6 +320,11 @@ class Simulator:
         start: np.ndarray | None = None,
     ) -> Recording:
         """Run one episode from the standing pose (or from ``start``, see :meth:`reset`).
+
+        The settle period (motion time < 0) is the same for every episode whose references
+        rest at the same starts: it is simulated once, and later episodes start from a copy of
+        its end state (MuJoCo's whole ``MjData`` and the controller's torque memory), which
+        gives the same recording to the bit (``SimulationConfig.reuse_settle``).
 
         Args:
             references: per task, per tick, position, velocity and acceleration [m, m/s, m/s^2],
@@ -363,95 +341,221 @@ class Simulator:
             ValueError: wrong shape or non-finite references (before anything is simulated).
         """
         refs, deactivation = self._check_references(references, deactivation)
-        n_tasks, n = refs.shape[:2]
-        cfg = self.config
-        rec = self._new_recording(refs)
-        t = rec.t
+        n = refs.shape[1]
+        buf = _Ticks(self, n)
+        clock = time.perf_counter()
         self.reset(start)
+        n_settle = int(np.count_nonzero(buf.t < 0.0))
+        key = None
+        if start is None and self.config.reuse_settle and 0 < n_settle < n:
+            key = refs[:, :n_settle].tobytes()
+        first = 0
+        saved = self._settled.get(key) if key is not None else None
+        if saved is not None:
+            first = saved.restore(self, buf)
+            buf.settle_reused = True
+        last = self._run(buf, refs, deactivation, first, n_settle if key and saved is None else n)
+        if key is not None and saved is None and last == n_settle and buf.reason is None:
+            self._remember(key, _Settled.take(self, buf))
+            last = self._run(buf, refs, deactivation, n_settle, n)
+        buf.wall = time.perf_counter() - clock
+        return buf.recording(self, refs, last)
+
+    def _remember(self, key: bytes, settled: _Settled) -> None:
+        if len(self._settled) >= _SETTLED_KEPT:
+            self._settled.pop(next(iter(self._settled)))
+        self._settled[key] = settled
+
+    def _run(self, buf: _Ticks, refs, deactivation: dict, first: int, stop: int) -> int:
+        """Control ticks ``first`` to ``stop - 1``; returns the number of ticks recorded."""
         m, d, smap, ctrl = self.model, self.data, self.smap, self.controller
         q, v = self._q, self._v
         deact = [deactivation.get(key) for key in self.tasks]
-        ramp_start = [None] * n_tasks
         ramp = max(self.controller_config.deactivation_ramp, 1e-9)
         weight = self.controller_config.hand_weight
-        substeps = cfg.substeps
-        cos_tilt = np.cos(cfg.fall_tilt)
-        fall_height = self.fall_height
-        t_qp = t_phys = 0.0
-        start = time.perf_counter()
-        last = n
-        for k in range(n):
+        substeps = self.config.substeps
+        cos_tilt, fall_height = np.cos(self.config.fall_tilt), self.fall_height
+        sites, site_ids, point_rows = buf.sites, self._site_ids, self._point_rows
+        waist_row, waist_site = len(site_ids) - 1, self._waist_site
+        t, perf = buf.t, time.perf_counter
+        for k in range(first, stop):
             # mj_step leaves positions computed before its integration: bring frames and CoM up
             # to date with qpos, so the recording matches the state the QP sees.
+            t0 = perf()
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
-            smap.to_pinocchio(d.qpos, d.qvel, q, v)
-            points = rec.position[:, k]
-            self._read_points(points)
-            rec.torso[k] = d.qpos[self._torso_qpos]
-            rec.com[k] = d.subtree_com[1]
-            rec.waist[k] = d.site_xpos[self._waist_site]
-            rec.feet[:, k] = d.site_xpos[self._foot_sites]
-            rec.qpos[k] = d.qpos
-            self._contact_forces(rec.contact_force[k], rec.contacts[k])
-            if not (np.isfinite(q).all() and np.isfinite(v).all()):
-                rec.termination_reason = "non_finite"
-                last = k
-                break
-            waist_z = rec.waist[k, 2]
-            if waist_z < fall_height or d.site_xmat[self._waist_site][8] < cos_tilt:
-                rec.fell = True
-                rec.termination_reason = "fall"
-                last = k
-                break
+            buf.t_physics += perf() - t0
+            d.site_xpos.take(site_ids, axis=0, out=sites[k])
+            buf.com[k] = d.subtree_com[1]
+            buf.qpos[k] = d.qpos
+            buf.read_contacts(d, k)  # those of the last physics step, with their forces
+            qvel = d.qvel
+            # A finite velocity integrates to a finite configuration: one check covers both.
+            if not math.isfinite(qvel @ qvel):
+                buf.reason = "non_finite"
+                return k
+            if sites[k, waist_row, 2] < fall_height or d.site_xmat[waist_site, 8] < cos_tilt:
+                buf.reason = "fall"
+                return k
+            smap.to_pinocchio(d.qpos, qvel, q, v, d.xmat[1])
             for i, key in enumerate(self.tasks):
-                if ramp_start[i] is not None:
-                    # Ramping out: the task no longer counts in the cost from its deactivation tick.
-                    rec.active[i, k] = False
-                    frac = min((t[k] - ramp_start[i]) / ramp, 1.0)
+                if buf.ramp_start[i] is not None:
+                    # Ramping out: the task no longer counts in the cost from its deactivation.
+                    buf.active[i, k] = False
+                    frac = min((t[k] - buf.ramp_start[i]) / ramp, 1.0)
                     ctrl.set_task_weight(key, weight * (1.0 - frac))
                     continue
                 if deact[i] is not None:
                     end_time, margin, goal = deact[i]
-                    if t[k] >= end_time - 1e-9 and np.linalg.norm(points[i] - goal) < margin:
+                    row = point_rows[i]
+                    point = sites[k, row] if row >= 0 else d.subtree_com[1]
+                    if t[k] >= end_time - 1e-9 and np.linalg.norm(point - goal) < margin:
                         # This tick stays active: it is the task's last one in the cost.
-                        ramp_start[i] = t[k]
-                        rec.deactivated_at[key] = k
-                ctrl.set_task_reference(key, refs[i, k, 0], refs[i, k, 1], refs[i, k, 2])
-            t0 = time.perf_counter()
+                        buf.ramp_start[i] = t[k]
+                        buf.deactivated_at[key] = k
+                ref = refs[i, k]
+                ctrl.set_task_reference(key, ref[0], ref[1], ref[2])
+            t0 = perf()
             tau = ctrl.solve(q, v)
-            t1 = time.perf_counter()
-            t_qp += t1 - t0
+            t1 = perf()
+            buf.t_qp += t1 - t0
             if tau is None:
-                rec.qp_failures += 1
-                rec.termination_reason = "qp_failure"
-                rec.qp_failure_detail = ctrl.last_failure
-                last = k + 1
-                break
+                buf.reason = "qp_failure"
+                buf.failure = ctrl.last_failure
+                return k + 1
             d.ctrl[smap.mj_ctrl] = tau
-            rec.tau[k] = d.ctrl
+            buf.tau[k] = d.ctrl
             for _ in range(substeps):
                 mujoco.mj_step(m, d)
-            t_phys += time.perf_counter() - t1
-        wall = time.perf_counter() - start
-        rec.joint_limit_relaxations = ctrl.joint_limit_relaxations
-        if last < n:
-            _truncate(rec, last)
-        rec.wall_time = wall
-        rec.timing = {"qp": t_qp, "physics": t_phys, "glue": wall - t_qp - t_phys}
-        return rec
+            buf.t_physics += perf() - t1
+        return stop
 
 
-def _truncate(rec: Recording, n: int) -> None:
-    rec.t = rec.t[:n]
-    rec.position = rec.position[:, :n]
-    rec.reference = rec.reference[:, :n]
-    rec.active = rec.active[:, :n]
-    rec.torso = rec.torso[:n]
-    rec.com = rec.com[:n]
-    rec.waist = rec.waist[:n]
-    rec.feet = rec.feet[:, :n]
-    rec.contact_force = rec.contact_force[:n]
-    rec.qpos = rec.qpos[:n]
-    rec.contacts = rec.contacts[:n]
-    rec.tau = rec.tau[:n]
+#: Settle end states kept per simulator (one per set of task starts; a scenario has one).
+_SETTLED_KEPT = 4
+#: Contacts read per tick (a box sole on the floor makes 4; the recording keeps MAX_CONTACTS).
+_RAW_CONTACTS = 2 * MAX_CONTACTS
+
+
+class _Ticks:
+    """The per-tick buffers of one rollout, filled with as few operations per tick as possible
+    and turned into a :class:`Recording` once at the end."""
+
+    def __init__(self, sim: Simulator, n: int) -> None:
+        cfg, n_tasks = sim.config, len(sim.tasks)
+        self.t = np.arange(n) * cfg.control_period - cfg.settle
+        self.sites = np.zeros((n, len(sim._site_ids), 3))
+        self.com = np.zeros((n, 3))
+        self.qpos = np.zeros((n, sim.model.nq))
+        self.tau = np.zeros((n, sim.model.nu))
+        self.active = np.ones((n_tasks, n), dtype=bool)
+        # Raw contacts: both geoms (a sentinel geom id with no foot for unused slots), the
+        # constraint row of the normal force, its value, and the contact point's x, y.
+        self.sentinel = sim.model.ngeom
+        self.geoms = np.full((n, _RAW_CONTACTS, 2), self.sentinel, dtype=int)
+        self.address = np.full((n, _RAW_CONTACTS), -1, dtype=int)
+        self.force = np.zeros((n, _RAW_CONTACTS))
+        self.xy = np.zeros((n, _RAW_CONTACTS, 2))
+        self.ramp_start: list[float | None] = [None] * n_tasks
+        self.deactivated_at: dict[str, int | None] = dict.fromkeys(sim.tasks)
+        self.reason: str | None = None
+        self.failure: tuple[str, ...] = ()
+        self.t_qp = self.t_physics = self.wall = 0.0
+        self.settle_reused = False
+
+    def read_contacts(self, d: mujoco.MjData, k: int) -> None:
+        """The contacts of the last physics step and their normal forces, at tick ``k``
+        (elliptic cones: a contact's first constraint row is its normal force)."""
+        nc = min(d.ncon, _RAW_CONTACTS)
+        if nc == 0:
+            return
+        con = d.contact
+        address = con.efc_address[:nc]
+        d.efc_force.take(address, out=self.force[k, :nc])
+        self.address[k, :nc] = address
+        self.geoms[k, :nc] = con.geom[:nc]
+        self.xy[k, :nc] = con.pos[:nc, :2]
+
+    def recording(self, sim: Simulator, refs: np.ndarray, n: int) -> Recording:
+        """The recording of the first ``n`` ticks of references ``refs``."""
+        n_planned = len(self.t)
+        sites = self.sites[:n]
+        n_frames = len(sim._site_ids) - 3
+        position = np.zeros((len(sim.tasks), n, 3))
+        for i, row in enumerate(sim._point_rows):
+            position[i] = sites[:, row] if row >= 0 else self.com[:n]
+        foot_of_geom = np.append(sim._foot_of_geom, -1)  # the sentinel geom: no foot
+        foot = foot_of_geom[self.geoms[:n]].max(axis=2)  # (n, raw)
+        ok = (foot >= 0) & (self.address[:n] >= 0)
+        force = np.where(ok, self.force[:n], 0.0)
+        contact_force = np.stack([(force * (foot == s)).sum(axis=1) for s in (0, 1)], axis=1)
+        order = np.argsort(~ok, axis=1, kind="stable")[:, :MAX_CONTACTS]
+        contacts = np.zeros((n, MAX_CONTACTS, 3))
+        contacts[:, :, :2] = np.take_along_axis(self.xy[:n], order[..., None], axis=1)
+        contacts[:, :, 2] = np.take_along_axis(force, order, axis=1)
+        qpos = self.qpos[:n]
+        wall = self.wall
+        return Recording(
+            t=self.t[:n].copy(),
+            tasks=sim.tasks,
+            position=position,
+            reference=refs[:, :n, 0, :].copy(),
+            active=self.active[:, :n].copy(),
+            deactivated_at=dict(self.deactivated_at),
+            torso=qpos[:, sim._torso_qpos],
+            com=self.com[:n].copy(),
+            waist=sites[:, -1].copy(),
+            feet=sites[:, n_frames : n_frames + 2].transpose(1, 0, 2).copy(),
+            contact_force=contact_force,
+            qpos=qpos.copy(),
+            contacts=contacts,
+            tau=self.tau[:n].copy(),
+            torque_limit=sim._torque_limit.copy(),
+            joint_qpos=sim._joint_qpos.copy(),
+            joint_range=sim._joint_range.copy(),
+            n_planned=n_planned,
+            fell=self.reason == "fall",
+            qp_failures=int(self.reason == "qp_failure"),
+            termination_reason=self.reason,
+            qp_failure_detail=self.failure,
+            joint_limit_relaxations=sim.controller.joint_limit_relaxations,
+            torso_range=sim.torso_range.copy(),
+            settle_reused=self.settle_reused,
+            wall_time=wall,
+            timing={
+                "qp": self.t_qp,
+                "physics": self.t_physics,
+                "glue": wall - self.t_qp - self.t_physics,
+            },
+        )
+
+
+@dataclass
+class _Settled:
+    """The end of a settle period: MuJoCo's whole data, the controller's memory from tick to
+    tick, and the settle's recorded rows."""
+
+    data: mujoco.MjData
+    tau_prev: np.ndarray
+    relaxations: int
+    rows: dict[str, np.ndarray]
+
+    _ROWS = ("sites", "com", "qpos", "tau", "geoms", "address", "force", "xy")
+
+    @classmethod
+    def take(cls, sim: Simulator, buf: _Ticks) -> _Settled:
+        n = int(np.count_nonzero(buf.t < 0.0))
+        data = mujoco.MjData(sim.model)
+        mujoco.mj_copyData(data, sim.model, sim.data)
+        rows = {name: getattr(buf, name)[:n].copy() for name in cls._ROWS}
+        ctrl = sim.controller
+        return cls(data, ctrl.torque_memory.copy(), ctrl.joint_limit_relaxations, rows)
+
+    def restore(self, sim: Simulator, buf: _Ticks) -> int:
+        """Put the simulator and the buffers at the end of the settle; returns its tick count."""
+        mujoco.mj_copyData(sim.data, sim.model, self.data)
+        sim.controller.torque_memory[:] = self.tau_prev
+        sim.controller.joint_limit_relaxations = self.relaxations
+        for name, rows in self.rows.items():
+            getattr(buf, name)[: len(rows)] = rows
+        return len(self.rows["com"])

@@ -13,7 +13,14 @@ import pytest
 
 import mtof_gym.simulation as simulation
 from mtof_gym.cost import compatibility_cost
-from mtof_gym.simulation import MAX_CONTACTS, TORSO_COLUMNS, Recording, SimulationConfig, Simulator
+from mtof_gym.simulation import (
+    MAX_CONTACTS,
+    TORSO_COLUMNS,
+    Recording,
+    SimulationConfig,
+    Simulator,
+    _Ticks,
+)
 
 SHORT = SimulationConfig(settle=0.1)
 LEFT_GOAL = np.array([0.30, 0.15, 0.70])  # reachable: 10 cm forward and up of the left palm
@@ -34,6 +41,13 @@ def each_standing_sim(each_robot) -> Simulator:
 @pytest.fixture(scope="module")
 def left_sim(robot_assets) -> Simulator:
     return Simulator(robot_assets, tasks=("left_hand",), config=SHORT)
+
+
+@pytest.fixture(scope="module")
+def fresh_sim(robot_assets) -> Simulator:
+    """Simulates every settle period: fault injections count physics steps from the start."""
+    config = SimulationConfig(settle=0.1, reuse_settle=False)
+    return Simulator(robot_assets, tasks=("left_hand",), config=config)
 
 
 @pytest.fixture(scope="module")
@@ -129,10 +143,15 @@ def test_recorded_contact_forces_match_mujoco(standing_sim):
             if body in bodies:
                 mujoco.mj_contactForce(m, d, i, force)
                 expected[k] += force[0]
-    got = np.zeros(2)
-    sim._contact_forces(got, np.zeros((MAX_CONTACTS, 3)))
+    buf = _Ticks(sim, 1)
+    buf.read_contacts(d, 0)
+    rec = buf.recording(sim, np.zeros((0, 1, 3, 3)), 1)
+    got = rec.contact_force[0]
     np.testing.assert_allclose(got, expected, rtol=1e-12)
     assert np.all(got > 0)
+    # Each contact's normal force, foot contacts first, sums to the same per-foot totals.
+    assert rec.contacts[0, :, 2].sum() == pytest.approx(got.sum(), rel=1e-12)
+    assert np.count_nonzero(rec.contacts[0, :, 2]) == min(d.ncon, MAX_CONTACTS)
 
 
 # ---------------------------------------------------------------------- determinism, reset
@@ -449,20 +468,20 @@ def test_fall_ends_episode(robot_assets, min_jerk_references):
     assert_failed_finite(rec)
 
 
-def test_push_ends_episode_finite(left_sim, min_jerk_references, monkeypatch):
+def test_push_ends_episode_finite(fresh_sim, min_jerk_references, monkeypatch):
     """A large lateral push on the waist (through xfrc_applied, between physics steps)."""
 
     def push(calls, model, data):
         data.xfrc_applied[1, :3] = (0.0, 2000.0, 0.0) if 250 <= calls < 350 else 0.0
 
     monkeypatch.setattr(simulation.mujoco, "mj_step", StepCounter(before=push))
-    refs = min_jerk_references(left_sim, [left_sim.task_start[0]], [0.5], 1.5)
-    rec = left_sim.rollout(refs)
+    refs = min_jerk_references(fresh_sim, [fresh_sim.task_start[0]], [0.5], 1.5)
+    rec = fresh_sim.rollout(refs)
     assert_failed_finite(rec)
     assert rec.t[-1] > 0.025  # nothing went wrong before the push (step 250 = t 0.025 s)
 
 
-def test_non_finite_state_ends_episode(left_sim, min_jerk_references, monkeypatch):
+def test_non_finite_state_ends_episode(fresh_sim, min_jerk_references, monkeypatch):
     """A NaN in the state after a step (past MuJoCo's own checks) ends the episode."""
 
     def poison(calls, model, data):
@@ -470,8 +489,8 @@ def test_non_finite_state_ends_episode(left_sim, min_jerk_references, monkeypatc
             data.qvel[7] = np.nan
 
     monkeypatch.setattr(simulation.mujoco, "mj_step", StepCounter(after=poison))
-    refs = min_jerk_references(left_sim, [LEFT_GOAL], [0.3], 0.5)
-    rec = left_sim.rollout(refs)
+    refs = min_jerk_references(fresh_sim, [LEFT_GOAL], [0.3], 0.5)
+    rec = fresh_sim.rollout(refs)
     assert rec.termination_reason == "non_finite"
     assert not rec.fell and rec.qp_failures == 0
     # Poisoned at the end of the 120th step (tick 59): the NaN state is seen at tick 60, not kept.
@@ -479,7 +498,7 @@ def test_non_finite_state_ends_episode(left_sim, min_jerk_references, monkeypatc
     assert_failed_finite(rec)
 
 
-def test_diverged_physics_reported_as_non_finite(left_sim, min_jerk_references, monkeypatch):
+def test_diverged_physics_reported_as_non_finite(fresh_sim, min_jerk_references, monkeypatch):
     """A NaN that MuJoCo itself sees (in mj_step) is not auto-reset away: it ends the episode."""
 
     def poison(calls, model, data):
@@ -487,11 +506,11 @@ def test_diverged_physics_reported_as_non_finite(left_sim, min_jerk_references, 
             data.qvel[7] = np.nan
 
     monkeypatch.setattr(simulation.mujoco, "mj_step", StepCounter(before=poison))
-    refs = min_jerk_references(left_sim, [LEFT_GOAL], [0.3], 0.5)
-    rec = left_sim.rollout(refs)
+    refs = min_jerk_references(fresh_sim, [LEFT_GOAL], [0.3], 0.5)
+    rec = fresh_sim.rollout(refs)
     assert_failed_finite(rec)
     assert rec.termination_reason == "non_finite" and not rec.fell
-    assert left_sim.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_AUTORESET
+    assert fresh_sim.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_AUTORESET
 
 
 def test_failed_episode_costs_more_than_any_complete_one(left_sim, min_jerk_references, two_rec):
@@ -542,3 +561,32 @@ def test_fall_height_defaults_to_the_robot_file(each_robot):
     assert sim.fall_height < 0.9 * sim.data.site_xpos[sim._waist_site][2]
     explicit = Simulator(each_robot, tasks=(), config=SimulationConfig(settle=0.1, fall_height=0.3))
     assert explicit.fall_height == 0.3
+
+
+# ---------------------------------------------------------------------- the settle, once
+def test_settle_reused_gives_the_same_recording(robot_assets, two_refs, min_jerk_references):
+    """An episode started from the kept settle state equals one that simulates its settle, to
+    the bit, and a second set of starts gets a settle of its own."""
+    fresh = Simulator(
+        robot_assets,
+        ("left_hand", "right_hand"),
+        config=SimulationConfig(settle=0.1, reuse_settle=False),
+    )
+    reused = Simulator(robot_assets, ("left_hand", "right_hand"), config=SHORT)
+    expected = fresh.rollout(two_refs)
+    first = reused.rollout(two_refs)  # simulates the settle and keeps its end
+    again = reused.rollout(two_refs)  # starts from it
+    assert not first.settle_reused and again.settle_reused and not expected.settle_reused
+    for rec in (first, again):
+        assert_recordings_equal(rec, expected)
+        np.testing.assert_array_equal(rec.tau, expected.tau)
+        np.testing.assert_array_equal(rec.contacts, expected.contacts)
+    # Other references with the same starts reuse it too, and still equal a fresh rollout.
+    other = min_jerk_references(reused, [LEFT_GOAL, RIGHT_GOAL], [0.3, 0.5], 0.8)
+    rec = reused.rollout(other)
+    assert rec.settle_reused
+    assert_recordings_equal(rec, fresh.rollout(other))
+    # Other starts: a settle of their own.
+    shifted = other.copy()
+    shifted[:, :, 0, :] += 0.01
+    assert not reused.rollout(shifted).settle_reused
