@@ -27,10 +27,8 @@ import numpy as np
 
 import mtof_gym
 
-try:
-    from mtof_gym.controller import CONTROLLER_VARIANTS
-except ImportError:  # a release before the named variants: measure its own controller
-    CONTROLLER_VARIANTS = {"torque_rate": {}}
+#: The controller measured: the shipped one (the probes' variants live in benchmarks/probes/).
+CONTROLLER_VARIANTS: dict[str, dict] = {"torque_rate": {}}
 
 SIGMAS = (0.05, 0.1, 0.2, 0.3, 0.5)
 _ENVS: dict = {}

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from mtof_gym.dmp import DMP, minimum_jerk
+from mtof_gym.tasks.dmp import DMP, minimum_jerk
 
 N_TICKS = 5000
 DT = 1e-3  # [s]

@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 import optimizers
-from mtof_gym.optimize import EnvSpec, ProcessEvaluator, SerialEvaluator, sigma_vector
+from mtof_gym.run.optimize import EnvSpec, ProcessEvaluator, SerialEvaluator, sigma_vector
 
 
 def _burn(n: int = 5_000_000) -> float:

@@ -15,7 +15,7 @@ python3 -m venv "$work/venv"
 cd "$work"  # not the repository: scenario files must come from the installed wheel
 "$work/venv/bin/python" - <<'PY'
 import numpy as np, gymnasium as gym
-import mtof_gym, mtof_gym.scenario as s
+import mtof_gym, mtof_gym.scenarios.scenario as s
 print("installed at", mtof_gym.__file__)
 assert "site-packages" in mtof_gym.__file__, mtof_gym.__file__
 for env_id in mtof_gym.ENV_IDS:

@@ -1,6 +1,6 @@
 """PI^BB vs CMA-ES vs random search on the scenarios, same rollout budget, several seeds.
 
-Each (scenario, optimiser, seed) is one resumable run of ``mtof_gym.optimize.run_optimization``
+Each (scenario, optimiser, seed) is one resumable run of ``mtof_gym.run.optimize.run_optimization``
 (popsize 10 for all three, so a rollout budget is the same number of updates for each). The runs'
 ``results.csv`` are gathered into one flat file, ``compare_optimizers.csv`` (one row per update:
 scenario, optimiser, seed, update, rollouts, cost of the mean and its goal errors), from which the
@@ -11,10 +11,10 @@ Success = every goal the scenario allows is reached by the final mean (``ALLOWED
 for the configuration and the deactivation scenarios (final errors under 2 cm), the right hand for
 the workspace scenario without deactivation, which must *attain* its goal, i.e. be within 2 cm of
 it at its own end time, 3 s (the paper's outcome for that scenario: one goal attained, not both).
-Each final mean then goes through the restore step (``mtof_gym.restore``: tasks whose optimised
+Each final mean then goes through the restore step (``mtof_gym.run.restore``: tasks whose optimised
 changes buy less than 1 % of the cost go back to their fitted reaches), written to the run's
 ``restored.json`` and to ``restore.csv``; the summary reports the success rate before and after
-it. The threshold is ``mtof_gym.optimize.compatibility_threshold`` (each optimised task alone
+it. The threshold is ``mtof_gym.run.optimize.compatibility_threshold`` (each optimised task alone
 with the standing task, the costs summed, times 1.1), computed once per scenario.
 
     python benchmarks/compare_optimizers.py [--budget 110] [--seeds 0 1 2 3 4] [--workers 2]
@@ -58,10 +58,10 @@ def success(row: Mapping[str, float], env_id: str) -> bool:
 
 
 def thresholds(env_ids: Sequence[str]) -> dict[str, float]:
-    """Each scenario's compatibility threshold (``mtof_gym.optimize.compatibility_threshold``)."""
+    """Each scenario's compatibility threshold (``mtof_gym.run.compatibility_threshold``)."""
     import gymnasium as gym
 
-    from mtof_gym.optimize import EnvSpec, compatibility_threshold, make_evaluator
+    from mtof_gym.run.optimize import EnvSpec, compatibility_threshold, make_evaluator
 
     out = {}
     for env_id in env_ids:
@@ -78,7 +78,7 @@ def run_all(args: argparse.Namespace) -> tuple[pd.DataFrame, pd.DataFrame]:
         One row per update of each run (the cost of the mean and its goal errors) and one row
         per run after the restore step.
     """
-    from mtof_gym.optimize import run_optimization
+    from mtof_gym.run.optimize import run_optimization
 
     popsize = 10
     updates = max(1, args.budget // (popsize + 1))
@@ -132,7 +132,7 @@ def run_all(args: argparse.Namespace) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 def restore(env_id: str, opt: str, seed: int, run_dir: Path, workers: int) -> dict:
     """The restore step on a run's final mean (reused from ``restored.json`` if up to date)."""
-    from mtof_gym.restore import load_or_restore
+    from mtof_gym.run.restore import load_or_restore
 
     saved = load_or_restore(
         run_dir, backend="process" if workers > 1 else "serial", workers=workers

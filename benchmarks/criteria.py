@@ -1,6 +1,6 @@
 """Criteria beyond eq. 10: what adding a named cost term changes in the optimised solution.
 
-Each case is one resumable run of ``mtof_gym.optimize.run_optimization`` (PI^BB, popsize 8, seed
+Each case is one resumable run of ``mtof_gym.run.optimize.run_optimization`` (PI^BB, popsize 8, seed
 0, the env's recommended sigma, the full update budget, no threshold, no restore step) with the
 env option ``cost={...}``; its final mean is then replayed with the recording on and measured
 with every term of ``mtof_gym.cost`` whatever the run optimised:
@@ -46,8 +46,8 @@ from mtof_gym.cost import (
     support_margins,
 )
 from mtof_gym.episode import REACHED
-from mtof_gym.evaluators import EnvSpec
-from mtof_gym.optimize import run_optimization
+from mtof_gym.run.evaluators import EnvSpec
+from mtof_gym.run.optimize import run_optimization
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -155,7 +155,7 @@ def solution_probes(qp: float, dt: float) -> list[dict]:
     import gymnasium as gym
 
     import mtof_gym  # noqa: F401
-    from mtof_gym.optimize import load_params
+    from mtof_gym.run.optimize import load_params
 
     rows = []
     for name, file, solution in committed_solutions():

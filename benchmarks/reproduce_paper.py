@@ -6,8 +6,8 @@ One command, seeded and resumable (each optimisation continues from its checkpoi
 
 Stages (each writes files; the figures are drawn from those files only):
 
-1. optimise each scenario (``mtof_gym.optimize.run_optimization``) into ``<out>/<scenario>/``,
-   then run the restore step on the optimised mean (``mtof_gym.restore``: a task whose optimised
+1. optimise each scenario (``mtof_gym.run.optimize.run_optimization``) into ``<out>/<scenario>/``,
+   then run the restore step on the optimised mean (``mtof_gym.run.restore``: a task whose optimised
    change buys less than 1 % of the cost goes back to its fitted reach) into its ``restored.json``;
 2. replay the fitted tasks (action 0), the optimised mean, the restored mean, and each hand alone
    with the standing task, with recording on, into ``<out>/trajectories/<scenario>__<case>.csv``;
@@ -42,7 +42,7 @@ HANDS = ("left_hand", "right_hand")
 
 def optimise(env_id: str, out: Path, args: argparse.Namespace) -> dict:
     """Run (or resume) PI^BB on a scenario into ``<out>/<short name>/``; its final mean."""
-    from mtof_gym.optimize import run_optimization
+    from mtof_gym.run.optimize import run_optimization
 
     run_dir = out / SHORT[env_id]
     resume = (run_dir / "checkpoint.json").exists()
@@ -63,7 +63,7 @@ def optimise(env_id: str, out: Path, args: argparse.Namespace) -> dict:
 
 def restore(run_dir: Path, args: argparse.Namespace) -> dict:
     """The restore step on a run's mean (reused from ``restored.json`` if up to date)."""
-    from mtof_gym.restore import load_or_restore
+    from mtof_gym.run.restore import load_or_restore
 
     backend = "process" if args.workers > 1 else "serial"
     return load_or_restore(run_dir, backend=backend, workers=args.workers)
@@ -180,7 +180,7 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
     # pull apart (the original tasks, both active to the end); the goals are farther apart.
     span = float(_palm_distance(pd.read_csv(out / "trajectories" / "workspace__fitted.csv")).max())
     ax.axhline(span, color="k", ls="--", lw=1, label=f"maximal hand span ({span:.2f} m)")
-    from mtof_gym.scenario import load_scenario
+    from mtof_gym.scenarios.scenario import load_scenario
 
     goals = [np.array(t.goal) for t in load_scenario("MTOF-Workspace-v0").tasks]
     ax.axhline(
@@ -206,7 +206,8 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
 
 def fig6(out: Path, figdir: Path) -> list[str]:
     """Time-lapses before / after of each optimisation (offscreen MuJoCo); the files written."""
-    from mtof_gym.render import RenderUnavailable, render_run
+    from mtof_gym.render import RenderUnavailable
+    from mtof_gym.run.render import render_run
 
     written = []
     for short in SHORT.values():

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from mtof_gym.episode import EpisodeRunner
-from mtof_gym.scenario import load_scenario
+from mtof_gym.scenarios.scenario import load_scenario
 
 
 def measure(env_id: str = "MTOF-Configuration-v0", episodes: int = 3) -> dict:
@@ -76,7 +76,7 @@ def measure(env_id: str = "MTOF-Configuration-v0", episodes: int = 3) -> dict:
 def throughput(env_id: str = "MTOF-Configuration-v0", population: int = 8) -> dict:
     """Rollouts per second of one population, serial, on 2 processes and on Ray (if installed),
     the speed-ups and whether the costs equal the serial ones."""
-    from mtof_gym.optimize import EnvSpec, make_evaluator
+    from mtof_gym.run.optimize import EnvSpec, make_evaluator
 
     rng = np.random.default_rng(0)
     actions = list(np.clip(rng.normal(0.0, 0.05, (population, 120)), -1, 1))

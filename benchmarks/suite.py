@@ -1,6 +1,6 @@
 """The scenario suite: every optimiser on every scenario, several seeds, one rollout budget.
 
-Each (scenario, optimiser, seed) is one resumable run of ``mtof_gym.optimize.run_optimization``
+Each (scenario, optimiser, seed) is one resumable run of ``mtof_gym.run.optimize.run_optimization``
 (popsize 8, the scenario's recommended sigma, no threshold, no restore step) in
 ``<out>/runs/<id>-<optimizer>-s<seed>/``; an interrupted suite continues where it stopped, and a
 finished run is only read. The budget is in rollouts: update 0 (the initial mean) plus
@@ -35,7 +35,7 @@ from pathlib import Path
 import pandas as pd
 
 import mtof_gym
-from mtof_gym.optimize import CHECKPOINT, load_checkpoint, run_optimization
+from mtof_gym.run.optimize import CHECKPOINT, load_checkpoint, run_optimization
 
 ROOT = Path(__file__).resolve().parents[1]
 OPTIMIZERS = ("pibb", "cmaes", "random")

@@ -1,7 +1,7 @@
 """How long a full optimisation of test case 1 takes to reach its compatibility threshold.
 
 The target: a PI^BB optimisation of the configuration scenario reaches its compatibility
-threshold (``mtof_gym.optimize.compatibility_threshold``) in under 10 minutes on 2 cores
+threshold (``mtof_gym.run.optimize.compatibility_threshold``) in under 10 minutes on 2 cores
 (``--budget-s``). Each optimiser runs ``--updates`` updates of ``--popsize``
 (stopping early at the "auto" threshold), resumably, into ``<out>/<optimizer>/``; the summary
 gives, from the runs' checkpoints, the wall time and rollouts at which the cost of the mean first
@@ -29,7 +29,7 @@ FACTORS = (1, 2, 4, 8, 16)
 
 def run(optimizer: str, args: argparse.Namespace) -> Path:
     """Run (or resume) one optimiser to the "auto" threshold into ``<out>/<optimizer>/``."""
-    from mtof_gym.optimize import run_optimization
+    from mtof_gym.run.optimize import run_optimization
 
     out = args.out / optimizer
     run_optimization(
@@ -50,7 +50,7 @@ def run(optimizer: str, args: argparse.Namespace) -> Path:
 
 def summarise(run_dir: Path, budget_s: float) -> dict:
     """Time and rollouts to k x threshold, and the cost within the budget, from a checkpoint."""
-    from mtof_gym.optimize import load_checkpoint
+    from mtof_gym.run.optimize import load_checkpoint
 
     ck = load_checkpoint(run_dir / "checkpoint.json")
     threshold = float(ck["threshold"]["value"])

@@ -69,14 +69,14 @@ def _index(env: Any, name: str) -> int:
 
 def _slice(env: Any, name: str) -> slice:
     """The parameters of a task in the env's parameter vector."""
-    from mtof_gym.restore import task_slices
+    from mtof_gym.run.restore import task_slices
 
     return task_slices(env)[name]
 
 
 def sequences(env: Any, delays: Sequence[float] = DELAYS) -> list[dict]:
     """Left hand rests ``delay`` s, then reaches by minimum jerk; the right keeps its fit."""
-    from mtof_gym.dmp import DMP, minimum_jerk
+    from mtof_gym.tasks.dmp import DMP, minimum_jerk
 
     runner = env.runner
     i = _index(env, "left_hand")
@@ -105,7 +105,7 @@ def sequences(env: Any, delays: Sequence[float] = DELAYS) -> list[dict]:
 
 def flatness(env: Any, run_dirs: Sequence[Path]) -> list[dict]:
     """Each run's mean as is, with the right task restored, and with the left task restored."""
-    from mtof_gym.optimize import load_params
+    from mtof_gym.run.optimize import load_params
 
     rows = []
     for run in run_dirs:

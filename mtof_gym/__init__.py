@@ -16,21 +16,19 @@ envs. Importing the package registers the envs (nothing heavy is built at import
 
 from __future__ import annotations
 
-import os
+import importlib.metadata
 from typing import Any
 
-# Offscreen rendering backend, read by MuJoCo when it is first imported. EGL where it exists,
-# else OSMesa (Debian: libegl1 / libosmesa6). An explicit MUJOCO_GL is left alone.
-if "MUJOCO_GL" not in os.environ:
-    import ctypes.util
-
-    os.environ["MUJOCO_GL"] = "egl" if ctypes.util.find_library("EGL") else "osmesa"
-
-from gymnasium.envs.registration import register, registry
-
-from .errors import RobotError
-from .robots import load_robot, robot_files
-from .scenario import ReachWarning, Scenario, ScenarioError, load_scenario, scenario_files
+from mtof_gym.errors import RobotError
+from mtof_gym.registration import ENV_ID_CHOICES, ENV_IDS, SCENARIO_IDS
+from mtof_gym.robots.spec import load_robot, robot_files
+from mtof_gym.scenarios.scenario import (
+    ReachWarning,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    scenario_files,
+)
 
 __all__ = [
     "ENV_IDS",
@@ -46,37 +44,16 @@ __all__ = [
     "scenario_files",
     "to_dm_env",
 ]
-__version__ = "0.1.0"
-
-#: The paper's scenarios (the iCub's), one file each in the repository's ``envs/``
-#: (installed as ``mtof_gym/envs/``).
-ENV_IDS = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
-
-#: Every shipped scenario file's id (the paper's first, then the others by id): each is
-#: registered. Reading them parses a few small TOML files; no model is built.
-SCENARIO_IDS = (*ENV_IDS, *sorted(set(scenario_files()) - set(ENV_IDS)))
-
-#: Every registered id: the shipped scenarios and "MTOF-Scenario-v0", which takes ``scenario=``
-#: a file.
-ENV_ID_CHOICES = (*SCENARIO_IDS, "MTOF-Scenario-v0")
-
-
-def _register() -> None:
-    for env_id in ENV_ID_CHOICES:
-        if env_id in registry:
-            continue
-        kwargs = {} if env_id == "MTOF-Scenario-v0" else {"scenario": env_id}
-        # One step is one whole episode: no TimeLimit; the env terminates itself.
-        register(id=env_id, entry_point="mtof_gym.env:MultiTaskEnv", kwargs=kwargs)
-
-
-_register()
+try:
+    __version__ = importlib.metadata.version("mtof-gym")
+except importlib.metadata.PackageNotFoundError:  # pragma: no cover (a source tree on sys.path)
+    __version__ = "unknown"
 
 
 def __getattr__(name: str) -> Any:
     # Lazy export: ``import mtof_gym`` stays free of dm_env until to_dm_env is asked for.
     if name == "to_dm_env":
-        from .dm_env_face import to_dm_env
+        from mtof_gym.dm_env_face import to_dm_env
 
         globals()["to_dm_env"] = to_dm_env  # later look-ups skip __getattr__
         return to_dm_env

@@ -7,11 +7,14 @@
     mtof plot runs/MTOF-Configuration-v0-pibb-s0    # cost.png from results.csv
     mtof render runs/MTOF-Configuration-v0-pibb-s0  # render.png (time-lapse), render.mp4
     mtof diagnose MTOF-Configuration-v0             # which tasks interfere
-    mtof list                                       # the scenarios
+    mtof list [--json]                              # the scenarios
+    mtof robot iCubGazeboV2_5                       # a robot's model facts and palm reach
     mtof restore runs/MTOF-Workspace-v0-pibb-s0     # undo the changes the cost does not need
 
-Errors (unknown ids, options or files) print one line naming the valid choices and exit with
-status 2; set ``MTOF_DEBUG=1`` to get the traceback instead.
+A usage error (unknown id, option or value) prints one line naming the valid choices and exits
+with status 2; a failure while running (a bad scenario file, a run directory in use, workers that
+keep dying) prints one line and exits with status 1. Set ``MTOF_DEBUG=1`` for the traceback.
+``--json`` (list, evaluate, diagnose, robot) prints JSON for scripts.
 """
 
 from __future__ import annotations
@@ -29,16 +32,20 @@ from typing import Any, NoReturn
 import numpy as np
 
 import optimizers
-
-from . import ENV_ID_CHOICES
-from .defaults import BACKENDS, DEFAULT_MARGIN, DEFAULT_N_BASIS, DEFAULT_TOLERANCE
-from .errors import RenderUnavailable, WorkerError
+from mtof_gym.defaults import BACKENDS, DEFAULT_MARGIN, DEFAULT_N_BASIS, DEFAULT_TOLERANCE
+from mtof_gym.errors import RenderUnavailable, WorkerError
+from mtof_gym.registration import ENV_ID_CHOICES
 
 __all__ = ["main"]
 
 
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (argparse's usage is behind ``-h``)."""
+    """An argument parser whose errors are one line (argparse's usage is behind ``-h``) and
+    whose help shows every default."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
@@ -46,6 +53,12 @@ class _Parser(argparse.ArgumentParser):
 
 class _UsageError(ValueError):
     """A bad command-line value found after parsing (exit status 2)."""
+
+
+def _print_json(data: Any) -> None:
+    from mtof_gym.run.rundir import plain_json
+
+    print(json.dumps(plain_json(data), indent=1))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -115,6 +128,13 @@ def _sigma(text: str) -> float | dict[str, float]:
         ) from None
 
 
+def _existing(text: str) -> str:
+    """A path that exists (a run directory or file named on the command line)."""
+    if not Path(text).expanduser().exists():
+        raise argparse.ArgumentTypeError(f"{text}: no such file or directory")
+    return text
+
+
 def _size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
@@ -166,10 +186,21 @@ def _add_env_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _spec(env_id: str, kwargs: dict[str, Any]):
-    from .optimize import EnvSpec, check_env_id, check_env_kwargs
+    from mtof_gym.run.optimize import EnvSpec, check_env_id, check_env_kwargs
 
-    check_env_id(env_id)
-    return EnvSpec(env_id, check_env_kwargs(kwargs))
+    return EnvSpec(env_id, _as_usage(check_env_kwargs, kwargs, check=lambda: check_env_id(env_id)))
+
+
+def _as_usage(fn, *args, check=None):
+    """``fn(*args)`` with its errors of a bad option value turned into usage errors."""
+    from mtof_gym.errors import OptimizationError
+
+    try:
+        if check is not None:
+            check()
+        return fn(*args)
+    except OptimizationError as exc:
+        raise _UsageError(str(exc)) from None
 
 
 def _cm(value: Any) -> str:
@@ -193,12 +224,14 @@ def _task_names(record: dict[str, Any]) -> list[str]:
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
-    from .optimize import default_out, run_optimization
-    from .plotting import plot_results
-    from .render import render_run
+    from mtof_gym.run.optimize import check_sigma, run_optimization
+    from mtof_gym.run.plotting import plot_results
+    from mtof_gym.run.render import render_run
 
     kwargs = _env_kwargs(args)
-    out = Path(args.out) if args.out else default_out(args.id, args.optimizer, args.seed)
+    _spec(args.id, kwargs)
+    _as_usage(check_sigma, args.sigma)
+    out = Path(args.out) if args.out else None  # None: runs/<the scenario's own id>-...
     start = time.perf_counter()
     result = run_optimization(
         args.id,
@@ -245,7 +278,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from .optimize import evaluate_action, load_params
+    from mtof_gym.run.optimize import evaluate_action, load_params
 
     if args.id not in ENV_ID_CHOICES:  # before reading --params, for the clearer message
         _env_kwargs(args)
@@ -274,6 +307,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             records[label] = evaluate_action(env, np.zeros(dim) if action is None else action)
     finally:
         env.close()
+    if args.json:
+        _print_json({"id": args.id, "params": args.params, **records})
+        return 0
     table = {}
     for label, rec in records.items():
         col = {
@@ -296,8 +332,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 def _cmd_list(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from .dmp import PARAM_GROUPS
-    from .scenario import load_scenario
+    from mtof_gym.scenarios.scenario import load_scenario
+    from mtof_gym.tasks.dmp import PARAM_GROUPS
 
     rows = []
     for env_id in ENV_ID_CHOICES[:-1]:  # "MTOF-Scenario-v0" takes a file
@@ -307,25 +343,69 @@ def _cmd_list(args: argparse.Namespace) -> int:
             {
                 "id": env_id,
                 "robot": sc.robot,
-                "tasks": ", ".join(f"{t.name} ({t.frame or t.kind})" for t in sc.optimised_tasks),
-                "action dim": dims * len(sc.optimised_tasks),
+                "tasks": [t.name for t in sc.optimised_tasks],
+                "action_dim": dims * len(sc.optimised_tasks),
                 "success": sc.success_criterion,
+                "recommended_sigma": sc.recommended_sigma,
             }
         )
-    print(pd.DataFrame(rows).to_string(index=False))
+    if args.json:
+        _print_json(rows)
+        return 0
+    table = pd.DataFrame(rows).drop(columns="recommended_sigma")
+    table["tasks"] = table["tasks"].map(", ".join)
+    print(table.to_string(index=False))
     print("MTOF-Scenario-v0 --scenario FILE: your own scenario file")
     return 0
 
 
+def _cmd_robot(args: argparse.Namespace) -> int:
+    from mtof_gym.robots.assets import assets
+    from mtof_gym.robots.reach import measure_palm_reach
+
+    robot = assets(args.name)
+    spec = robot.spec
+    facts = {
+        "name": robot.name,
+        "source": spec.source,
+        "joints": len(robot.joint_names),
+        "base": robot.base_frame,
+        "frames": dict(robot.frames),
+        "torso_joints": list(spec.torso_joints),
+        "fall_height": spec.fall_height,
+        "reach": {
+            # Radius rounded up, standing palm to the millimetre, as the robot files keep them.
+            side: {
+                "radius": math.ceil(r.radius * 1e3) / 1e3,
+                "standing": [round(x, 3) for x in r.standing],
+            }
+            for side, r in (
+                (side, measure_palm_reach(robot, frame))
+                for side, frame in robot.hand_frames.items()
+            )
+        },
+    }
+    if args.json:
+        _print_json(facts)
+        return 0
+    for key, value in facts.items():
+        if key != "reach":
+            print(f"{key}: {value}")
+    print("[reach] table for the robot file (measured from the model):")
+    for side, r in facts["reach"].items():
+        print(f"{side} = {{ radius = {r['radius']}, standing = {r['standing']} }}")
+    return 0
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .plotting import plot_results
+    from mtof_gym.run.plotting import plot_results
 
     print(plot_results(args.dir, args.out))
     return 0
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from .render import render_run
+    from mtof_gym.run.render import render_run
 
     try:
         for path in render_run(
@@ -339,7 +419,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 def _restore(run, *, tolerance: float, backend: str, workers: int | None, trials: bool) -> None:
     """Run the restore step on a run's parameters and print what it did."""
-    from .restore import restore_run
+    from mtof_gym.run.restore import restore_run
 
     workers = workers if backend != "serial" else None
     result, path = restore_run(run, tolerance=tolerance, backend=backend, workers=workers)
@@ -377,8 +457,8 @@ def _cmd_restore(args: argparse.Namespace) -> int:
 def _cmd_diagnose(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from .compatibility import pair_verdicts
-    from .optimize import available_cores, interference_table, make_evaluator
+    from mtof_gym.run.compatibility import pair_verdicts
+    from mtof_gym.run.optimize import available_cores, interference_table, make_evaluator
 
     spec = _spec(args.id, _env_kwargs(args))
     env = spec.make()
@@ -393,6 +473,10 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
         evaluator = make_evaluator(args.backend, spec, workers=workers)
     with evaluator:
         df = interference_table(evaluator, scenario)
+    if args.json:
+        rows = [{k: v for k, v in r.items() if v == v} for r in df.to_dict("records")]
+        _print_json({"id": args.id, "combinations": rows, "pairs": pair_verdicts(df)})
+        return 0
     table = pd.DataFrame({"tasks (+ standing)": df["tasks"]})
     table["cost"] = df["cost"].map(lambda v: f"{v:.4g}")
     table["sum alone"] = df["sum_alone"].map(lambda v: f"{v:.4g}")
@@ -419,17 +503,11 @@ def _add_tolerance(p: argparse.ArgumentParser) -> None:
         "--tolerance",
         type=_non_negative_float,
         default=DEFAULT_TOLERANCE,
-        help="restore step: relative cost increase that counts as not needed "
-        f"({DEFAULT_TOLERANCE})",
+        help="restore step: relative cost increase that counts as not needed",
     )
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="mtof", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(
-        dest="command", required=True, metavar="COMMAND", parser_class=_Parser
-    )
-
+def _add_optimize(sub) -> None:
     p = sub.add_parser(
         "optimize",
         help="optimise the tasks of a scenario (the MTOF loop)",
@@ -441,26 +519,28 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_env_options(p)
     p.add_argument("--optimizer", choices=optimizers.names(), default="pibb")
-    p.add_argument("--updates", type=_non_negative_int, default=15, help="update budget (15)")
-    p.add_argument("--popsize", type=_positive_int, default=8, help="samples per update (8)")
+    p.add_argument("--updates", type=_non_negative_int, default=15, help="update budget")
+    p.add_argument("--popsize", type=_positive_int, default=8, help="samples per update")
     p.add_argument("--workers", type=_positive_int, help="parallel envs (default: one per core)")
-    p.add_argument("--backend", choices=BACKENDS, default="process")
-    p.add_argument("--seed", type=_non_negative_int, default=0)
-    p.add_argument("--out", metavar="DIR", help="run directory (runs/<ID>-<optimizer>-s<seed>)")
+    p.add_argument("--backend", choices=BACKENDS, default="process", help="evaluation backend")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="the optimiser's seed")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="run directory (default: runs/<the scenario's id>-<optimizer>-s<seed>)",
+    )
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--threshold", type=_threshold, help="stop at this cost, or 'auto'")
     p.add_argument(
-        "--margin",
-        type=_non_negative_float,
-        default=DEFAULT_MARGIN,
-        help=f"margin of --threshold auto ({DEFAULT_MARGIN})",
-    )
+        "--margin", type=_non_negative_float, default=DEFAULT_MARGIN,
+        help="margin of --threshold auto",
+    )  # fmt: skip
     p.add_argument(
         "--sigma",
         type=_sigma,
         help="initial sigma: X or a=X,b=X,c=X,sigma2=X (default: the env's recommended_sigma)",
     )
-    p.add_argument("--ray-address", help="Ray cluster address (--backend ray; default local)")
+    p.add_argument("--ray-address", help="Ray cluster address (--backend ray; default: local)")
     p.add_argument("--no-render", action="store_true", help="skip the render at the end")
     p.add_argument(
         "--no-restore", action="store_true", help="skip the restore step (see mtof restore)"
@@ -469,62 +549,102 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_optimize)
 
+
+def _add_json(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print JSON for scripts")
+
+
+def _add_inspect(sub) -> None:
     p = sub.add_parser("evaluate", help="evaluate the fitted tasks, or a run's parameters")
     _add_env_options(p)
-    p.add_argument("--params", metavar="FILE", help="a run directory, checkpoint.json or params")
+    p.add_argument(
+        "--params",
+        metavar="FILE",
+        type=_existing,
+        help="a run directory, checkpoint.json or params",
+    )
     p.add_argument(
         "--best",
         action="store_true",
         help="with --params: the run's best sample told (by the cost it optimised), not its mean",
     )
+    _add_json(p)
     p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("list", help="the registered scenarios: robot, tasks, action, success")
+    _add_json(p)
     p.set_defaults(func=_cmd_list)
 
+    p = sub.add_parser("robot", help="a robot's model facts and its palms' reach")
+    p.add_argument("name", metavar="ROBOT", help="a shipped robot's name or a robot file")
+    _add_json(p)
+    p.set_defaults(func=_cmd_robot)
+
+    p = sub.add_parser("diagnose", help="each task alone and each pair: which tasks interfere")
+    _add_env_options(p)
+    p.add_argument("--backend", choices=BACKENDS, default="process", help="evaluation backend")
+    p.add_argument("--workers", type=_positive_int, help="parallel envs")
+    _add_json(p)
+    p.set_defaults(func=_cmd_diagnose)
+
+
+def _add_outputs(sub) -> None:
     p = sub.add_parser("plot", help="cost curve PNG from a run's results.csv")
-    p.add_argument("dir", metavar="DIR", help="run directory or results.csv")
-    p.add_argument("--out", metavar="PNG", help="output file (DIR/cost.png)")
+    p.add_argument("dir", metavar="DIR", type=_existing, help="run directory or results.csv")
+    p.add_argument("--out", metavar="PNG", help="output file (default: DIR/cost.png)")
     p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("render", help="time-lapse PNG (and mp4) of a run, before and after")
-    p.add_argument("dir", metavar="DIR", help="run directory (or its checkpoint/params JSON)")
-    p.add_argument("--out", metavar="PNG", help="output image (DIR/render.png)")
-    p.add_argument("--frames", type=_positive_int, default=5, help="frames per row (5)")
-    p.add_argument("--size", type=_size, default=(320, 240), help="frame size WxH (320x240)")
+    p.add_argument(
+        "dir", metavar="DIR", type=_existing, help="run directory (or its checkpoint/params JSON)"
+    )
+    p.add_argument("--out", metavar="PNG", help="output image (default: DIR/render.png)")
+    p.add_argument("--frames", type=_positive_int, default=5, help="frames per row")
+    p.add_argument("--size", type=_size, default=(320, 240), help="frame size WxH")
     p.add_argument("--no-video", action="store_true", help="skip the mp4")
     p.set_defaults(func=_cmd_render)
 
     p = sub.add_parser("restore", help="put back the tasks whose optimised changes buy no cost")
-    p.add_argument("run", metavar="RUN", help="run directory (or its checkpoint/params JSON)")
+    p.add_argument(
+        "run", metavar="RUN", type=_existing, help="run directory (or its checkpoint/params JSON)"
+    )
     _add_tolerance(p)
-    p.add_argument("--backend", choices=BACKENDS, default="serial")
+    p.add_argument("--backend", choices=BACKENDS, default="serial", help="evaluation backend")
     p.add_argument("--workers", type=_positive_int, help="parallel envs (process, ray)")
     p.set_defaults(func=_cmd_restore)
 
-    p = sub.add_parser("diagnose", help="each task alone and each pair: which tasks interfere")
-    _add_env_options(p)
-    p.add_argument("--backend", choices=BACKENDS, default="process")
-    p.add_argument("--workers", type=_positive_int, help="parallel envs")
-    p.set_defaults(func=_cmd_diagnose)
+
+def _parser() -> argparse.ArgumentParser:
+    from mtof_gym import __version__
+
+    parser = _Parser(prog="mtof", description="Optimise sets of simultaneous whole-body tasks "
+                     "(MTOF) on simulated humanoids.")  # fmt: skip
+    parser.add_argument("--version", action="version", version=f"mtof-gym {__version__}")
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_Parser
+    )
+    _add_optimize(sub)
+    _add_inspect(sub)
+    _add_outputs(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``mtof`` command; returns the exit status (2 for bad ids, options or files)."""
+    """Run the ``mtof`` command; returns the exit status: 0, 2 for a usage error (unknown id,
+    option or value), 1 for a failure while running, 130 when interrupted."""
     parser = _parser()
     try:
         args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: --help (0) or a usage error (2), already printed
+    except SystemExit as exc:  # argparse: --help / --version (0) or a usage error (2)
         return int(exc.code or 0)
     try:
         return int(args.func(args))
-    except (ValueError, OSError) as exc:  # includes OptimizationError, ScenarioError, ...
-        if os.environ.get("MTOF_DEBUG"):
-            raise
+    except _UsageError as exc:
         print(f"mtof {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except WorkerError as exc:
+    except (ValueError, OSError, WorkerError) as exc:  # OptimizationError, ScenarioError, ...
+        if os.environ.get("MTOF_DEBUG"):
+            raise
         print(f"mtof {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:  # the recording's module imports the simulator; scenarios import this one
-    from .simulation import Recording
+    from mtof_gym.sim.simulator import Recording
 
 __all__ = [
     "BALANCE_BAND",

@@ -8,7 +8,7 @@ from __future__ import annotations
 __all__ = ["BACKENDS", "DEFAULT_MARGIN", "DEFAULT_N_BASIS", "DEFAULT_TOLERANCE"]
 
 BACKENDS = ("serial", "process", "ray")
-"""Evaluation backends (:mod:`mtof_gym.evaluators`)."""
+"""Evaluation backends (:mod:`mtof_gym.run.evaluators`)."""
 
 DEFAULT_MARGIN = 0.1
 """Margin of the "auto" compatibility threshold: sum of the tasks' costs alone times 1 + margin."""

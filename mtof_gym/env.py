@@ -15,16 +15,16 @@ from collections.abc import Mapping, Sequence
 import gymnasium as gym
 import numpy as np
 
-from .controller import ControllerConfig
-from .cost import FAILURE_PENALTY, GOAL_WEIGHT, check_cost
-from .defaults import DEFAULT_N_BASIS
-from .dmp import PARAM_GROUPS
-from .episode import EpisodeResult, EpisodeRunner
-from .params import ParameterSpace
-from .scenario import Scenario, TaskSpec, load_scenario
-from .simulation import SimulationConfig
+from mtof_gym.control.controller import ControllerConfig
+from mtof_gym.cost import FAILURE_PENALTY, GOAL_WEIGHT, check_cost
+from mtof_gym.defaults import DEFAULT_N_BASIS
+from mtof_gym.episode import EpisodeResult, EpisodeRunner
+from mtof_gym.scenarios.scenario import Scenario, TaskSpec, load_scenario
+from mtof_gym.sim.simulator import SimulationConfig
+from mtof_gym.tasks.dmp import PARAM_GROUPS
+from mtof_gym.tasks.params import ParameterSpace
 
-__all__ = ["MultiTaskEnv"]
+__all__ = ["MultiTaskEnv", "scenario_env", "shipped_env"]
 
 _OBS_BOUND = 10.0  # [m] / [s]: observation box, far beyond any reachable context
 
@@ -34,7 +34,7 @@ class MultiTaskEnv(gym.Env):
 
     Args:
         scenario: a shipped scenario id (e.g. "MTOF-Configuration-v0"), a TOML file path, or a
-            :class:`~mtof_gym.scenario.Scenario`.
+            :class:`~mtof_gym.scenarios.scenario.Scenario`.
         render_mode: None or "rgb_array" (offscreen MuJoCo render of the last episode's end).
         control_period: QP period [s].
         physics_dt: MuJoCo step [s].
@@ -53,7 +53,7 @@ class MultiTaskEnv(gym.Env):
         cost: the cost's terms and weights, term name -> weight (see
             :data:`~mtof_gym.cost.COST_TERMS`; None: the scenario's ``[cost]`` table, by default
             eq. 10 alone). ``info["cost_terms"]`` has each term's unweighted value.
-        record: put the per-tick :class:`~mtof_gym.simulation.Recording` and the episode's wall
+        record: put the per-tick :class:`~mtof_gym.sim.simulator.Recording` and the episode's wall
             time in ``info`` (``last_wall_time`` always holds the latter).
         render_size: (width, height) of rendered frames [px].
     """
@@ -62,7 +62,7 @@ class MultiTaskEnv(gym.Env):
 
     def __init__(
         self,
-        scenario: str | Scenario = "MTOF-Configuration-v0",
+        scenario: str | Scenario,
         render_mode: str | None = None,
         *,
         control_period: float = SimulationConfig.control_period,
@@ -224,7 +224,7 @@ class MultiTaskEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from .render import Renderer
+        from mtof_gym.render import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.runner.simulator, *self.render_size)
@@ -234,3 +234,31 @@ class MultiTaskEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def shipped_env(env_id: str, **kwargs) -> MultiTaskEnv:
+    """The entry point of a shipped scenario's id: its own scenario, never another.
+
+    Raises:
+        ValueError: ``scenario=`` given (the id would then name a scenario it does not run).
+    """
+    if "scenario" in kwargs:
+        raise ValueError(
+            f"{env_id} runs its own scenario and takes no scenario={kwargs['scenario']!r}; "
+            "use gymnasium.make('MTOF-Scenario-v0', scenario=...) for a scenario file or object"
+        )
+    return MultiTaskEnv(env_id, **kwargs)
+
+
+def scenario_env(scenario: str | Scenario | None = None, **kwargs) -> MultiTaskEnv:
+    """The entry point of "MTOF-Scenario-v0": the scenario file (or object) it is given.
+
+    Raises:
+        ValueError: no ``scenario=``.
+    """
+    if scenario is None:
+        raise ValueError(
+            "MTOF-Scenario-v0 needs scenario= a scenario TOML file or a Scenario; the shipped "
+            "scenarios have ids of their own (mtof list)"
+        )
+    return MultiTaskEnv(scenario, **kwargs)

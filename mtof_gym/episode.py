@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controller import ControllerConfig
-from .cost import (
+from mtof_gym.control.controller import ControllerConfig
+from mtof_gym.cost import (
     FAILURE_PENALTY,
     GOAL_WEIGHT,
     CostBreakdown,
@@ -21,11 +21,11 @@ from .cost import (
     cost_terms,
     weighted_cost,
 )
-from .defaults import DEFAULT_N_BASIS
-from .dmp import DMP, minimum_jerk
-from .robot import assets
-from .scenario import Scenario
-from .simulation import Recording, SimulationConfig, Simulator
+from mtof_gym.defaults import DEFAULT_N_BASIS
+from mtof_gym.robots.assets import assets
+from mtof_gym.scenarios.scenario import Scenario
+from mtof_gym.sim.simulator import Recording, SimulationConfig, Simulator
+from mtof_gym.tasks.dmp import DMP, minimum_jerk
 
 __all__ = [
     "AT_STOP",

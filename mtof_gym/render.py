@@ -2,9 +2,8 @@
 
 The physics model has no visual meshes (they cost load time and do not change the dynamics), so
 renders use a second MuJoCo model built from the same URDF with the meshes kept, and replay the
-recorded configurations on it. Offscreen OpenGL comes from ``MUJOCO_GL`` (set to ``egl`` or
-``osmesa`` by ``import mtof_gym`` unless already set; Debian packages ``libegl1`` or
-``libosmesa6``).
+recorded configurations on it. Offscreen OpenGL: the user's ``MUJOCO_GL`` if set, else EGL or
+OSMesa, chosen when the first renderer is built (Debian packages ``libegl1`` or ``libosmesa6``).
 """
 
 from __future__ import annotations
@@ -19,11 +18,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .errors import OptimizationError, RenderUnavailable
-from .robot import build_mujoco_model, clean_urdf
-from .robots import load_robot
+from mtof_gym.errors import RenderUnavailable
+from mtof_gym.robots.assets import build_mujoco_model, clean_urdf
+from mtof_gym.robots.spec import load_robot
 
-__all__ = ["RenderUnavailable", "Renderer", "render_run", "timelapse"]
+__all__ = ["RenderUnavailable", "Renderer", "timelapse", "write_video"]
 
 
 @functools.lru_cache(maxsize=2)
@@ -44,11 +43,12 @@ def _visual_model(robot: str, markers: tuple) -> mujoco.MjModel:
 
 
 def _ensure_offscreen_backend() -> str:
-    """Name of MuJoCo's GL backend module, switched to EGL/OSMesa if it chose GLFW headless.
+    """Name of MuJoCo's GL backend module, switched to EGL or OSMesa if it chose GLFW headless.
 
-    MuJoCo picks its backend from ``MUJOCO_GL`` when it is first imported; if that happened
-    before ``import mtof_gym`` set the variable, and there is no display, swap in the offscreen
-    context class that the renderer will instantiate.
+    Called only when a render is requested. A ``MUJOCO_GL`` of the user's always wins: then
+    nothing is patched. Without it, MuJoCo picked its windowed GLFW backend when it was first
+    imported; with no display, the offscreen context class the renderer instantiates is swapped
+    for EGL's, else OSMesa's (Debian: libegl1, libosmesa6).
     """
     try:
         from mujoco.rendering.classic import gl_context
@@ -56,14 +56,15 @@ def _ensure_offscreen_backend() -> str:
         return getattr(mujoco, "GLContext", object).__module__
     current = getattr(gl_context, "GLContext", None)
     name = getattr(current, "__module__", "none")
-    if "glfw" in name and not os.environ.get("DISPLAY"):
-        for module in ("egl", "osmesa"):
-            try:
-                context = __import__(f"mujoco.{module}", fromlist=["GLContext"]).GLContext
-            except (ImportError, OSError, AttributeError, RuntimeError):
-                continue
-            gl_context.GLContext = context
-            return context.__module__
+    if "MUJOCO_GL" in os.environ or "glfw" not in name or os.environ.get("DISPLAY"):
+        return name
+    for module in ("egl", "osmesa"):
+        try:
+            context = __import__(f"mujoco.{module}", fromlist=["GLContext"]).GLContext
+        except (ImportError, OSError, AttributeError, RuntimeError):
+            continue
+        gl_context.GLContext = context
+        return context.__module__
     return name
 
 
@@ -71,7 +72,7 @@ class Renderer:
     """Offscreen renderer of a simulator's robot, with goal markers.
 
     Args:
-        simulator: the :class:`~mtof_gym.simulation.Simulator` whose configurations are drawn.
+        simulator: the :class:`~mtof_gym.sim.simulator.Simulator` whose configurations are drawn.
         width, height: frame size [px].
         goals: task name -> goal (3,) [m], drawn as spheres.
     """
@@ -97,9 +98,8 @@ class Renderer:
         backend = _ensure_offscreen_backend()
         if "glfw" in backend and not os.environ.get("DISPLAY"):
             raise RenderUnavailable(
-                "MuJoCo picked its GLFW (windowed) backend and there is no display: set "
-                "MUJOCO_GL=egl or osmesa before anything imports mujoco (importing mtof_gym "
-                "first does it)"
+                "MuJoCo uses its GLFW (windowed) backend and there is no display: unset "
+                "MUJOCO_GL, or set it to egl or osmesa (Debian: libegl1, libosmesa6)"
             )
         try:
             self._renderer = mujoco.Renderer(self.model, height, width)
@@ -165,93 +165,3 @@ def write_video(renderer: Renderer, qpos: np.ndarray, t: np.ndarray, path: Path,
             check=True,
         )
     return path
-
-
-def render_run(
-    run: str | os.PathLike,
-    png: str | os.PathLike | None = None,
-    *,
-    frames: int = 5,
-    size: tuple[int, int] = (320, 240),
-    video: bool = True,
-    after_label: str = "optimised",
-) -> list[Path]:
-    """Time-lapse of a run's execution before (action 0) and after optimisation (paper Fig. 6).
-
-    Replays both episodes with recording on, draws ``frames`` evenly spaced configurations of the
-    motion (after the settle) side by side, the fitted tasks above the optimised ones, with the
-    goals as markers; with ``video`` and ffmpeg on the PATH also an mp4 of the optimised one.
-
-    Args:
-        run: run directory (or its checkpoint / params JSON).
-        png: output image (default ``render.png`` in the run directory).
-        frames: configurations per row.
-        size: (width, height) of one frame [px].
-        video: also write ``render.mp4`` (skipped without ffmpeg).
-        after_label: title of the second row.
-
-    Returns:
-        The files written.
-
-    Raises:
-        RenderUnavailable: no offscreen OpenGL.
-        OptimizationError: no parameters in ``run``.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .evaluators import EnvSpec
-    from .optimize import check_env_id, check_env_kwargs
-    from .rundir import load_params
-
-    action, meta = load_params(run)
-    if "env_id" not in meta:
-        raise OptimizationError(f"{run}: the parameters do not say which env they are for")
-    base_dir = Path(run) if Path(run).is_dir() else Path(run).parent
-    check_env_id(meta["env_id"])
-    kwargs = {**check_env_kwargs(meta.get("env_kwargs", {})), "record": True}
-    env = EnvSpec(meta["env_id"], kwargs).make()
-    try:
-        scenario = env.unwrapped.scenario
-        rows = []
-        for label, act in (("fitted tasks", np.zeros_like(action)), (after_label, action)):
-            _, _, _, _, info = env.step(act)
-            rows.append((label, info))
-        renderer = Renderer(
-            env.unwrapped.runner.simulator, *size, goals={t.name: t.goal for t in scenario.tasks}
-        )
-        strips = []
-        for _, info in rows:
-            rec = info["recording"]
-            motion = rec.t >= 0
-            strips.append(timelapse(renderer, rec.qpos[motion], frames))
-        times = np.linspace(0.0, float(rows[-1][1]["recording"].t[-1]), frames)
-        written = []
-        width, height = size
-        fig, axes = plt.subplots(
-            2, 1, figsize=(frames * width / 100, 2 * height / 100 + 0.9), dpi=100
-        )
-        for ax, (label, info), strip in zip(axes, rows, strips, strict=True):
-            ax.imshow(strip)
-            ax.set_axis_off()
-            errors = ", ".join(f"{n} {100 * e:.2f} cm" for n, e in info["final_errors"].items())
-            ax.set_title(f"{label}: cost {info['cost']:.4g}; final errors {errors}", fontsize=9)
-        fig.suptitle(
-            f"{scenario.id}: t = " + ", ".join(f"{t:.1f}" for t in times) + " s", fontsize=10
-        )
-        fig.tight_layout()
-        out = Path(png) if png is not None else base_dir / "render.png"
-        fig.savefig(out)
-        plt.close(fig)
-        written.append(out)
-        if video:
-            rec = rows[-1][1]["recording"]
-            mp4 = write_video(renderer, rec.qpos, rec.t, out.with_suffix(".mp4"))
-            if mp4 is not None:
-                written.append(Path(mp4))
-        renderer.close()
-        return written
-    finally:
-        env.close()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import os
 import signal
 from typing import Any
@@ -9,9 +10,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from mtof_gym.evaluators import evaluate_action
-from mtof_gym.scenario import ScenarioError, parse_scenario
-from mtof_gym.simulation import Recording
+from mtof_gym.run.evaluators import evaluate_action
+from mtof_gym.scenarios.scenario import ScenarioError, parse_scenario
+from mtof_gym.sim.simulator import Recording
 
 
 class KillWorkerOnce:
@@ -20,7 +21,7 @@ class KillWorkerOnce:
     The first call with a non-zero action anywhere (marked by creating ``marker`` atomically; the
     zero action of update 0 is spared so that the kill hits a population, with other
     evaluations in flight) sends SIGKILL to the calling process, as if the worker had crashed;
-    every other call is :func:`~mtof_gym.evaluators.evaluate_action`. Only for worker backends
+    every other call is :func:`~mtof_gym.run.evaluators.evaluate_action`. Only for worker backends
     (it would kill a serial caller).
     """
 
@@ -70,3 +71,54 @@ def scenario_raises(data: dict, *fragments: str) -> str:
     for fragment in fragments:
         assert fragment in message, f"{fragment!r} not in {message!r}"
     return message
+
+
+#: A short two-hand scenario: reachable goals in front of the palms, 0.6 s / 0.4 s reaches.
+SHORT_SCENARIO = {
+    "id": "MTOF-Short-v0",
+    "description": "short two-hand reach for the tests",
+    "robot": "iCubGazeboV2_5",
+    "hold": 0.2,
+    "deactivation": False,
+    "tasks": [
+        {"name": "left_hand", "frame": "l_hand", "goal": [0.26, 0.20, 0.70], "duration": 0.6},
+        {"name": "right_hand", "frame": "r_hand", "goal": [0.25, -0.20, 0.68], "duration": 0.4},
+    ],
+}
+
+
+def scenario_toml(data: dict) -> str:
+    """A scenario mapping as TOML text (only the value types scenarios use)."""
+
+    def value(v) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return f'"{v}"'
+        if isinstance(v, list | tuple):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(float(v)) if isinstance(v, float) else repr(v)
+
+    lines = [f"{k} = {value(v)}" for k, v in data.items() if k != "tasks"]
+    for task in data.get("tasks", []):
+        lines += ["", "[[tasks]]"] + [f"{k} = {value(v)}" for k, v in task.items()]
+    return "\n".join(lines) + "\n"
+
+
+def robot_or_skip(name: str):
+    """A robot's assets, or a skip naming what to install if its model's distribution is absent.
+
+    The test is skipped only when the robot file's ``model.distribution`` is not installed
+    (``importlib.metadata`` says so); any other failure to build the robot fails the test.
+    """
+    from mtof_gym.robots.assets import assets
+    from mtof_gym.robots.spec import load_robot
+
+    spec = load_robot(name)
+    if spec.distribution is not None:
+        try:
+            importlib.metadata.distribution(spec.distribution)
+        except importlib.metadata.PackageNotFoundError:
+            extra = f" (pip install 'mtof-gym[{spec.extra}]')" if spec.extra else ""
+            pytest.skip(f"robot {name!r}: its model's {spec.distribution} is not installed{extra}")
+    return assets(name)

@@ -90,7 +90,7 @@ def test_plot_writes_a_png_from_results_only(tmp_path, capsys):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert str(png) in capsys.readouterr().out
     (tmp_path / "other.csv").write_text("a,b\n1,2\n")
-    assert main(["plot", str(tmp_path / "other.csv")]) == 2
+    assert main(["plot", str(tmp_path / "other.csv")]) == 1  # a runtime failure, not usage
     assert "missing columns" in _error_line(capsys)
 
 
@@ -117,8 +117,8 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     assert "stopped (budget) after 1 updates, 4 rollouts" in text
     assert "restored: " in text and "round 0" not in text  # the restore step, in one line
     assert (out / "render.png").is_file() or "render skipped: " in text
-    # A second run into the same directory must be asked to resume.
-    assert main(argv) == 2
+    # A second run into the same directory must be asked to resume (a runtime failure: 1).
+    assert main(argv) == 1
     assert "--resume" in _error_line(capsys)
     (out / "restored.json").unlink()
     assert main([*argv, "--resume", "--no-render", "--no-restore"]) == 0
@@ -148,7 +148,7 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     assert restored["cost"] <= restored["initial_cost"] * (1 + restored["tolerance"])
     assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out / "restored.json")]) == 0
     capsys.readouterr()
-    from mtof_gym.restore import load_or_restore
+    from mtof_gym.run.restore import load_or_restore
 
     stamp = (out / "restored.json").stat().st_mtime_ns
     assert load_or_restore(out) == restored  # up to date: read, not recomputed
@@ -161,7 +161,7 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
 def test_optimize_checks_its_options_before_the_run_directory(capsys):
     # A run directory left by an earlier `mtof optimize` (the README's first command) in the
     # working directory must not hide a bad option behind "already holds a run".
-    from mtof_gym.optimize import default_out
+    from mtof_gym.run.optimize import default_out
 
     out = default_out("MTOF-Configuration-v0", "pibb", 0)
     out.mkdir(parents=True)

@@ -7,14 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mtof_gym.controller import (
+from mtof_gym.control.controller import (
     CONSTRAINT_FAMILIES,
-    CONTROLLER_VARIANTS,
     ControllerConfig,
     WholeBodyController,
 )
 from mtof_gym.episode import AT_STOP, torso_margins
-from mtof_gym.simulation import Recording, SimulationConfig, Simulator
+from mtof_gym.sim.simulator import Recording, SimulationConfig, Simulator
 
 NO_SETTLE = SimulationConfig(settle=0.0)
 
@@ -54,16 +53,8 @@ def test_held_palms_stay_where_they_start(idle_recs):
     assert np.linalg.norm(held.position[:, -1] - start, axis=1).max() < 5e-3
 
 
-def test_first_release_controller_folds_the_idle_torso(robot_assets):
-    """The comparison the shipped controller was chosen by: placo's ||tau||^2 cost with stiff
-    feet lets gravity fold the idle torso (> 0.3 rad within 2 s); the shipped one does not."""
-    old = ControllerConfig(**CONTROLLER_VARIANTS["torque_cost_stiff_feet"])
-    rec = _hold(Simulator(robot_assets, tasks=(), controller=old, config=NO_SETTLE), 2.0)
-    assert np.abs(rec.torso[:, 0] - rec.torso[0, 0]).max() > 0.3
-
-
 def test_standing_pose_puts_the_com_over_the_middle_of_the_feet(each_robot):
-    from mtof_gym.robot import build_placo_robot
+    from mtof_gym.robots.assets import build_placo_robot
 
     robot = build_placo_robot(each_robot.urdf)
     robot.state.q = each_robot.q0
@@ -106,19 +97,19 @@ def test_diagnosis_of_a_feasible_qp_names_every_family(robot_assets):
 def test_limit_avoidance_is_silent_away_from_the_stops(each_robot):
     ctrl = WholeBodyController(each_robot, ControllerConfig(), (), 2e-3)
     # By default the avoidance acts on the robot file's torso-like joints.
-    assert [e[0] for e in ctrl._limits] == list(each_robot.torso_joints)
+    assert [e[0] for e in ctrl._limits.entries] == list(each_robot.torso_joints)
     q = each_robot.q0.copy()
     ctrl.reset(q, np.zeros(ctrl.robot.model.nv))
-    ctrl._update_limit_avoidance(q)
-    assert [e[5] for e in ctrl._limits] == [0.0, 0.0, 0.0]
-    _, iq, _, hi, _, _ = ctrl._limits[2]  # torso yaw
+    ctrl._limits.update(q)
+    assert [e[5] for e in ctrl._limits.entries] == [0.0, 0.0, 0.0]
+    _, iq, _, hi, _, _ = ctrl._limits.entries[2]  # torso yaw
     band = ctrl.config.limit_band
     q[iq] = hi - band / 2
-    ctrl._update_limit_avoidance(q)
-    assert ctrl._limits[2][5] == pytest.approx(ctrl.config.limit_weight / 4)
+    ctrl._limits.update(q)
+    assert ctrl._limits.entries[2][5] == pytest.approx(ctrl.config.limit_weight / 4)
     q[iq] = hi + 0.01
-    ctrl._update_limit_avoidance(q)
-    assert ctrl._limits[2][5] == pytest.approx(ctrl.config.limit_weight)
+    ctrl._limits.update(q)
+    assert ctrl._limits.entries[2][5] == pytest.approx(ctrl.config.limit_weight)
 
 
 @pytest.mark.parametrize(
@@ -132,11 +123,6 @@ def test_limit_avoidance_is_silent_away_from_the_stops(each_robot):
 def test_bad_controller_options_raise(robot_assets, options, match):
     with pytest.raises(ValueError, match=match):
         WholeBodyController(robot_assets, ControllerConfig(**options), (), 2e-3)
-
-
-def test_every_variant_is_a_valid_config():
-    for name, options in CONTROLLER_VARIANTS.items():
-        assert isinstance(ControllerConfig(**options), ControllerConfig), name
 
 
 def test_torso_margins_of_a_known_recording():

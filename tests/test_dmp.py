@@ -1,4 +1,4 @@
-"""Tests of mtof_gym.dmp: the Kulvicius-2012 joining DMP, its exact rollout and its LWR fit."""
+"""Tests of mtof_gym.tasks.dmp: the Kulvicius-2012 joining DMP, its exact rollout, its LWR fit."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from mtof_gym.dmp import (
+from mtof_gym.tasks.dmp import (
     ALPHA_GOAL,
     DAMPING,
     DMP,
@@ -421,7 +421,7 @@ def test_minimum_jerk_profile():
 
 
 def test_module_imports_only_numpy_scipy_and_stdlib():
-    import mtof_gym.dmp as mod
+    import mtof_gym.tasks.dmp as mod
 
     tree = ast.parse(Path(mod.__file__).read_text())
     roots = set()

@@ -21,10 +21,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env, data_equivalence
 
 import mtof_gym
-from mtof_gym.dmp import DMP, minimum_jerk
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.render import RenderUnavailable
-from mtof_gym.simulation import Recording
+from mtof_gym.sim.simulator import Recording
+from mtof_gym.tasks.dmp import DMP, minimum_jerk
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -75,10 +75,11 @@ class NoSimulation:
 def test_every_id_registered():
     for env_id in ALL_IDS:
         spec = gym.spec(env_id)
-        assert spec.entry_point == "mtof_gym.env:MultiTaskEnv"
         assert spec.max_episode_steps is None  # one step is one episode; no TimeLimit
     for env_id in SHIPPED:
-        assert gym.spec(env_id).kwargs == {"scenario": env_id}
+        assert gym.spec(env_id).entry_point == "mtof_gym.env:shipped_env"
+        assert gym.spec(env_id).kwargs == {"env_id": env_id}
+    assert gym.spec("MTOF-Scenario-v0").entry_point == "mtof_gym.env:scenario_env"
     assert tuple(mtof_gym.ENV_IDS) == SHIPPED
 
 
@@ -552,8 +553,8 @@ def test_render_works_when_mujoco_imported_first(tmp_path):
         "import mujoco\n"
         "import mtof_gym\n"
         "from mtof_gym.render import Renderer\n"
-        "from mtof_gym.robot import assets\n"
-        "from mtof_gym.simulation import Simulator\n"
+        "from mtof_gym.robots.assets import assets\n"
+        "from mtof_gym.sim.simulator import Simulator\n"
         "frame = Renderer(Simulator(assets(), ('left_hand',)), 32, 24).frame()\n"
         "assert frame.shape == (24, 32, 3), frame.shape\n"
     )
@@ -632,9 +633,9 @@ def test_bad_cost_raises_at_construction(cost, match):
 
 
 def test_scenario_cost_table_and_the_kwarg_wins(tmp_path, short_scenario):
-    from conftest import scenario_toml
+    from helpers import scenario_toml
 
-    from mtof_gym.scenario import ScenarioError, load_scenario
+    from mtof_gym.scenarios.scenario import ScenarioError, load_scenario
 
     path = tmp_path / "costed.toml"
     path.write_text(scenario_toml(short_scenario) + "\n[cost]\neq10 = 1.0\nenergy = 0.5\n")
@@ -712,7 +713,7 @@ def test_g1_renders_with_its_meshes(g1_robot):
 @pytest.mark.parametrize("env_id", mtof_gym.SCENARIO_IDS)
 def test_every_listed_scenario_passes_check_env_and_stands_at_action_0(env_id):
     """Every id ``mtof list`` shows, on its own settings (slow: whole shipped episodes)."""
-    from conftest import robot_or_skip
+    from helpers import robot_or_skip
 
     robot_or_skip(mtof_gym.load_scenario(env_id).robot)
     env = gym.make(env_id)
@@ -747,3 +748,11 @@ def test_g1_configuration_scenario_checks_and_interferes(g1_robot):
         assert max(info["final_errors"].values()) > 0.05 and not info["success"]
     finally:
         env.close()
+
+
+def test_ids_cannot_lie():
+    """A shipped id runs its own scenario only; the generic id needs one."""
+    with pytest.raises(ValueError, match=r"runs its own scenario and takes no scenario="):
+        gym.make("MTOF-Workspace-v0", scenario="short.toml")
+    with pytest.raises(ValueError, match=r"MTOF-Scenario-v0 needs scenario="):
+        gym.make("MTOF-Scenario-v0")

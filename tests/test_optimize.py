@@ -19,7 +19,7 @@ import pytest
 from helpers import KillWorkerOnce
 
 import optimizers
-from mtof_gym.optimize import (
+from mtof_gym.run.optimize import (
     CHECKPOINT,
     DEFAULT_SIGMA,
     PARAMS,
@@ -354,7 +354,7 @@ def test_second_run_on_a_held_directory_is_refused_and_changes_nothing(serial_ru
     import shutil
 
     from mtof_gym.errors import RunDirectoryBusy
-    from mtof_gym.rundir import RunDirectory
+    from mtof_gym.run.rundir import RunDirectory
 
     out = serial_run.out.parent / "held"
     shutil.copytree(serial_run.out, out)
@@ -381,10 +381,10 @@ def test_second_run_on_a_held_directory_is_refused_and_changes_nothing(serial_ru
 def test_lock_of_a_killed_process_does_not_block(tmp_path):
     import subprocess
 
-    from mtof_gym.rundir import RunDirectory
+    from mtof_gym.run.rundir import RunDirectory
 
     code = (
-        "import os, signal, sys; from pathlib import Path; from mtof_gym.rundir import "
+        "import os, signal, sys; from pathlib import Path; from mtof_gym.run.rundir import "
         "RunDirectory; r = RunDirectory(Path(sys.argv[1]), {}, 'x'); r.acquire(); "
         "print('held', flush=True); os.kill(os.getpid(), signal.SIGKILL)"
     )
@@ -397,11 +397,11 @@ def test_lock_of_a_killed_process_does_not_block(tmp_path):
     run.release()
 
 
-def test_cli_second_optimize_on_a_held_directory_exits_2(serial_run, tiny_kwargs, capsys):
+def test_cli_second_optimize_on_a_held_directory_exits_1(serial_run, tiny_kwargs, capsys):
     import shutil
 
     from mtof_gym.cli import main
-    from mtof_gym.rundir import RunDirectory
+    from mtof_gym.run.rundir import RunDirectory
 
     out = serial_run.out.parent / "held-cli"
     shutil.copytree(serial_run.out, out)
@@ -414,7 +414,7 @@ def test_cli_second_optimize_on_a_held_directory_exits_2(serial_run, tiny_kwargs
     finally:
         holder.release()
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "is in use by pid" in err[0]
+    assert code == 1 and len(err) == 1 and "is in use by pid" in err[0]  # a runtime failure
     assert _snapshot(out) == before
 
 
@@ -422,7 +422,7 @@ def test_cli_second_optimize_on_a_held_directory_exits_2(serial_run, tiny_kwargs
 
 
 def test_pair_verdicts_never_judge_a_task_that_fails_alone():
-    from mtof_gym.compatibility import pair_verdicts
+    from mtof_gym.run.compatibility import pair_verdicts
 
     def row(tasks, cost, sum_alone, reached, errors, end=None):
         r = {"tasks": tasks, "cost": cost, "sum_alone": sum_alone, "termination_reason": end}

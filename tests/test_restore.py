@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mtof_gym.restore import restore_unneeded
+from mtof_gym.run.restore import restore_unneeded
 
 SLICES = {"needed": slice(0, 3), "flat": slice(3, 6), "unsafe": slice(6, 9)}
 OPTIMISED = np.array([0.5, -0.2, 0.1, 0.7, 0.7, -0.3, 0.2, 0.0, 0.0])

@@ -1,4 +1,4 @@
-"""Tests of mtof_gym.robot: the placo (pinocchio) and MuJoCo models of the same cleaned URDF.
+"""Tests of mtof_gym.robots.assets: the placo (pinocchio) and MuJoCo models of one cleaned URDF.
 
 Both models must describe the same robot: frame poses and velocities under the state conversion,
 total mass, CoM, mass matrix and limits agree to round-off (docs/model.md, "Robot"). Every test
@@ -14,8 +14,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from mtof_gym.robot import DEFAULT_ROBOT, assets, build_placo_robot, initial_state, state_map
-from mtof_gym.robots import RobotError, robot_files
+from mtof_gym.robots.assets import (
+    DEFAULT_ROBOT,
+    assets,
+    build_placo_robot,
+    initial_state,
+    state_map,
+)
+from mtof_gym.robots.spec import RobotError, robot_files
 
 TOL = 1e-9
 N_STATES = 8

@@ -1,6 +1,6 @@
-"""Tests of mtof_gym.robots: the robot files, their registry and their validation messages.
+"""Tests of mtof_gym.robots.spec: the robot files, their registry and their validation messages.
 
-A robot file is read without its model; :func:`mtof_gym.robot.assets` then checks its names
+A robot file is read without its model; :func:`mtof_gym.robots.assets.assets` then checks its names
 against the URDF. Each error names the file, the key and the valid choices (or what to install).
 """
 
@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 import mtof_gym
-from mtof_gym.robot import DEFAULT_ROBOT, assets
-from mtof_gym.robots import (
+from mtof_gym.robots.assets import DEFAULT_ROBOT, assets
+from mtof_gym.robots.spec import (
     SOLE_KINDS,
     RobotError,
     RobotSpec,

@@ -1,4 +1,4 @@
-"""Tests of mtof_gym.scenario: the TOML schema, shipped files, validation messages, variants."""
+"""Tests of mtof_gym.scenarios: the TOML schema, shipped files, validation messages, variants."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import pytest
 from helpers import scenario_raises as raises
 
 import mtof_gym
-from mtof_gym.reach import measure_palm_reach
-from mtof_gym.robots import load_robot, robot_files
-from mtof_gym.scenario import (
+from mtof_gym.robots.reach import measure_palm_reach
+from mtof_gym.robots.spec import load_robot, robot_files
+from mtof_gym.scenarios.scenario import (
     ReachWarning,
     Scenario,
     ScenarioError,
@@ -64,7 +64,7 @@ def test_shipped_files_are_the_registered_ids():
     for env_id, path in files.items():
         assert path.is_file() and path.suffix == ".toml"
         assert env_id in gym.registry
-        assert gym.spec(env_id).kwargs == {"scenario": env_id}
+        assert gym.spec(env_id).kwargs == {"env_id": env_id}
 
 
 def test_g1_scenario_loads_without_its_model():
@@ -457,11 +457,11 @@ def test_reachable_goals_do_not_warn():
 
 
 def test_robot_without_reach_data_is_not_checked(monkeypatch):
-    import mtof_gym.scenario
+    import mtof_gym.scenarios.scenario
 
     icub = load_robot("iCubGazeboV2_5")
     no_reach = dataclasses.replace(icub, reach={})
-    monkeypatch.setattr(mtof_gym.scenario, "load_robot", lambda name: no_reach)
+    monkeypatch.setattr(mtof_gym.scenarios.scenario, "load_robot", lambda name: no_reach)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sc = parse_scenario(far_data())
@@ -502,7 +502,7 @@ def test_reach_data_matches_the_model(each_robot):
 
 def test_reach_bound_holds_in_random_configurations(each_robot):
     """No configuration of the legs, torso and arms (limits ignored) puts a palm beyond reach."""
-    from mtof_gym.robot import build_placo_robot
+    from mtof_gym.robots.assets import build_placo_robot
 
     robot = each_robot
     contacts = robot.contact_frames

@@ -1,4 +1,4 @@
-"""Tests of mtof_gym.simulation: the per-tick rollout, its recording, terminations, deactivation.
+"""Tests of mtof_gym.sim.simulator: the per-tick rollout, its recording, terminations, deactivation.
 
 Short episodes (settle 0.1 s, about 1 s of motion) share module-scoped simulators; the 10 s
 standing runs (one per robot) are the longest ones of the default run (about 2 s each). The tests
@@ -11,9 +11,9 @@ import mujoco
 import numpy as np
 import pytest
 
-import mtof_gym.simulation as simulation
+import mtof_gym.sim.simulator as simulation
 from mtof_gym.cost import compatibility_cost
-from mtof_gym.simulation import (
+from mtof_gym.sim.simulator import (
     MAX_CONTACTS,
     TORSO_COLUMNS,
     Recording,
@@ -183,12 +183,12 @@ def test_reset_rebuilds_nothing(two_sim, two_refs, two_rec, monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("a model was rebuilt")
 
-    import mtof_gym.controller
-    import mtof_gym.robot
+    import mtof_gym.control.controller
+    import mtof_gym.robots.assets
 
-    monkeypatch.setattr(mtof_gym.robot, "build_mujoco_model", forbidden)
-    monkeypatch.setattr(mtof_gym.controller, "build_placo_robot", forbidden)
-    monkeypatch.setattr(mtof_gym.robot, "build_placo_robot", forbidden)
+    monkeypatch.setattr(mtof_gym.robots.assets, "build_mujoco_model", forbidden)
+    monkeypatch.setattr(mtof_gym.control.controller, "build_placo_robot", forbidden)
+    monkeypatch.setattr(mtof_gym.robots.assets, "build_placo_robot", forbidden)
     monkeypatch.setattr(mujoco, "MjModel", forbidden)
     monkeypatch.setattr(mujoco, "MjData", forbidden)
     monkeypatch.setattr(mujoco.MjSpec, "from_string", forbidden)
@@ -522,7 +522,7 @@ def test_failed_episode_costs_more_than_any_complete_one(left_sim, min_jerk_refe
 
 @pytest.mark.slow
 def test_standing_task_alone_holds_10s_for_every_regularisation(robot_assets):
-    from mtof_gym.controller import REGULARISATIONS, ControllerConfig
+    from mtof_gym.control.controller import REGULARISATIONS, ControllerConfig
 
     for reg in REGULARISATIONS:
         sim = Simulator(robot_assets, tasks=(), controller=ControllerConfig(regularisation=reg))

@@ -15,7 +15,7 @@ from helpers import scenario_raises as raises
 
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.episode import REACHED, EpisodeRunner
-from mtof_gym.scenario import COM_KEY, TASK_KINDS, load_scenario, parse_scenario
+from mtof_gym.scenarios.scenario import COM_KEY, TASK_KINDS, load_scenario, parse_scenario
 
 #: Three short position tasks on the iCub: both palms forward and the head 4 cm forward, 2 cm
 #: down from where it stands (-0.001, 0, 0.853) [m].
@@ -127,7 +127,7 @@ def test_three_tasks_step_with_action_zero(head_env):
 def test_a_com_task_moves_the_centre_of_mass():
     runner = EpisodeRunner(parse_scenario(COM_SHIFT))
     ctrl = runner.simulator.controller
-    assert ctrl._com is None  # the scenario's CoM task replaces the standing task's CoM x-y
+    assert ctrl._standing.com is None  # the scenario's CoM task replaces the standing CoM x-y
     np.testing.assert_allclose(runner.starts[0], runner.simulator.task_start[0])
     result = runner.run()
     rec = result.recording
@@ -139,10 +139,10 @@ def test_a_com_task_moves_the_centre_of_mass():
 
 
 def test_standing_keeps_its_com_target_without_a_com_task(robot_assets):
-    from mtof_gym.controller import ControllerConfig, WholeBodyController
+    from mtof_gym.control.controller import ControllerConfig, WholeBodyController
 
     ctrl = WholeBodyController(robot_assets, ControllerConfig(), ("head",), 2e-3)
-    assert ctrl._com is not None
+    assert ctrl._standing.com is not None
     with pytest.raises(ValueError, match=r"unknown task 'nose'.*'head', 'com'\]"):
         WholeBodyController(robot_assets, ControllerConfig(), ("nose",), 2e-3)
 
@@ -153,11 +153,12 @@ def test_standing_keeps_its_com_target_without_a_com_task(robot_assets):
     [("MTOF-Configuration-v0", 0.05243015154378235), ("MTOF-Workspace-v0", 0.08247424399177387)],
 )
 def test_the_icubs_shipped_costs_are_unchanged(env_id, cost):
-    """Keying tasks by frame instead of hand side changes nothing: the same cost to the bit."""
+    """Keying tasks by frame instead of hand side changes nothing. Within 1e-4 relative: CPUs
+    differ at 2.4e-5 (the same MuJoCo and placo on two x86 machines), a real change does not."""
     env = gym.make(env_id)
     env.reset(seed=0)
     _, reward, *_, info = env.step(np.zeros(env.action_space.shape))
-    assert info["cost"] == cost and reward == -cost
+    assert info["cost"] == pytest.approx(cost, rel=1e-4) and reward == -info["cost"]
     env.close()
 
 

@@ -1,1 +1,1 @@
-"""Robot files, one per robot (mtof_gym.robots), shipped inside the package."""
+"""Robot files, one per robot (mtof_gym.robots.spec), shipped inside the package."""

@@ -1,0 +1,63 @@
+"""Joint-limit avoidance: one joints task per chosen joint (by default the robot file's torso
+joints), silent until the joint comes within ``limit_band`` of a stop; its weight then rises as the
+square of the depth into the band, pulling it back to the band's edge. The other joints are left
+to the QP's hard joint-limit constraints."""
+
+from __future__ import annotations
+
+from mtof_gym.control.config import ControllerConfig
+from mtof_gym.robots.assets import RobotAssets
+
+__all__ = ["LimitAvoidance"]
+
+
+class LimitAvoidance:
+    """The avoidance tasks; :meth:`update` sets their weights and targets from ``q``."""
+
+    def __init__(self, solver, placo_robot, robot: RobotAssets, config: ControllerConfig) -> None:
+        self._band, self._w_max = config.limit_band, config.limit_weight
+        self.entries: list[list] = []  # [name, q index, lower, upper, task, weight]
+        if not (config.limit_band > 0 and config.limit_weight > 0):
+            return
+        model = placo_robot.model
+        joints = robot.torso_joints if config.limit_joints is None else config.limit_joints
+        for name in joints:
+            if name not in robot.joint_names:
+                raise ValueError(
+                    f"limit_joints: unknown joint {name!r}; expected names among "
+                    f"{list(robot.joint_names)}"
+                )
+            i = robot.joint_names.index(name)
+            task = solver.add_joints_task()
+            task.set_joint(name, float(robot.q0[7 + i]))
+            task.configure(f"limit_{name}", "soft", 0.0)
+            task.kp = config.limit_kp
+            lo = float(model.lowerPositionLimit[7 + i])
+            hi = float(model.upperPositionLimit[7 + i])
+            self.entries.append([name, 7 + i, lo, hi, task, 0.0])
+
+    def reset(self) -> None:
+        """Every avoidance task silent."""
+        for entry in self.entries:
+            entry[4].configure(f"limit_{entry[0]}", "soft", 0.0)
+            entry[5] = 0.0
+
+    def update(self, q) -> None:
+        """Weights and targets for the configuration ``q`` (pinocchio, (nq,))."""
+        band, w_max = self._band, self._w_max
+        for entry in self.entries:
+            name, iq, lo, hi, task, weight = entry
+            value = q[iq]
+            depth_lo, depth_hi = lo + band - value, value - (hi - band)
+            if depth_lo > 0:
+                target, depth = lo + band, depth_lo
+            elif depth_hi > 0:
+                target, depth = hi - band, depth_hi
+            else:
+                target, depth = value, 0.0
+            new = w_max * min(depth / band, 1.0) ** 2
+            if new != weight:
+                task.configure(f"limit_{name}", "soft", new)
+                entry[5] = new
+            if new > 0:
+                task.set_joint(name, target)

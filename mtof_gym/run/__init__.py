@@ -1,0 +1,17 @@
+"""The optimisation run: evaluators (serial, process pool, Ray), the run directory and
+checkpoints, the MTOF loop, the compatibility threshold, the restore step, plots and renders."""
+
+from mtof_gym.run.evaluators import EnvSpec, Evaluator, evaluate_action, make_evaluator
+from mtof_gym.run.optimize import RunResult, run_optimization
+from mtof_gym.run.rundir import load_checkpoint, load_params
+
+__all__ = [
+    "EnvSpec",
+    "Evaluator",
+    "RunResult",
+    "evaluate_action",
+    "load_checkpoint",
+    "load_params",
+    "make_evaluator",
+    "run_optimization",
+]

@@ -1,0 +1,576 @@
+"""The MTOF loop: optimise the tasks' DMPs on an env, with populations evaluated in parallel.
+
+An *evaluation* is one whole episode in the env's normalised action space (action 0 = the fitted
+straight-line tasks), run by a backend of :mod:`mtof_gym.run.evaluators` ("serial", "process" or
+"ray"); it is a pure function of the action, so results do not depend on the backend.
+
+:func:`run_optimization` is the ask/evaluate/tell loop of :func:`optimizers.drive` with the run's
+side jobs as callbacks: the history, the run directory's rows and checkpoint
+(:mod:`mtof_gym.run.rundir`), the progress bar, the threshold stop and the user's callback. It
+evaluates the initial mean (update 0), then per update a population and the new mean; it stops
+when the cost of the mean is at or below the compatibility threshold
+(:mod:`mtof_gym.run.compatibility`), when the optimiser stops itself, or at the update budget. A
+resumed run continues bit-identically to an uninterrupted one.
+
+Example:
+    >>> result = run_optimization("MTOF-Configuration-v0", updates=15, popsize=8,
+    ...                           out=Path("runs/demo"))  # doctest: +SKIP
+    >>> result.cost_of_mean < result.initial_cost  # doctest: +SKIP
+    True
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+import optimizers
+from mtof_gym.errors import BackendUnavailable, OptimizationError, RunDirectoryBusy, WorkerError
+from mtof_gym.run.compatibility import DEFAULT_MARGIN, compatibility_threshold, interference_table
+from mtof_gym.run.evaluators import (
+    BACKENDS,
+    EnvSpec,
+    Episode,
+    Evaluator,
+    ProcessEvaluator,
+    RayEvaluator,
+    SerialEvaluator,
+    available_cores,
+    evaluate_action,
+    make_evaluator,
+)
+from mtof_gym.run.rundir import (
+    CHECKPOINT,
+    PARAMS,
+    RESULTS,
+    RunDirectory,
+    RunRecorder,
+    load_checkpoint,
+    load_params,
+    plain_json,
+)
+from optimizers import Callback, History, Optimizer, Step, StopAtCost
+
+__all__ = [
+    "BACKENDS",
+    "CHECKPOINT",
+    "DEFAULT_MARGIN",
+    "DEFAULT_SIGMA",
+    "PARAMS",
+    "RESULTS",
+    "BackendUnavailable",
+    "EnvSpec",
+    "Evaluator",
+    "OptimizationError",
+    "ProcessEvaluator",
+    "RayEvaluator",
+    "RunDirectoryBusy",
+    "RunResult",
+    "SerialEvaluator",
+    "WorkerError",
+    "check_env_id",
+    "check_env_kwargs",
+    "check_sigma",
+    "compatibility_threshold",
+    "default_out",
+    "evaluate_action",
+    "interference_table",
+    "load_checkpoint",
+    "load_params",
+    "make_evaluator",
+    "run_optimization",
+    "sigma_vector",
+]
+
+
+DEFAULT_SIGMA = {"a": 0.1, "b": 0.1, "c": 0.05, "sigma2": 0.05}
+"""Initial standard deviation per DMP parameter group, in action units (the action box is [-1, 1]):
+slopes and offsets of the forcing term 0.1 (10 % of their range), kernel centres 0.05 (5 % of the
+kernel spacing) and widths 0.05 (4.5 % of the fitted width): the centres and widths shape where the
+forcing acts rather than how much, and large steps in them mostly add noise."""
+
+
+def sigma_vector(
+    labels: Sequence[str], sigma: float | Mapping[str, float] | Sequence[float] | None = None
+) -> np.ndarray:
+    """The initial standard deviation of every action entry.
+
+    Args:
+        labels: parameter group of each action entry ("a", "b", "c" or "sigma2")  # (dim,)
+        sigma: None for :data:`DEFAULT_SIGMA`; a number for every entry; a dict group -> value
+            overriding some groups of :data:`DEFAULT_SIGMA`; or one value per entry  # (dim,)
+
+    Returns:
+        sigma  # (dim,), every entry finite and > 0
+
+    Raises:
+        OptimizationError: unknown group, wrong length or a non-positive value.
+    """
+    labels = np.asarray(labels)
+    if sigma is None or isinstance(sigma, Mapping):
+        unknown = sorted(set(sigma or {}) - set(DEFAULT_SIGMA))
+        if unknown:
+            raise OptimizationError(
+                f"unknown sigma group(s) {unknown}; valid groups: {', '.join(DEFAULT_SIGMA)}"
+            )
+        groups = {**DEFAULT_SIGMA, **(sigma or {})}
+        try:
+            values = np.array([float(groups[str(g)]) for g in labels])
+        except (TypeError, ValueError) as exc:
+            raise OptimizationError(f"sigma values must be numbers, got {sigma!r}") from exc
+    else:
+        try:
+            values = np.broadcast_to(np.asarray(sigma, dtype=float), labels.shape).copy()
+        except (TypeError, ValueError) as exc:
+            raise OptimizationError(
+                f"sigma must be None, a number, a dict group -> number or {labels.size} numbers, "
+                f"got {sigma!r}"
+            ) from exc
+    if not np.all(np.isfinite(values) & (values > 0)):
+        raise OptimizationError(f"sigma must be finite and > 0 everywhere, got {sigma!r}")
+    return values
+
+
+def check_sigma(sigma: float | Mapping[str, float] | Sequence[float] | None) -> None:
+    """Check a ``sigma`` setting without knowing the action's size (see :func:`sigma_vector`).
+
+    Raises:
+        OptimizationError: unknown group, or a value that is not a finite number > 0.
+    """
+    if sigma is None or isinstance(sigma, Mapping) or np.ndim(sigma) == 0:
+        sigma_vector(list(DEFAULT_SIGMA), sigma)
+    else:
+        sigma_vector(["a"] * len(sigma), sigma)
+
+
+def check_env_kwargs(env_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The env options of a run, checked against :class:`~mtof_gym.env.MultiTaskEnv`'s
+    arguments and made JSON data (a scenario file becomes an absolute path).
+
+    Raises:
+        OptimizationError: unknown option (the message names the valid ones), or not JSON data.
+    """
+    from mtof_gym.env import MultiTaskEnv
+
+    kwargs = dict(env_kwargs or {})
+    valid = [p for p in inspect.signature(MultiTaskEnv.__init__).parameters if p != "self"]
+    unknown = sorted(set(kwargs) - set(valid))
+    if unknown:
+        raise OptimizationError(
+            f"unknown env option(s) {unknown}; valid options: {', '.join(valid)}"
+        )
+    scenario = kwargs.get("scenario")
+    if isinstance(scenario, str | os.PathLike) and Path(scenario).is_file():
+        # Recorded in the checkpoint: an absolute path resumes from any working directory.
+        kwargs["scenario"] = str(Path(scenario).resolve())
+    try:
+        json.dumps(kwargs)
+    except TypeError as exc:
+        raise OptimizationError(
+            f"env options must be JSON data (numbers, strings, lists, dicts) to be recorded in "
+            f"the checkpoint: {exc}"
+        ) from None
+    return kwargs
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise :class:`OptimizationError` naming the valid ids if ``env_id`` is not registered."""
+    import gymnasium as gym
+
+    from mtof_gym.registration import ENV_ID_CHOICES
+
+    if env_id not in gym.registry:
+        valid = ", ".join(ENV_ID_CHOICES)
+        raise OptimizationError(f"unknown env id {env_id!r}; valid ids: {valid}")
+
+
+def default_out(scenario_id: str, optimizer: str, seed: int) -> Path:
+    """The default run directory, ``runs/<ID>-<optimizer>-s<seed>`` under the working directory,
+    with ``ID`` the scenario's own id (a file's, for "MTOF-Scenario-v0") and an outside
+    optimiser's ``lib:Name`` written ``lib-Name``."""
+    return Path.cwd() / "runs" / f"{scenario_id}-{optimizer.replace(':', '-')}-s{seed}"
+
+
+@dataclass
+class RunResult:
+    """Outcome of :func:`run_optimization`.
+
+    Attributes:
+        out: the run directory (``results.csv``, ``checkpoint.json``, ``params.json``).
+        mean: the final mean, the optimised action  # (dim,)
+        cost_of_mean: its cost (eq. 10).
+        initial_cost: the cost of action 0 (the fitted tasks).
+        mean_record: the record of the final mean's evaluation (see :func:`evaluate_action`).
+        best: the best sample told (``optimizers.Best``) or None before the first update.
+        updates: updates done (across resumes).
+        evaluations: episodes run in the loop (samples and means, across resumes).
+        stop_reason: "threshold", "optimizer", "budget" or "callback".
+        threshold: the compatibility threshold, or None.
+        history: one row per update (update 0 = the initial mean).
+        worker_restarts: workers replaced after dying, in this call.
+    """
+
+    out: Path
+    mean: np.ndarray
+    cost_of_mean: float
+    initial_cost: float
+    mean_record: dict[str, Any]
+    best: optimizers.Best | None
+    updates: int
+    evaluations: int
+    stop_reason: str
+    threshold: float | None
+    history: pd.DataFrame
+    worker_restarts: int = 0
+
+    @property
+    def results_path(self) -> Path:
+        return self.out / RESULTS
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.out / CHECKPOINT
+
+
+def run_optimization(
+    env_id: str,
+    *,
+    optimizer: str = "pibb",
+    updates: int = 15,
+    popsize: int = 8,
+    seed: int = 0,
+    workers: int | None = None,
+    backend: str = "process",
+    out: str | os.PathLike | None = None,
+    resume: bool = False,
+    threshold: str | float | None = None,
+    threshold_margin: float = DEFAULT_MARGIN,
+    sigma: float | Mapping[str, float] | Sequence[float] | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+    optimizer_options: Mapping[str, Any] | None = None,
+    progress: bool = True,
+    ray_address: str | None = None,
+    callback: Callable[[dict[str, Any]], bool | None] | None = None,
+    episode: Episode = evaluate_action,
+) -> RunResult:
+    """Optimise the tasks of an env into a :class:`RunResult` (docs/model.md, "The MTOF loop").
+
+    The optimiser gets ``bounds=(-1, 1)``, the action box: PI^BB and random search clip their
+    samples into it, CMA-ES uses pycma's boundary handling, so the evaluated action is the one
+    told. ``out`` is held by one process at a time (else :class:`RunDirectoryBusy`).
+
+    Args:
+        env_id: a registered id, e.g. "MTOF-Configuration-v0" ("MTOF-Scenario-v0" with
+            ``env_kwargs={"scenario": "file.toml"}``).
+        optimizer: "pibb", "cmaes" or "random" (see :mod:`optimizers`).
+        updates: update budget (total, across resumes).
+        popsize: samples per update.
+        seed: the optimiser's seed (its generator is the only RNG of the run).
+        workers: parallel envs (None: one per core, at most ``popsize``).
+        backend: "serial", "process" or "ray".
+        out: run directory (None: :func:`default_out`); one with a checkpoint needs ``resume``.
+        resume: continue ``out`` from its checkpoint (or start it): the settings must equal the
+            checkpoint's, but for ``updates``, ``workers``, ``backend``, ``progress``, ... .
+        threshold: None (run the budget), a cost, or "auto" (:func:`compatibility_threshold`);
+            the run stops once the cost of the mean is <= the threshold.
+        threshold_margin: margin of the "auto" threshold.
+        sigma: initial std in action units (:func:`sigma_vector`; None: ``recommended_sigma``).
+        env_kwargs: options of :class:`~mtof_gym.env.MultiTaskEnv` (JSON data).
+        optimizer_options: further options of the optimiser (e.g. ``{"covariance": "adapt"}`` for
+            PI^BB); ``mean``, ``sigma``, ``popsize``, ``seed`` and ``bounds`` are set by the loop.
+        progress: show a tqdm bar (update, best cost, cost of the mean, rollouts/s, ETA).
+        ray_address: Ray cluster address for the "ray" backend (None: local Ray).
+        callback: ``callback(summary)`` after each update (and update 0) is checkpointed, with the
+            history row of that update; returning True stops the run (resumable).
+        episode: ``(env, action) -> record``, one evaluation (picklable; :func:`evaluate_action`).
+
+    Raises:
+        OptimizationError: bad settings (the message names the valid choices) or run directory;
+            its subclasses BackendUnavailable ("ray" without Ray) and RunDirectoryBusy.
+        WorkerError: workers kept dying on one batch.
+    """
+    settings = _settings(
+        env_id, optimizer, updates, popsize, seed, threshold, threshold_margin, sigma,
+        env_kwargs, optimizer_options,
+    )  # fmt: skip
+    spec = EnvSpec(env_id, settings["env_kwargs"])
+    env = spec.make()
+    base = env.unwrapped
+    # Named after the scenario's own id: two files run through MTOF-Scenario-v0 never collide.
+    scenario_id = base.base_scenario.id
+    out = (
+        Path(out) if out is not None else default_out(scenario_id, optimizer, int(seed))
+    ).resolve()
+    # The default start scale is the env's own, the same for every entry (docs/controller.md).
+    start_sigma = base.recommended_sigma if sigma is None else sigma
+    sigma_vec = sigma_vector(base.parameters.labels, start_sigma)
+    run = RunDirectory(out, settings, base.base_scenario.id)
+    run.acquire()
+    try:
+        checkpoint = _checkpoint_to_resume(run, resume)
+        opt = _optimizer(settings, checkpoint, sigma_vec, int(base.parameters.dim), out)
+        if backend != "serial":  # the workers build their own envs
+            env.close()
+            env = None
+            workers = min(available_cores(), int(popsize)) if workers is None else workers
+        evaluator = make_evaluator(
+            backend, spec, workers=workers, episode=episode, ray_address=ray_address, env=env
+        )
+        with evaluator:
+            outcome, rows, state = _optimise(
+                run,
+                opt,
+                evaluator,
+                checkpoint,
+                base.base_scenario,
+                int(updates),
+                progress,
+                callback,
+            )
+        mean_record = dict(outcome.last.mean_result)
+        run.write_params(env_id, settings["env_kwargs"], opt, float(mean_record["cost"]))
+    finally:
+        run.release()
+    return RunResult(
+        out, opt.mean, float(mean_record["cost"]), float(state["initial_cost"]), mean_record,
+        opt.best, opt.n_updates, int(outcome.evaluations), outcome.reason, run.threshold,
+        pd.DataFrame(rows).astype({"update": int}), evaluator.restarts,
+    )  # fmt: skip
+
+
+def _optimise(
+    run: RunDirectory,
+    opt: Optimizer,
+    evaluator: Evaluator,
+    checkpoint: dict | None,
+    scenario,
+    updates: int,
+    progress: bool,
+    callback: Callable[[dict[str, Any]], bool | None] | None,
+) -> tuple[optimizers.DriveResult, list[dict[str, Any]], dict[str, Any]]:
+    """The loop with the run's side jobs; returns its outcome, history rows and constants."""
+    start, state = _start(run, checkpoint, evaluator, scenario)
+    tasks = [t.name for t in scenario.tasks]
+    history = History(_mean_columns(tasks), list(checkpoint["history"]) if checkpoint else [])
+    callbacks: list[Callback] = [history, RunRecorder(run, history.rows, state)]
+    with _ProgressBar(updates, opt, scenario.id, progress) as bar:
+        callbacks.append(bar)
+        if callback is not None:
+            callbacks.append(_UserCallback(callback, history.rows))
+        if run.threshold is not None:
+            callbacks.append(StopAtCost(run.threshold))
+        outcome = optimizers.drive(
+            opt, evaluator.map, updates, callbacks=callbacks,
+            initial_mean=checkpoint is None, start=start,
+        )  # fmt: skip
+    return outcome, history.rows, state
+
+
+def _settings(
+    env_id: str,
+    optimizer: str,
+    updates: int,
+    popsize: int,
+    seed: int,
+    threshold: str | float | None,
+    threshold_margin: float,
+    sigma: Any,
+    env_kwargs: Mapping[str, Any] | None,
+    optimizer_options: Mapping[str, Any] | None,
+) -> dict[str, Any]:
+    """Every setting of a run checked (before anything is built or written), as JSON data."""
+    if optimizer not in optimizers.names():
+        raise OptimizationError(
+            f"unknown optimizer {optimizer!r}; valid optimizers: {', '.join(optimizers.names())}"
+        )
+    for name, value, low in (("updates", updates, 0), ("popsize", popsize, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+            raise OptimizationError(f"{name} must be an integer >= {low}, got {value!r}")
+    if not (threshold is None or threshold == "auto" or _is_number(threshold)):
+        raise OptimizationError(f"threshold must be None, 'auto' or a number, got {threshold!r}")
+    if not (_is_number(threshold_margin) and threshold_margin >= 0):
+        raise OptimizationError(
+            f"threshold margin must be a finite number >= 0, got {threshold_margin!r}"
+        )
+    check_sigma(sigma)
+    options = dict(optimizer_options or {})
+    reserved = sorted(set(options) & {"mean", "sigma", "popsize", "seed", "bounds"})
+    if reserved:
+        raise OptimizationError(
+            f"optimizer option(s) {reserved} are set by the loop; use the arguments of "
+            "run_optimization (sigma, popsize, seed) instead"
+        )
+    check_env_id(env_id)
+    return plain_json(
+        {
+            "env_id": env_id,
+            "env_kwargs": check_env_kwargs(env_kwargs),
+            "optimizer": optimizer,
+            "optimizer_options": options,
+            "popsize": int(popsize),
+            "seed": int(seed),
+            "sigma": sigma,
+            "threshold": threshold,
+            "threshold_margin": float(threshold_margin),
+            "updates": int(updates),
+        }
+    )
+
+
+def _checkpoint_to_resume(run: RunDirectory, resume: bool) -> dict[str, Any] | None:
+    """The checkpoint of a held run directory to continue from, or None for a new run."""
+    if not run.checkpoint.is_file():
+        return None
+    if not resume:
+        raise OptimizationError(
+            f"{run.out} already holds a run; pass resume=True (--resume) to continue it, or "
+            "choose another output directory"
+        )
+    checkpoint = load_checkpoint(run.out)
+    _check_same_settings(checkpoint["settings"], run.settings, run.out)
+    return checkpoint
+
+
+def _optimizer(settings: dict, checkpoint: dict | None, sigma: np.ndarray, dim: int, out: Path):
+    if checkpoint is not None:
+        opt = optimizers.from_state_dict(checkpoint["optimizer"])
+        if opt.dim != dim:
+            raise OptimizationError(f"{out}: checkpoint has dim {opt.dim}, the env has {dim}")
+        return opt
+    return optimizers.make(
+        settings["optimizer"],
+        mean=np.zeros(dim),
+        sigma=sigma,
+        popsize=settings["popsize"],
+        seed=settings["seed"],
+        bounds=(-1.0, 1.0),
+        **settings["optimizer_options"],
+    )
+
+
+def _start(
+    run: RunDirectory, checkpoint: dict | None, evaluator: Evaluator, scenario
+) -> tuple[Step | None, dict[str, Any]]:
+    """The step a resumed run continues from and the run's constants; a new run gets its
+    threshold (the "auto" one needs the tasks alone) and an empty ``results.csv``."""
+    if checkpoint is not None:
+        run.truncate_results(int(checkpoint["results_bytes"]))
+        run.threshold = checkpoint["threshold"]["value"]
+        start = Step(
+            checkpoint["update"],
+            checkpoint["evaluations"],
+            None,
+            None,
+            checkpoint["mean_record"],
+            checkpoint["elapsed"],
+        )
+        return start, {k: checkpoint[k] for k in ("threshold", "initial_cost")}
+    threshold, margin = run.settings["threshold"], run.settings["threshold_margin"]
+    value, alone = None, None
+    if threshold == "auto":
+        value, alone = compatibility_threshold(evaluator, scenario, margin)
+    elif threshold is not None:
+        value = float(threshold)
+    run.threshold = value
+    run.results.unlink(missing_ok=True)
+    return None, {"threshold": {"value": value, "alone_costs": alone}, "initial_cost": None}
+
+
+def _mean_columns(tasks: Sequence[str]) -> Callable[[Step], dict[str, Any]]:
+    """History columns of a run beyond :data:`optimizers.HISTORY_COLUMNS`: the mean's cost
+    parts (``trajectory_cost_of_mean``, ``goal_cost_of_mean``), its per-task
+    ``goals_reached.<task>`` and ``final_errors.<task>``, and ``elapsed`` [s]."""
+
+    def extra(step: Step) -> dict[str, Any]:
+        mean = step.mean_result
+        row = {
+            "trajectory_cost_of_mean": mean["trajectory_cost"],
+            "goal_cost_of_mean": mean["goal_cost"],
+        }
+        for name in tasks:
+            row[f"goals_reached.{name}"] = mean["goals_reached"].get(name)
+            row[f"final_errors.{name}"] = mean["final_errors"].get(name)
+        row["elapsed"] = step.elapsed
+        return row
+
+    return extra
+
+
+class _ProgressBar(Callback):
+    """tqdm bar of a run: update, best cost, cost of the mean, rollouts/s, ETA."""
+
+    def __init__(self, total: int, opt: Optimizer, desc: str, enabled: bool) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(
+            total=total,
+            initial=min(opt.n_updates, total),
+            unit="update",
+            desc=desc,
+            disable=not enabled,
+            dynamic_ncols=True,
+        )
+        self.t0, self.rollouts = time.perf_counter(), 0
+
+    def __enter__(self) -> _ProgressBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.close()
+
+    def on_step(self, optimizer: Optimizer, step: Step) -> None:
+        best = optimizer.best
+        self.rollouts += len(step.results or ()) + (step.mean_result is not None)
+        rate = self.rollouts / max(time.perf_counter() - self.t0, 1e-9)
+        self.bar.set_postfix(
+            {
+                "best": "-" if best is None else f"{best.cost:.4g}",
+                "mean": f"{step.mean_result['cost']:.4g}",
+                "rollouts/s": f"{rate:.2f}",
+            },
+            refresh=False,
+        )
+        if step.update > 0:
+            self.bar.update(1)
+
+
+class _UserCallback(Callback):
+    """``callback(row)`` with the history row of each step; True stops the run ("callback")."""
+
+    def __init__(self, fn: Callable[[dict[str, Any]], bool | None], rows: list) -> None:
+        self.fn, self.rows, self.stopped = fn, rows, False
+
+    def on_step(self, optimizer: Optimizer, step: Step) -> None:
+        self.stopped = bool(self.fn(dict(self.rows[-1])))
+
+    def stop(self, optimizer: Optimizer, step: Step) -> str | None:
+        return "callback" if self.stopped else None
+
+
+def _is_number(value: Any) -> bool:
+    return (
+        isinstance(value, int | float | np.number)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+    )
+
+
+def _check_same_settings(saved: dict, settings: dict, out: Path) -> None:
+    for key in sorted(set(saved) | set(settings)):
+        if key == "updates":
+            continue
+        if saved.get(key) != settings.get(key):
+            raise OptimizationError(
+                f"cannot resume {out}: {key}={settings.get(key)!r} differs from the "
+                f"checkpoint's {saved.get(key)!r} (only the update budget may change)"
+            )

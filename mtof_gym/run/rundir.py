@@ -1,0 +1,350 @@
+"""A run directory: ``results.csv``, ``checkpoint.json``, ``params.json`` and the lock.
+
+- ``results.csv``: one flat row per evaluation (:func:`~mtof_gym.episode.flatten_record` of its
+  record, after the run columns), appended and synced after every update.
+- ``checkpoint.json``: rewritten atomically (temp file + ``os.replace``) after the rows of an
+  update; it records the size of ``results.csv`` it covers, so a resume cuts the rows of a
+  half-finished update off and continues bit-identically to an uninterrupted run.
+- ``params.json``: the final mean, written when a run stops.
+- ``.lock``: held (``flock``) by the one process that runs or resumes the directory; the kernel
+  drops it when that process ends, however it ends, so a killed run never blocks a resume.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mtof_gym.episode import flatten_record
+from mtof_gym.errors import OptimizationError, RunDirectoryBusy
+from optimizers import Callback, Optimizer, Step
+
+__all__ = [
+    "CHECKPOINT",
+    "FORMAT",
+    "FORMAT_VERSION",
+    "LOCK",
+    "PARAMS",
+    "RESULTS",
+    "RUN_COLUMNS",
+    "RunDirectory",
+    "RunRecorder",
+    "load_checkpoint",
+    "load_params",
+    "plain_json",
+    "read_json",
+    "write_json_atomic",
+]
+
+RESULTS = "results.csv"
+CHECKPOINT = "checkpoint.json"
+PARAMS = "params.json"
+LOCK = ".lock"
+FORMAT = "mtof-gym-run"
+FORMAT_VERSION = 2
+"""Version 2: ``results.csv`` columns are the flattened episode record (``final_errors.<task>``)."""
+
+RUN_COLUMNS = (
+    "scenario",
+    "optimizer",
+    "seed",
+    "settings",
+    "threshold",
+    "update",
+    "evaluation",
+    "sample",
+    "is_mean",
+)
+"""The columns of ``results.csv`` before the episode record's."""
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON data")
+
+
+def plain_json(value: Any) -> Any:
+    """``value`` as it reads back from JSON (tuples become lists, numpy scalars numbers)."""
+    return json.loads(json.dumps(value, default=_json_default))
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write JSON to ``path`` through a synced temp file and ``os.replace`` (never half written)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=1, allow_nan=False, default=_json_default)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def read_json(file: Path) -> Any:
+    """Read a JSON file; bad contents raise :class:`OptimizationError` naming the file."""
+    try:
+        with open(file) as fh:
+            return json.load(fh)
+    except json.JSONDecodeError as exc:
+        raise OptimizationError(f"{file}: not valid JSON ({exc})") from None
+    except UnicodeDecodeError:
+        raise OptimizationError(f"{file}: not a JSON text file") from None
+
+
+def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a run's checkpoint (``path`` is the run directory or the checkpoint file).
+
+    Raises:
+        OptimizationError: no checkpoint there, or not a checkpoint of this format.
+    """
+    path = Path(path)
+    file = path / CHECKPOINT if path.is_dir() else path
+    if not file.is_file():
+        raise OptimizationError(
+            f"{path}: no run checkpoint (expected a run directory or {CHECKPOINT})"
+        )
+    data = read_json(file)
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise OptimizationError(f"{file}: not an mtof-gym run checkpoint")
+    if data.get("version") != FORMAT_VERSION:
+        raise OptimizationError(
+            f"{file}: checkpoint version {data.get('version')!r}, expected {FORMAT_VERSION} "
+            "(written by another version of mtof-gym; start a new run)"
+        )
+    return data
+
+
+def load_params(
+    path: str | os.PathLike, solution: str = "mean"
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """The action of a run: ``path`` is a run directory, its ``checkpoint.json`` or ``params.json``
+    (or any JSON file with an ``"action"`` list).
+
+    Args:
+        path: the run directory or file.
+        solution: "mean" (the final mean, the run's result) or "best" (the best sample told,
+            by the cost the run optimised; only a checkpoint has it).
+
+    Returns:
+        (action (dim,), metadata: ``env_id`` and ``env_kwargs`` when the file has them, ``update``;
+        with "best", ``best_cost`` too)
+
+    Raises:
+        OptimizationError: missing or unreadable file, no action in it, an unknown ``solution``,
+            or "best" from a file without a best sample.
+    """
+    if solution not in ("mean", "best"):
+        raise OptimizationError(f"solution={solution!r}: expected 'mean' or 'best'")
+    path = Path(path)
+    if path.is_dir():
+        has_checkpoint = (path / CHECKPOINT).is_file()
+        return load_params(path / (CHECKPOINT if has_checkpoint else PARAMS), solution)
+    if not path.is_file():
+        raise OptimizationError(
+            f"{path}: no such file or directory (expected a run directory, {CHECKPOINT} or "
+            f"{PARAMS})"
+        )
+    data = read_json(path)
+    if isinstance(data, dict) and data.get("format") == FORMAT:
+        settings = data["settings"]
+        meta = {"env_id": settings["env_id"], "env_kwargs": settings["env_kwargs"]}
+        meta["update"] = data["update"]
+        if solution == "mean":
+            return np.asarray(data["mean"], dtype=float), meta
+        best = (data.get("optimizer") or {}).get("best")
+        if not best:
+            raise OptimizationError(f"{path}: no best sample yet (the run has no update)")
+        return np.asarray(best["x"], dtype=float), {**meta, "best_cost": float(best["cost"])}
+    if solution == "best":
+        raise OptimizationError(
+            f"{path}: only a run's {CHECKPOINT} holds its best sample (solution='best')"
+        )
+    if isinstance(data, dict) and isinstance(data.get("action"), list):
+        meta = {k: data[k] for k in ("env_id", "env_kwargs", "update") if k in data}
+        try:
+            return np.asarray(data["action"], dtype=float), meta
+        except (TypeError, ValueError):
+            pass
+    raise OptimizationError(
+        f"{path}: no parameters in it (expected an mtof-gym {CHECKPOINT} or a JSON object with an "
+        "'action' list of numbers)"
+    )
+
+
+def _cell(value: Any) -> Any:
+    """A CSV cell: None is empty, lists are JSON."""
+    if value is None:
+        return ""
+    if isinstance(value, list | tuple):
+        return json.dumps(list(value))
+    return value
+
+
+class RunDirectory:
+    """One run directory, held by this process from :meth:`acquire` to :meth:`release`.
+
+    Args:
+        out: the directory (created by :meth:`acquire`).
+        settings: the run's settings (JSON data), recorded in the checkpoint and in every row.
+        scenario_id: the scenario's id, first column of every row.
+    """
+
+    def __init__(self, out: Path, settings: dict[str, Any], scenario_id: str) -> None:
+        self.out = out
+        self.settings = settings
+        self.scenario_id = scenario_id
+        self.settings_json = json.dumps(
+            {k: v for k, v in settings.items() if k != "updates"}, sort_keys=True
+        )
+        self.results = out / RESULTS
+        self.checkpoint = out / CHECKPOINT
+        self.threshold: float | None = None
+        self._lock_fd: int | None = None
+
+    # --- the lock -------------------------------------------------------------------------------
+
+    def acquire(self) -> None:
+        """Create the directory and take its lock.
+
+        Raises:
+            RunDirectoryBusy: another process holds it (nothing in the directory was touched).
+        """
+        import fcntl
+
+        self.out.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 64).decode(errors="replace").strip() or "another process"
+            os.close(fd)
+            raise RunDirectoryBusy(
+                f"{self.out} is in use by {holder} (a run or a resume in progress); wait for it "
+                "to end or choose another output directory"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()}".encode())
+        self._lock_fd = fd
+
+    def release(self) -> None:
+        """Drop the lock (the lock file stays; it is free once no process holds it)."""
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+    # --- results.csv ----------------------------------------------------------------------------
+
+    def truncate_results(self, size: int) -> None:
+        """Cut ``results.csv`` to the ``size`` bytes a checkpoint covers."""
+        if not self.results.is_file() or self.results.stat().st_size < size:
+            raise OptimizationError(
+                f"{self.results} is missing or shorter than its checkpoint says ({size} bytes): "
+                "the run directory is damaged; start a new run"
+            )
+        os.truncate(self.results, size)
+
+    def append(self, update: int, first: int, records: Sequence[Mapping], *, mean: bool) -> None:
+        """Append one row per record (a new file gets the header of the first record's keys)."""
+        rows = [flatten_record(dict(r)) for r in records]
+        new = not self.results.is_file() or self.results.stat().st_size == 0
+        if new:
+            columns = [*RUN_COLUMNS, *rows[0]]
+        else:
+            with open(self.results, newline="") as fh:
+                columns = next(csv.reader(fh))
+        with open(self.results, "a", newline="") as fh:
+            writer = csv.DictWriter(fh, columns, extrasaction="raise")
+            if new:
+                writer.writeheader()
+            for k, row in enumerate(rows):
+                writer.writerow(
+                    {
+                        "scenario": self.scenario_id,
+                        "optimizer": self.settings["optimizer"],
+                        "seed": self.settings["seed"],
+                        "settings": self.settings_json,
+                        "threshold": "" if self.threshold is None else self.threshold,
+                        "update": update,
+                        "evaluation": first + k,
+                        "sample": -1 if mean else k,
+                        "is_mean": mean,
+                        **{key: _cell(v) for key, v in row.items()},
+                    }
+                )
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    # --- checkpoint.json and params.json --------------------------------------------------------
+
+    def write_checkpoint(
+        self, optimizer: Optimizer, step: Step, history: list, state: Mapping[str, Any]
+    ) -> None:
+        """Checkpoint after ``step`` (whose rows are already in ``results.csv``)."""
+        state_dict = optimizer.state_dict()
+        write_json_atomic(
+            self.checkpoint,
+            {
+                "format": FORMAT,
+                "version": FORMAT_VERSION,
+                "settings": self.settings,
+                "scenario": self.scenario_id,
+                "update": optimizer.n_updates,
+                "evaluations": step.evaluations,
+                "results_bytes": self.results.stat().st_size,
+                "threshold": state["threshold"],
+                "initial_cost": state["initial_cost"],
+                "elapsed": step.elapsed,
+                "mean": optimizer.mean.tolist(),
+                "mean_record": step.mean_result,
+                "optimizer": state_dict,
+                # The optimiser's generator is the only RNG of a run (evaluations are
+                # deterministic); it is inside "optimizer" and repeated here for readers.
+                "rng": state_dict["rng"],
+                "history": history,
+            },
+        )
+
+    def write_params(self, env_id: str, env_kwargs: Mapping, optimizer: Optimizer, cost: float):
+        """``params.json``: the final mean and its cost."""
+        write_json_atomic(
+            self.out / PARAMS,
+            {
+                "env_id": env_id,
+                "env_kwargs": dict(env_kwargs),
+                "update": optimizer.n_updates,
+                "cost": cost if math.isfinite(cost) else None,
+                "action": optimizer.mean.tolist(),
+            },
+        )
+
+
+class RunRecorder(Callback):
+    """The driver's side job for a run directory: rows, then checkpoint, after every step.
+
+    Args:
+        run: the (acquired) run directory.
+        history: the run's history rows (the :class:`~optimizers.History` callback's list, which
+            must run before this one).
+        state: the run's constants kept in the checkpoint (``threshold``, ``initial_cost``).
+    """
+
+    def __init__(self, run: RunDirectory, history: list, state: dict[str, Any]) -> None:
+        self.run, self.history, self.state = run, history, state
+
+    def on_step(self, optimizer: Optimizer, step: Step) -> None:
+        if self.state.get("initial_cost") is None:  # update 0: the cost of the initial mean
+            self.state["initial_cost"] = float(step.mean_result["cost"])
+        first = step.evaluations - len(step.results or ()) - (step.mean_result is not None) + 1
+        if step.results is not None:
+            self.run.append(step.update, first, step.results, mean=False)
+        if step.mean_result is not None:
+            self.run.append(step.update, step.evaluations, [step.mean_result], mean=True)
+        self.run.write_checkpoint(optimizer, step, self.history, self.state)

@@ -1,0 +1,5 @@
+"""The simulation: the per-tick rollout of MuJoCo physics driven by the QP, and its recording."""
+
+from mtof_gym.sim.simulator import Recording, SimulationConfig, Simulator
+
+__all__ = ["Recording", "SimulationConfig", "Simulator"]

@@ -1,0 +1,78 @@
+"""Joint reachability under the controller (``joint_ik`` (benchmarks/probes)): known answers.
+
+- the upper-body joints are the torso, arms and neck, never a leg joint;
+- started at the standing pose with the references on the palms' own positions, the
+  controller holds them (the robot standing still);
+- an IK that lets the pelvis turn reaches the first releases' test-case-1 goals by turning it
+  far (about 1.2 rad), a posture the controller does not keep; with the pelvis held the IK
+  misses them by centimetres;
+- a start configuration of the wrong shape is refused before anything is simulated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from joint_ik import (
+    hold_configuration,
+    holdable,
+    joint_ik,
+    pelvis_turn,
+    upper_body_joints,
+)
+
+from mtof_gym.episode import REACHED
+from mtof_gym.robots.assets import assets
+from mtof_gym.sim.simulator import Simulator
+
+#: The goals of test case 1 up to this release: jointly reachable only with the pelvis turned.
+OLD_LEFT, OLD_RIGHT = [0.33, -0.20, 0.90], [-0.02, -0.15, 0.82]
+
+
+def test_upper_body_joints_are_torso_arms_and_neck():
+    names = upper_body_joints()
+    assert {"torso_pitch", "torso_roll", "torso_yaw", "l_elbow", "r_shoulder_pitch"} <= set(names)
+    assert not any(k in n for n in names for k in ("hip", "knee", "ankle"))
+
+
+def test_pelvis_turn_is_zero_at_the_standing_pose():
+    assert pelvis_turn(assets().q0) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_controller_holds_the_standing_pose():
+    sim = Simulator(assets(), ("left_hand", "right_hand"))
+    goals = {"left_hand": sim.task_start[0], "right_hand": sim.task_start[1]}
+    hold = hold_configuration(assets().q0, goals, duration=0.5)
+    assert hold["termination_reason"] is None
+    assert max(hold["final_errors"].values()) < 0.005
+    assert holdable(hold)
+
+
+def test_pelvis_free_ik_turns_the_pelvis_and_the_controller_does_not_keep_it():
+    free = joint_ik(OLD_LEFT, OLD_RIGHT, starts=4, pelvis_weight=0.0)
+    assert max(free["left"], free["right"]) < 0.01
+    assert free["pelvis_turn"] > 0.5
+    held = joint_ik(OLD_LEFT, OLD_RIGHT, starts=4, pelvis_weight=1.0)
+    assert held["pelvis_turn"] < 0.05
+    assert max(held["left"], held["right"]) > REACHED  # 3.6 cm from 4 starts
+
+
+def test_joint_ik_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="starts=0"):
+        joint_ik(OLD_LEFT, OLD_RIGHT, starts=0)
+    with pytest.raises(ValueError, match=r"spread=1\.5"):
+        joint_ik(OLD_LEFT, OLD_RIGHT, spread=1.5)
+
+
+def test_a_start_of_the_wrong_shape_is_refused():
+    sim = Simulator(assets(), ("left_hand",))
+    with pytest.raises(ValueError, match=r"start has shape \(3,\)"):
+        sim.reset(np.zeros(3))
+
+
+def test_a_posture_that_is_a_fall_is_a_result():
+    q = assets().q0.copy()
+    q[2] -= 0.3  # the base 30 cm lower: below the fall height at the first tick
+    hold = hold_configuration(q, {"left_hand": [0.3, 0.1, 0.7]}, duration=0.1)
+    assert hold["termination_reason"] == "fall" and not holdable(hold)
+    assert hold["final_errors"]["left_hand"] == float("inf")
