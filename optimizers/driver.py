@@ -32,8 +32,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from optimizers.base import Optimizer, check_finite_costs
+from optimizers.base import check_finite_costs
 from optimizers.errors import OptimizerError
+from optimizers.protocol import AskTell
 
 __all__ = [
     "HISTORY_COLUMNS",
@@ -95,10 +96,10 @@ class Callback:
     run that had already met its stop rule does not continue.
     """
 
-    def on_step(self, optimizer: Optimizer, step: Step) -> None:
+    def on_step(self, optimizer: AskTell, step: Step) -> None:
         """Side job after an update (record, write, show)."""
 
-    def stop(self, optimizer: Optimizer, step: Step) -> str | None:
+    def stop(self, optimizer: AskTell, step: Step) -> str | None:
         """A reason to stop after this step, or None."""
         return None
 
@@ -122,7 +123,7 @@ class DriveResult:
 
 
 def drive(
-    optimizer: Optimizer,
+    optimizer: AskTell,
     evaluate: BatchEvaluate,
     budget: int,
     *,
@@ -134,7 +135,9 @@ def drive(
     """Run ``optimizer`` until its ``n_updates`` reaches ``budget``, it stops, or a callback does.
 
     Args:
-        optimizer: any :class:`~optimizers.base.Optimizer` (updated in place).
+        optimizer: any :class:`~optimizers.protocol.AskTell`: an
+            :class:`~optimizers.base.Optimizer` or an adapted one (:func:`optimizers.adapt`),
+            updated in place.
         evaluate: the batch evaluator, see :data:`BatchEvaluate`.
         budget: total number of updates (``optimizer.n_updates`` counts updates of earlier calls).
         callbacks: side jobs and stop rules, see :class:`Callback`.
@@ -193,7 +196,7 @@ def drive(
             return finish(reason)
 
 
-def _first_reason(callbacks: Sequence[Callback], optimizer: Optimizer, step: Step) -> str | None:
+def _first_reason(callbacks: Sequence[Callback], optimizer: AskTell, step: Step) -> str | None:
     for cb in callbacks:
         reason = cb.stop(optimizer, step)
         if reason:
@@ -219,7 +222,7 @@ def _evaluate(
     return results, costs
 
 
-def history_row(optimizer: Optimizer, step: Step) -> dict[str, Any]:
+def history_row(optimizer: AskTell, step: Step) -> dict[str, Any]:
     """The :data:`HISTORY_COLUMNS` of a step (JSON data; None for what does not exist yet).
 
     ``cost_of_mean`` is the cost of the mean after the update, ``cost_best_sample`` and
@@ -255,7 +258,7 @@ class History(Callback):
     extra: Callable[[Step], Mapping[str, Any]] | None = None
     rows: list[dict[str, Any]] = field(default_factory=list)
 
-    def on_step(self, optimizer: Optimizer, step: Step) -> None:
+    def on_step(self, optimizer: AskTell, step: Step) -> None:
         row = history_row(optimizer, step)
         if self.extra is not None:
             row.update(self.extra(step))
@@ -268,7 +271,7 @@ class StopAtCost(Callback):
 
     threshold: float
 
-    def stop(self, optimizer: Optimizer, step: Step) -> str | None:
+    def stop(self, optimizer: AskTell, step: Step) -> str | None:
         if step.mean_result is not None and step.mean_result["cost"] <= self.threshold:
             return "threshold"
         return None

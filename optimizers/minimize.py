@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from optimizers.base import Optimizer
 from optimizers.driver import HISTORY_COLUMNS, Callback, History, Step, drive
 from optimizers.errors import OptimizerError
+from optimizers.protocol import AskTell
 
 __all__ = ["HISTORY_COLUMNS", "Evaluate", "minimize"]
 
@@ -25,11 +25,11 @@ Evaluate = Callable[[CostFunction, Sequence[NDArray[np.float64]]], Iterable[Any]
 
 def minimize(
     f: CostFunction,
-    optimizer: Optimizer,
+    optimizer: AskTell,
     updates: int = 100,
     *,
     evaluate: Evaluate = map,
-    callback: Callable[[Optimizer, dict[str, Any]], bool | None] | None = None,
+    callback: Callable[[AskTell, dict[str, Any]], bool | None] | None = None,
     eval_mean: bool = True,
 ) -> pd.DataFrame:
     """Minimise ``f`` with ``optimizer`` for at most ``updates`` updates.
@@ -45,7 +45,8 @@ def minimize(
         f: cost function of one parameter vector (dim,), returning a finite float, or a tuple
             ``(cost, parts)`` with ``parts`` a dict of named float parts of the cost (DmpBbo-style
             labelled parts), which are recorded as extra columns.
-        optimizer: any :class:`~optimizers.base.Optimizer`.
+        optimizer: any :class:`~optimizers.protocol.AskTell`: an
+            :class:`~optimizers.base.Optimizer` or an adapted one (:func:`optimizers.adapt`).
         updates: maximum number of updates (``tell`` calls) in this call.
         evaluate: map-like ``evaluate(f, xs) -> iterable of f(x)``, order preserved, where ``xs``
             is a list of (dim,) arrays (each a private copy). The builtin ``map`` (default,
@@ -111,13 +112,13 @@ def minimize(
 class _UserCallback(Callback):
     """``callback(optimizer, row)`` after each row; True stops ("callback")."""
 
-    def __init__(self, fn: Callable[[Optimizer, dict[str, Any]], bool | None], history: History):
+    def __init__(self, fn: Callable[[AskTell, dict[str, Any]], bool | None], history: History):
         self.fn, self.history, self.stopped = fn, history, False
 
-    def on_step(self, optimizer: Optimizer, step: Step) -> None:
+    def on_step(self, optimizer: AskTell, step: Step) -> None:
         self.stopped = bool(self.fn(optimizer, dict(self.history.rows[-1])))
 
-    def stop(self, optimizer: Optimizer, step: Step) -> str | None:
+    def stop(self, optimizer: AskTell, step: Step) -> str | None:
         return "callback" if self.stopped else None
 
 
