@@ -31,7 +31,7 @@ import math
 import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from typing import Any, ClassVar, Literal, NamedTuple, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -44,6 +44,9 @@ from optimizers.errors import (
     UnknownOptimizerError,
 )
 
+if TYPE_CHECKING:
+    from optimizers.protocol import AskTell
+
 __all__ = [
     "REPAIRED_MODES",
     "Best",
@@ -53,6 +56,7 @@ __all__ = [
     "Seed",
     "from_state_dict",
     "register",
+    "register_state_loader",
     "registered",
 ]
 
@@ -68,6 +72,7 @@ REPAIRED_MODES = ("accept", "strict")
 RepairedMode = Literal["accept", "strict"]
 
 _REGISTRY: dict[str, type[Optimizer]] = {}
+_STATE_LOADERS: dict[str, Callable[[dict[str, Any]], AskTell]] = {}
 
 _T = TypeVar("_T", bound="type[Optimizer]")
 
@@ -116,7 +121,7 @@ def register(name: str) -> Callable[[_T], _T]:
     """
 
     def decorator(cls: _T) -> _T:
-        if name in _REGISTRY:
+        if name in _REGISTRY or name in _STATE_LOADERS:
             raise OptimizerError(f"optimiser name {name!r} is already registered")
         cls.name = name
         _REGISTRY[name] = cls
@@ -130,11 +135,26 @@ def registered() -> dict[str, type[Optimizer]]:
     return dict(sorted(_REGISTRY.items()))
 
 
-def from_state_dict(state: dict[str, Any]) -> Optimizer:
-    """Rebuild an optimiser of any registered kind from :meth:`Optimizer.state_dict` output.
+def register_state_loader(name: str, loader: Callable[[dict[str, Any]], AskTell]) -> None:
+    """Let :func:`from_state_dict` restore state dicts named ``name`` that no registered class
+    makes (the adapters of :mod:`optimizers.adapters` use it).
 
     Args:
-        state: the dict, dispatched on its ``"name"`` key.
+        name: the ``"name"`` of the state dicts ``loader`` restores.
+        loader: ``loader(state) -> optimiser``.
+    """
+    if name in _REGISTRY or name in _STATE_LOADERS:
+        raise OptimizerError(f"state dict name {name!r} is already registered")
+    _STATE_LOADERS[name] = loader
+
+
+def from_state_dict(state: dict[str, Any]) -> AskTell:
+    """Rebuild an optimiser of any registered kind from its ``state_dict()`` output.
+
+    Args:
+        state: the dict, dispatched on its ``"name"`` key: a registered optimiser
+            (:meth:`Optimizer.state_dict`) or an adapted one
+            (:meth:`optimizers.adapters.Adapter.state_dict`, name ``"adapted"``).
 
     Raises:
         UnknownOptimizerError: if the name is not registered.
@@ -143,10 +163,13 @@ def from_state_dict(state: dict[str, Any]) -> Optimizer:
     if not isinstance(state, dict) or "name" not in state:
         raise OptimizerError("a state dict must be a dict with a 'name' key (from state_dict())")
     name = state["name"]
+    if name in _STATE_LOADERS:
+        return _STATE_LOADERS[name](state)
     if name not in _REGISTRY:
         raise UnknownOptimizerError(
             f"state dict names optimiser {name!r}, which is not registered; "
-            f"registered: {', '.join(sorted(_REGISTRY))}"
+            f"registered: {', '.join(sorted(_REGISTRY))}, and the state dicts of adapted "
+            f"optimisers: {', '.join(sorted(_STATE_LOADERS)) or 'none'}"
         )
     return _REGISTRY[name]._from_state(state)
 
@@ -678,11 +701,12 @@ class Optimizer(ABC):
         }
 
     @classmethod
-    def from_state_dict(cls, state: dict[str, Any]) -> Optimizer:
+    def from_state_dict(cls, state: dict[str, Any]) -> AskTell:
         """Rebuild an optimiser from :meth:`state_dict` output (after a JSON round trip too).
 
-        On :class:`Optimizer` itself this dispatches on ``state["name"]``; on a subclass the name
-        must match it. The result continues bit-identically to the optimiser that was saved.
+        On :class:`Optimizer` itself this dispatches on ``state["name"]`` (like the module-level
+        :func:`from_state_dict`, adapted optimisers included); on a subclass the name must match
+        it. The result continues bit-identically to the optimiser that was saved.
         """
         if cls is Optimizer:
             return from_state_dict(state)

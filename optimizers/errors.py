@@ -8,7 +8,10 @@ choices where there is a finite set of them.
 from __future__ import annotations
 
 __all__ = [
+    "AdaptError",
+    "CheckpointError",
     "InvalidTellError",
+    "MissingDependencyError",
     "NonFiniteCostError",
     "OptimizerError",
     "RepairedSamplesWarning",
@@ -27,6 +30,19 @@ class UnknownOptimizerError(OptimizerError):
 
 class UnknownOptionError(OptimizerError):
     """A keyword option an optimiser does not take (the message lists the ones it takes)."""
+
+
+class AdaptError(OptimizerError):
+    """An object that :func:`optimizers.adapt` cannot turn into the ask/tell protocol (the message
+    names its type and what it lacks, e.g. "has no tell()")."""
+
+
+class CheckpointError(OptimizerError):
+    """An optimiser whose state cannot be saved or restored (the message says why)."""
+
+
+class MissingDependencyError(OptimizerError):
+    """An optional library (pycma, nevergrad) needed by an optimiser name is not installed."""
 
 
 class InvalidTellError(OptimizerError):

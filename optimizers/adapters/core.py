@@ -1,0 +1,551 @@
+"""What every adapter shares: the public ask/tell, counters, best, the private RNG, checkpoints.
+
+:class:`Adapter` turns an outside optimiser (a pycma strategy, a nevergrad optimiser, any object
+with ``ask`` and ``tell``) into the package's protocol (:class:`~optimizers.protocol.AskTell`).
+Like :class:`~optimizers.base.Optimizer` it writes the public ``ask``/``tell`` once; a subclass
+implements only its calls into the library (``_ask``, ``_tell``, ``_current_mean``, ...).
+
+Numpy's global RNG. pycma samples from ``numpy.random`` (the global, legacy RNG) by default and
+nevergrad uses it in places (e.g. its meta-model and some configured optimisers), so such a
+library's numbers depend on whatever else draws from the global RNG, and a pickled optimiser does
+not carry them. An adapter therefore gives the wrapped object a private stream of it
+(:class:`PrivateGlobalRNG`): around every call into the object it swaps the global state for the
+private one and back, so the object's draws neither disturb nor depend on other users of the
+global RNG, and the stream is saved in the checkpoint. This is not thread-safe: do not use the
+global RNG from another thread while an adapter runs.
+
+Checkpoints. :meth:`Adapter.state_dict` pickles the wrapped object (each library's own way) and
+embeds the bytes base64-encoded in a strict-JSON dict, with the adapter's counters, best sample,
+cached mean and sigma and the private RNG stream; :func:`optimizers.from_state_dict` restores it,
+and the restored adapter continues exactly as the saved one would have. Unpickling runs code named
+in the data: restore checkpoints only from sources you trust.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import pickle
+from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from optimizers.base import (
+    Best,
+    RepairSummary,
+    _plain,
+    as_vector,
+    check_finite_costs,
+    positive_vector,
+    register_state_loader,
+)
+from optimizers.errors import CheckpointError, InvalidTellError, OptimizerError
+
+__all__ = [
+    "STATE_NAME",
+    "STATE_VERSION",
+    "Adapter",
+    "PrivateGlobalRNG",
+    "check_start",
+    "dumps",
+    "loads",
+    "preserved_global_rng",
+]
+
+STATE_NAME = "adapted"
+"""The ``"name"`` of every adapter's state dict (:func:`optimizers.from_state_dict` reads it)."""
+
+STATE_VERSION = 1
+"""Version of the :meth:`Adapter.state_dict` format."""
+
+
+@contextmanager
+def preserved_global_rng() -> Iterator[None]:
+    """Leave numpy's global RNG as found (e.g. around ``import nevergrad``, which draws from it)."""
+    saved = np.random.get_state(legacy=False)  # noqa: NPY002 (the global RNG is what is shielded)
+    try:
+        yield
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
+
+
+class PrivateGlobalRNG:
+    """A private stream of numpy's global (legacy MT19937) RNG for one wrapped object.
+
+    Args:
+        state: the stream's state, as ``numpy.random.get_state(legacy=False)`` returns it or as
+            :meth:`to_json` wrote it.
+    """
+
+    def __init__(self, state: dict[str, Any]) -> None:
+        self._state = state
+
+    @classmethod
+    def capture(cls) -> PrivateGlobalRNG:
+        """A stream starting from the global state now (e.g. where pycma's seed put it)."""
+        return cls(np.random.get_state(legacy=False))  # noqa: NPY002
+
+    @classmethod
+    def seeded(cls, seed: int | np.random.SeedSequence) -> PrivateGlobalRNG:
+        """A stream seeded like ``numpy.random.seed(seed)`` (an int) or from a SeedSequence."""
+        if isinstance(seed, np.random.SeedSequence):
+            return cls(np.random.RandomState(np.random.MT19937(seed)).get_state(legacy=False))
+        return cls(np.random.RandomState(seed).get_state(legacy=False))
+
+    @contextmanager
+    def active(self) -> Iterator[None]:
+        """Make the private stream numpy's global RNG inside, and restore the outer one after."""
+        outer = np.random.get_state(legacy=False)  # noqa: NPY002
+        np.random.set_state(self._state)  # noqa: NPY002
+        try:
+            yield
+        finally:
+            self._state = np.random.get_state(legacy=False)  # noqa: NPY002
+            np.random.set_state(outer)  # noqa: NPY002
+
+    def to_json(self) -> dict[str, Any]:
+        """The stream's state as strict-JSON data (the MT19937 key as 624 ints)."""
+        return _plain(self._state)
+
+
+_GLOBAL_RNG_ID = "numpy.random.mtrand._rand"
+
+
+class _Pickler(pickle.Pickler):
+    """Pickles numpy's global RandomState as a reference to it, not as a copy."""
+
+    def persistent_id(self, obj: Any) -> str | None:
+        return _GLOBAL_RNG_ID if obj is np.random.mtrand._rand else None
+
+
+class _Unpickler(pickle.Unpickler):
+    def persistent_load(self, pid: Any) -> Any:
+        if pid == _GLOBAL_RNG_ID:
+            return np.random.mtrand._rand
+        raise pickle.UnpicklingError(f"unknown persistent id {pid!r} in an adapter's pickle")
+
+
+def dumps(obj: Any) -> bytes:
+    """``pickle.dumps(obj)``, but numpy's global RNG stays a reference to the global RNG.
+
+    pycma's default ``randn`` option, ``numpy.random.randn``, is a method of numpy's global
+    RandomState; a plain pickle copies that RandomState, so the unpickled strategy would draw from
+    a frozen copy of it instead of from its adapter's private stream. With this pickler it draws
+    from the global RNG again (which the adapter sets to the private stream, saved beside).
+    """
+    buffer = io.BytesIO()
+    _Pickler(buffer, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
+    return buffer.getvalue()
+
+
+def loads(data: bytes) -> Any:
+    """Inverse of :func:`dumps` (it runs code named in the data: trusted data only)."""
+    return _Unpickler(io.BytesIO(data)).load()
+
+
+def check_start(
+    mean: ArrayLike, sigma: ArrayLike, bounds: tuple[ArrayLike, ArrayLike] | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], tuple[NDArray, NDArray] | None]:
+    """The checked start of a search: mean, sigma and bounds, as the optimisers require them.
+
+    Args:
+        mean: the starting point  # (dim,); finite
+        sigma: initial spread, one number or one per parameter  # () or (dim,); finite, > 0
+        bounds: None or ``(lower, upper)``, numbers or arrays (dim,), with lower < upper and the
+            mean inside (+-inf for an open side).
+
+    Returns:
+        ``(mean (dim,), sigma (dim,), None or (lower (dim,), upper (dim,)))``
+
+    Raises:
+        OptimizerError: naming the bad value and what was expected.
+    """
+    try:
+        x0 = np.array(mean, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise OptimizerError(f"mean must be a 1-D array of numbers, got {mean!r}") from exc
+    if x0.ndim != 1 or x0.size == 0 or not np.all(np.isfinite(x0)):
+        raise OptimizerError(
+            f"mean must be a non-empty, finite 1-D array (dim,), got shape {x0.shape}: {mean!r}"
+        )
+    dim = x0.size
+    sigma_vec = positive_vector("sigma", sigma, dim)
+    if bounds is None:
+        return x0, sigma_vec, None
+    if not isinstance(bounds, tuple | list) or len(bounds) != 2:
+        raise OptimizerError(
+            f"bounds must be a (lower, upper) pair of numbers or arrays of shape ({dim},), "
+            f"got {bounds!r}"
+        )
+    lower = as_vector("bounds[0] (lower)", bounds[0], dim)
+    upper = as_vector("bounds[1] (upper)", bounds[1], dim)
+    bad = np.isnan(lower) | np.isnan(upper) | ~(lower < upper)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise OptimizerError(
+            f"bounds need lower < upper everywhere; at index {i}: lower {float(lower[i])}, "
+            f"upper {float(upper[i])}"
+        )
+    outside = (x0 < lower) | (x0 > upper)
+    if outside.any():
+        i = int(np.flatnonzero(outside)[0])
+        raise OptimizerError(
+            f"initial mean[{i}] = {float(x0[i])} lies outside bounds "
+            f"[{float(lower[i])}, {float(upper[i])}]"
+        )
+    return x0, sigma_vec, (lower, upper)
+
+
+class Adapter(ABC):
+    """An outside optimiser behind the package's ask/tell protocol (build one with
+    :func:`optimizers.adapt`).
+
+    The adapter keeps the pending population (``ask()`` again before ``tell()`` returns it
+    without asking the library again), checks told samples and costs like
+    :meth:`optimizers.Optimizer.tell`, counts updates and evaluations made through it, tracks the
+    best told sample, and caches :attr:`mean` and :attr:`sigma` after every update (so reading
+    them never calls into the library, whose recommendation may cost or draw numbers).
+
+    Args:
+        wrapped: the outside optimiser.
+        rng: its private stream of numpy's global RNG.
+        dim: number of parameters.
+        popsize: samples per ask (0 when not known before the first ask).
+        mean: the mean before the first update, or None to ask the library for it.
+        sigma: the spread before the first update  # (dim,)
+    """
+
+    kind: ClassVar[str] = ""
+    """Which library the subclass wraps (stored in the state dict)."""
+
+    _kinds: ClassVar[dict[str, type[Adapter]]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.kind:
+            Adapter._kinds[cls.kind] = cls
+
+    def __init__(
+        self,
+        wrapped: Any,
+        *,
+        rng: PrivateGlobalRNG,
+        dim: int,
+        popsize: int,
+        mean: NDArray[np.float64] | None,
+        sigma: NDArray[np.float64],
+    ) -> None:
+        self._wrapped = wrapped
+        self._rng = rng
+        self._dim = int(dim)
+        self._popsize = int(popsize)
+        self._n_updates = 0
+        self._n_evaluations = 0
+        self._best: Best | None = None
+        self._pending: NDArray[np.float64] | None = None
+        self._handles: Any = None  # what the library's ask returned, for its tell
+        self._spread: NDArray[np.float64] | None = None  # std of the last told population
+        self._sigma = self._checked("sigma", sigma)
+        if mean is None:
+            with self._rng.active():
+                mean = self._current_mean()
+        self._mean = self._checked("mean", mean)
+
+    # --- hooks for subclasses ----------------------------------------------------------------
+
+    @abstractmethod
+    def _ask(self) -> tuple[ArrayLike, Any]:
+        """Ask the library for a population (called with the private RNG active).
+
+        Returns:
+            ``(samples (n, dim), handles)``, handles being whatever :meth:`_tell` needs to tell
+            the library about these samples.
+        """
+
+    @abstractmethod
+    def _tell(self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: Any) -> None:
+        """Tell the library (called with the private RNG active).
+
+        Args:
+            samples: the told samples  # (n, dim)
+            costs: their finite costs  # (n,)
+            rows: indices of the samples that differ from the asked ones (repaired by the
+                caller), increasing; the others are ``self._handles``'s own.
+        """
+
+    @abstractmethod
+    def _current_mean(self) -> ArrayLike:
+        """The library's current estimate of the optimum  # (dim,)."""
+
+    def _current_sigma(self) -> ArrayLike | None:
+        """The library's spread per parameter (dim,), or None to use the last population's."""
+        return None
+
+    def _stop(self) -> bool:
+        return False
+
+    @abstractmethod
+    def _dumps(self) -> bytes:
+        """The wrapped object's pickle (raise :class:`CheckpointError` when it cannot be made)."""
+
+    @classmethod
+    def _loads(cls, data: bytes) -> Any:
+        """Inverse of :meth:`_dumps`."""
+        return loads(data)
+
+    # --- public protocol -----------------------------------------------------------------------
+
+    @property
+    def wrapped(self) -> Any:
+        """The outside optimiser, to inspect only (asking or telling it breaks the adapter)."""
+        return self._wrapped
+
+    @property
+    def dim(self) -> int:
+        """Number of parameters."""
+        return self._dim
+
+    @property
+    def popsize(self) -> int:
+        """Number of samples per :meth:`ask`."""
+        return self._popsize
+
+    @property
+    def n_updates(self) -> int:
+        """Number of :meth:`tell` calls made through this adapter (and those it was saved from)."""
+        return self._n_updates
+
+    @property
+    def n_evaluations(self) -> int:
+        """Number of samples told through this adapter."""
+        return self._n_evaluations
+
+    @property
+    def mean(self) -> NDArray[np.float64]:
+        """The estimate of the optimum after the last update (a copy)  # (dim,)."""
+        return self._mean.copy()
+
+    @property
+    def sigma(self) -> NDArray[np.float64]:
+        """The spread per parameter after the last update (a copy)  # (dim,)."""
+        return self._sigma.copy()
+
+    @property
+    def best(self) -> Best | None:
+        """Best sample told through this adapter and its cost, or None before the first tell."""
+        if self._best is None:
+            return None
+        return Best(self._best.x.copy(), self._best.cost)
+
+    def ask(self) -> NDArray[np.float64]:
+        """Ask the library for the next population; again before :meth:`tell`, the same one.
+
+        Returns:
+            samples  # (popsize, dim)
+
+        Raises:
+            OptimizerError: the library returned something else than finite vectors of ``dim``
+                numbers.
+        """
+        if self._pending is None:
+            with self._rng.active():
+                samples, handles = self._ask()
+            try:
+                arr = np.array(samples, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise OptimizerError(
+                    f"{self._type_name()}.ask() returned {type(samples).__name__}, not a "
+                    f"(popsize, {self._dim}) array or a list of vectors: {exc}"
+                ) from exc
+            if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] != self._dim:
+                raise OptimizerError(
+                    f"{self._type_name()}.ask() returned shape {arr.shape}, expected "
+                    f"(popsize, {self._dim}): one row of {self._dim} numbers per sample"
+                )
+            if not np.all(np.isfinite(arr)):
+                raise OptimizerError(f"{self._type_name()}.ask() returned non-finite samples")
+            arr.flags.writeable = False
+            self._pending, self._handles = arr, handles
+            self._popsize = arr.shape[0]
+        return self._pending.copy()
+
+    def tell(self, samples: ArrayLike, costs: ArrayLike) -> RepairSummary:
+        """Tell the library the costs of the last asked population.
+
+        Rows told unchanged reach the library as its own objects (pycma's arrays, nevergrad's
+        candidates); rows that differ (repaired by the caller) are handed to it as new points,
+        which each library handles its own way (pycma repairs long steps, nevergrad tells them
+        as not asked, an ask/tell object gets them as they are).
+
+        Args:
+            samples: the evaluated population, as asked (possibly repaired)  # (popsize, dim)
+            costs: one finite cost per sample, lower is better  # (popsize,)
+
+        Returns:
+            Which told samples differ from the asked ones, and by how much.
+
+        Raises:
+            InvalidTellError: no pending :meth:`ask`, or samples or costs of the wrong shape, or a
+                non-finite sample. A refused call changes nothing: tell again.
+            NonFiniteCostError: a cost is NaN or infinite.
+        """
+        pending = self._pending
+        if pending is None:
+            raise InvalidTellError("tell() called without a pending ask(): call ask() first")
+        try:
+            told = np.array(samples, dtype=float)
+            costs_arr = np.array(costs, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidTellError(f"samples and costs must be numeric arrays: {exc}") from exc
+        if told.shape != pending.shape:
+            raise InvalidTellError(
+                f"samples has shape {told.shape}, expected {pending.shape} "
+                "(the population returned by the last ask())"
+            )
+        if costs_arr.shape != (len(pending),):
+            raise InvalidTellError(
+                f"costs has shape {costs_arr.shape}, expected ({len(pending)},) "
+                "(one cost per asked sample)"
+            )
+        if not np.all(np.isfinite(told)):
+            i, j = (int(k) for k in np.argwhere(~np.isfinite(told))[0])
+            raise InvalidTellError(f"samples[{i}, {j}] = {float(told[i, j])!r} is not finite")
+        check_finite_costs(costs_arr)
+        rows = np.flatnonzero((told != pending).any(axis=1))
+        distance = float(np.linalg.norm(told[rows] - pending[rows], axis=1).max(initial=0.0))
+        with self._rng.active():
+            self._tell(told, costs_arr, rows)
+        i_best = int(np.argmin(costs_arr))
+        if self._best is None or costs_arr[i_best] < self._best.cost:
+            self._best = Best(told[i_best].copy(), float(costs_arr[i_best]))
+        self._n_updates += 1
+        self._n_evaluations += len(told)
+        self._spread = told.std(axis=0)
+        self._pending, self._handles = None, None
+        with self._rng.active():
+            mean, sigma = self._current_mean(), self._current_sigma()
+        self._mean = self._checked("mean", mean)
+        self._sigma = self._checked("sigma", self._spread if sigma is None else sigma)
+        return RepairSummary(tuple(int(i) for i in rows), distance)
+
+    def stop(self) -> bool:
+        """Whether the library's own termination criteria (or its budget) are met."""
+        with self._rng.active():
+            return bool(self._stop())
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}({self._type_name()}, dim={self._dim}, "
+            f"popsize={self._popsize}, n_updates={self._n_updates})"
+        )
+
+    def _type_name(self) -> str:
+        return type(self._wrapped).__name__
+
+    def _checked(self, name: str, value: ArrayLike) -> NDArray[np.float64]:
+        """``value`` as a finite float vector (dim,) (a scalar is broadcast), or raise."""
+        try:
+            arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (self._dim,)))
+        except (TypeError, ValueError) as exc:
+            raise OptimizerError(
+                f"the {name} of {self._type_name()} must be a number or {self._dim} numbers, got "
+                f"{value!r}"
+            ) from exc
+        if not np.all(np.isfinite(arr)):
+            raise OptimizerError(f"the {name} of {self._type_name()} is not finite: {value!r}")
+        return arr
+
+    # --- checkpoints ---------------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """The adapter and the wrapped object as strict-JSON data (the object pickled, base64).
+
+        Returns:
+            A dict for :func:`json.dumps`; restore it with :func:`optimizers.from_state_dict`.
+
+        Raises:
+            CheckpointError: between :meth:`ask` and :meth:`tell` (the library's pending asks are
+                part of its state: tell first), or when the wrapped object cannot be pickled.
+        """
+        if self._pending is not None:
+            raise CheckpointError(
+                f"cannot checkpoint the adapted {self._type_name()} between ask() and tell(): "
+                "its pending population is part of the library's state; tell it first"
+            )
+        data = self._dumps()
+        best = None if self._best is None else {"x": self._best.x.tolist(), "cost": self._best.cost}
+        return {
+            "name": STATE_NAME,
+            "version": STATE_VERSION,
+            "kind": self.kind,
+            "type": f"{type(self._wrapped).__module__}.{type(self._wrapped).__qualname__}",
+            "dim": self._dim,
+            "popsize": self._popsize,
+            "n_updates": self._n_updates,
+            "n_evaluations": self._n_evaluations,
+            "best": best,
+            "mean": self._mean.tolist(),
+            "sigma": self._sigma.tolist(),
+            "spread": None if self._spread is None else self._spread.tolist(),
+            "rng": {"numpy_global": self._rng.to_json()},
+            "pickle_bytes": len(data),
+            "pickle": base64.b64encode(data).decode("ascii"),
+        }
+
+    @classmethod
+    def from_state_dict(cls, state: dict[str, Any]) -> Adapter:
+        """Rebuild an adapter from :meth:`state_dict` output (after a JSON round trip too).
+
+        Raises:
+            CheckpointError: a malformed state, another format version, an unknown kind, or a
+                pickle that does not load (e.g. its library is not installed).
+        """
+        if not isinstance(state, dict) or state.get("name") != STATE_NAME:
+            raise CheckpointError(f"not an adapter state dict (name {STATE_NAME!r} expected)")
+        if state.get("version") != STATE_VERSION:
+            raise CheckpointError(
+                f"adapter state dict version {state.get('version')!r} is not supported "
+                f"(expected {STATE_VERSION})"
+            )
+        kind = state.get("kind")
+        if kind not in Adapter._kinds:
+            raise CheckpointError(
+                f"adapter state dict of unknown kind {kind!r}; known: {', '.join(Adapter._kinds)}"
+            )
+        sub = Adapter._kinds[kind]
+        try:
+            data = base64.b64decode(state["pickle"], validate=True)
+            with preserved_global_rng():  # unpickling may import the library, which may draw
+                wrapped = sub._loads(data)
+        except CheckpointError:
+            raise
+        except Exception as exc:
+            raise CheckpointError(
+                f"cannot restore the adapted {state.get('type')}: its pickle does not load "
+                f"({type(exc).__name__}: {exc})"
+            ) from exc
+        adapter = sub.__new__(sub)
+        Adapter.__init__(
+            adapter,
+            wrapped,
+            rng=PrivateGlobalRNG(state["rng"]["numpy_global"]),
+            dim=int(state["dim"]),
+            popsize=int(state["popsize"]),
+            mean=np.asarray(state["mean"], dtype=float),
+            sigma=np.asarray(state["sigma"], dtype=float),
+        )
+        adapter._n_updates = int(state["n_updates"])
+        adapter._n_evaluations = int(state["n_evaluations"])
+        best = state["best"]
+        if best is not None:
+            adapter._best = Best(np.array(best["x"], dtype=float), float(best["cost"]))
+        if state["spread"] is not None:
+            adapter._spread = np.array(state["spread"], dtype=float)
+        return adapter
+
+
+register_state_loader(STATE_NAME, Adapter.from_state_dict)
