@@ -1,8 +1,12 @@
 """Black-box optimisers with one ask/tell protocol: PI^BB, CMA-ES (via pycma), random search.
 
-The package depends on numpy and pandas (and imports ``cma`` only when a :class:`CMAES` is built);
-it never imports the simulation stack (mujoco, placo, gymnasium, mtof_gym), so it works for any
-objective.
+The protocol is written down in :class:`AskTell`; :func:`adapt` puts outside optimisers behind it
+(a pycma strategy, a nevergrad optimiser, any object with ``ask`` and ``tell``), and
+:func:`make` builds them by name too (``"cma:CMAEvolutionStrategy"``, ``"ng:NGOpt"``).
+
+The package depends on numpy and pandas (and imports ``cma`` only when a pycma strategy is built,
+nevergrad only when a nevergrad optimiser is: nevergrad is optional); it never imports the
+simulation stack (mujoco, placo, gymnasium, mtof_gym), so it works for any objective.
 
 Example:
     >>> import numpy as np, optimizers
@@ -12,6 +16,7 @@ Example:
     True
 """
 
+from optimizers.adapters import Adapter, adapt, make_nevergrad, make_pycma
 from optimizers.base import (
     REPAIRED_MODES,
     Best,
@@ -34,7 +39,10 @@ from optimizers.driver import (
     history_row,
 )
 from optimizers.errors import (
+    AdaptError,
+    CheckpointError,
     InvalidTellError,
+    MissingDependencyError,
     NonFiniteCostError,
     OptimizerError,
     RepairedSamplesWarning,
@@ -43,8 +51,9 @@ from optimizers.errors import (
 )
 from optimizers.minimize import minimize
 from optimizers.pibb import COVARIANCE_UPDATES, PIBB, floor_covariance, pibb_update, pibb_weights
+from optimizers.protocol import AskTell
 from optimizers.random_search import RandomSearch
-from optimizers.registry import make, names, options
+from optimizers.registry import check_name, make, names, options
 
 __all__ = [
     "CMAES",
@@ -52,11 +61,16 @@ __all__ = [
     "HISTORY_COLUMNS",
     "PIBB",
     "REPAIRED_MODES",
+    "AdaptError",
+    "Adapter",
+    "AskTell",
     "Best",
     "Callback",
+    "CheckpointError",
     "DriveResult",
     "History",
     "InvalidTellError",
+    "MissingDependencyError",
     "NonFiniteCostError",
     "Optimizer",
     "OptimizerError",
@@ -69,11 +83,15 @@ __all__ = [
     "StopAtCost",
     "UnknownOptimizerError",
     "UnknownOptionError",
+    "adapt",
+    "check_name",
     "drive",
     "floor_covariance",
     "from_state_dict",
     "history_row",
     "make",
+    "make_nevergrad",
+    "make_pycma",
     "minimize",
     "names",
     "options",
