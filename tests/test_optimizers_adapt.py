@@ -188,6 +188,18 @@ def test_tell_checks_shapes_and_costs() -> None:
     assert opt.tell(repaired, np.arange(6.0)).rows == (1,)
 
 
+@pytest.mark.parametrize("kind", ["pycma-made", "ng-NGOpt-made", "ask-tell-global-rng"])
+def test_repaired_samples_reach_the_library(kind: str) -> None:
+    opt = FACTORIES[kind]()
+    repaired = 0
+    for _ in range(3):
+        clipped = np.clip(opt.ask(), 2.8, 3.2)  # a box of the caller's own
+        summary = opt.tell(clipped, [sphere(x) for x in clipped])
+        repaired += len(summary.rows)
+    assert repaired > 0 and opt.n_updates == 3
+    assert np.all((opt.best.x >= 2.8) & (opt.best.x <= 3.2))  # a told (repaired) sample
+
+
 # --- improvement on a 10-D sphere -----------------------------------------------------------------
 
 

@@ -267,7 +267,9 @@ class Adapter(ABC):
         """
 
     @abstractmethod
-    def _tell(self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: Any) -> None:
+    def _tell(
+        self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: NDArray[np.intp]
+    ) -> None:
         """Tell the library (called with the private RNG active).
 
         Args:

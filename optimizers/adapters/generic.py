@@ -104,7 +104,9 @@ class AskTellAdapter(Adapter):
         asked = self._wrapped.ask()
         return asked, asked
 
-    def _tell(self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: Any) -> None:
+    def _tell(
+        self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: NDArray[np.intp]
+    ) -> None:
         asked = self._handles
         if len(rows) == 0:
             told: Any = asked

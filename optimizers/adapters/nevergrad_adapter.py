@@ -137,7 +137,9 @@ class NevergradAdapter(Adapter):
         candidates = [self._wrapped.ask() for _ in range(self._popsize)]
         return [np.asarray(c.value, dtype=float) for c in candidates], candidates
 
-    def _tell(self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: Any) -> None:
+    def _tell(
+        self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: NDArray[np.intp]
+    ) -> None:
         candidates = list(self._handles)
         for i in rows:  # repaired by the caller: told to nevergrad as a point it did not ask
             candidates[i] = self._wrapped.parametrization.spawn_child(new_value=samples[i].copy())

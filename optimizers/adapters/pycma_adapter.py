@@ -80,7 +80,9 @@ class PycmaAdapter(Adapter):
         solutions = self._wrapped.ask()
         return solutions, solutions
 
-    def _tell(self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: Any) -> None:
+    def _tell(
+        self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: NDArray[np.intp]
+    ) -> None:
         solutions = list(self._handles)
         for i in rows:
             solutions[i] = samples[i].copy()
