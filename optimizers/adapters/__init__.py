@@ -23,7 +23,7 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
-from optimizers.adapters.core import STATE_NAME, Adapter, PrivateGlobalRNG
+from optimizers.adapters.core import STATE_NAME, Adapter
 from optimizers.adapters.generic import AskTellAdapter
 from optimizers.adapters.nevergrad_adapter import (
     NevergradAdapter,
@@ -32,6 +32,7 @@ from optimizers.adapters.nevergrad_adapter import (
     nevergrad_names,
 )
 from optimizers.adapters.pycma_adapter import PYCMA_NAMES, PycmaAdapter, make_pycma
+from optimizers.adapters.rng import PrivateGlobalRNG
 from optimizers.base import Optimizer
 from optimizers.errors import AdaptError, OptimizerError, UnknownOptimizerError
 
@@ -81,7 +82,7 @@ def adapt(
         mean: ask/tell object: the starting point (dim,), required when it has no ``mean``.
         sigma: nevergrad or ask/tell object: the spread reported before the first update.
         seed: seeds the object's private stream of numpy's global RNG as
-            ``numpy.random.seed(seed)`` would (see :mod:`optimizers.adapters.core`); None (the
+            ``numpy.random.seed(seed)`` would (see :mod:`optimizers.adapters.rng`); None (the
             default) starts it from a copy of the global state now, which is where pycma's
             ``{"seed": s}`` put it when the strategy was just built.
 

@@ -15,7 +15,7 @@ supplies:
   ``popsize``, the one given to :func:`optimizers.adapt`, else 0);
 - counters and ``best``: the adapter's.
 
-Checkpoints pickle the object (:func:`~optimizers.adapters.core.dumps`). An object that does not
+Checkpoints pickle the object (:func:`~optimizers.adapters.rng.dumps`). An object that does not
 pickle (a class defined inside a function, an open file, a lambda in an attribute, ...) cannot be
 checkpointed:
 ``state_dict()`` raises :class:`~optimizers.errors.CheckpointError` saying why, and the object
@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optimizers.adapters.core import Adapter, PrivateGlobalRNG, dumps
+from optimizers.adapters.core import Adapter
+from optimizers.adapters.rng import PrivateGlobalRNG, dumps
 from optimizers.errors import AdaptError, CheckpointError
 
 __all__ = ["AskTellAdapter"]

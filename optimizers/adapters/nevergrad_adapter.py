@@ -35,7 +35,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optimizers.adapters.core import Adapter, PrivateGlobalRNG, check_start, preserved_global_rng
+from optimizers.adapters.core import Adapter, check_start
+from optimizers.adapters.rng import PrivateGlobalRNG, preserved_global_rng
 from optimizers.base import Seed
 from optimizers.errors import (
     AdaptError,

@@ -16,9 +16,9 @@ What the adapter reads of the strategy:
   ``es.popsize``.
 
 Checkpoints embed the strategy's pickle, made like ``es.pickle_dumps()`` but keeping numpy's
-global RNG a reference (:func:`~optimizers.adapters.core.dumps`). pycma samples through its
+global RNG a reference (:func:`~optimizers.adapters.rng.dumps`). pycma samples through its
 ``'randn'`` option, which is ``numpy.random.randn`` (the global RNG) by default: the adapter's
-private stream of the global RNG (see :mod:`optimizers.adapters.core`) makes those draws
+private stream of the global RNG (see :mod:`optimizers.adapters.rng`) makes those draws
 reproducible and saves them with the strategy. A strategy adapted right after it was built with
 ``{"seed": s}`` draws exactly what pycma alone would.
 """
@@ -31,7 +31,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optimizers.adapters.core import Adapter, PrivateGlobalRNG, check_start, dumps
+from optimizers.adapters.core import Adapter, check_start
+from optimizers.adapters.rng import PrivateGlobalRNG, dumps
 from optimizers.base import Best, Seed
 from optimizers.errors import CheckpointError, OptimizerError, UnknownOptionError
 
