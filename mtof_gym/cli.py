@@ -128,6 +128,14 @@ def _sigma(text: str) -> float | dict[str, float]:
         ) from None
 
 
+def _optimizer_name(text: str) -> str:
+    try:
+        optimizers.check_name(text)
+    except optimizers.OptimizerError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def _existing(text: str) -> str:
     """A path that exists (a run directory or file named on the command line)."""
     if not Path(text).expanduser().exists():
@@ -518,7 +526,13 @@ def _add_optimize(sub) -> None:
         "time.",
     )
     _add_env_options(p)
-    p.add_argument("--optimizer", choices=optimizers.names(), default="pibb")
+    p.add_argument(
+        "--optimizer",
+        type=_optimizer_name,
+        default="pibb",
+        help=f"{', '.join(optimizers.names())}, cma:CMAEvolutionStrategy (pycma) or ng:NAME "
+        "(any optimiser of nevergrad's registry, e.g. ng:NGOpt; pip install mtof-gym[ng])",
+    )
     p.add_argument("--updates", type=_non_negative_int, default=15, help="update budget")
     p.add_argument("--popsize", type=_positive_int, default=8, help="samples per update")
     p.add_argument("--workers", type=_positive_int, help="parallel envs (default: one per core)")

@@ -219,7 +219,7 @@ class MultiTaskEnv(gym.Env):
             # is a pure function of (seed, action), as Gymnasium's determinism check requires.
             info["recording"] = result.recording
             info["wall_time"] = self.last_wall_time
-        return self._observation(), -float(result.total_cost), True, False, info
+        return self._observation(), -float(result.cost), True, False, info
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -1,13 +1,15 @@
-"""One scenario's episodes: DMPs fitted to the straight-line reaches, references, rollout, cost.
+"""One scenario's episodes: DMPs fitted to the straight-line reaches, references, rollout, cost,
+and the one record of an episode.
 
-:class:`EpisodeRunner` is what the Gymnasium env, the benchmarks and the goal search share: it
+:class:`EpisodeRunner` is what the Gymnasium env, the evaluators and the benchmarks share: it
 builds the simulator once, fits one DMP per task (a palm, another frame or the centre of mass) by
-LWR to a minimum-jerk demonstration, and turns a set of DMPs into a scored episode.
+LWR to a minimum-jerk demonstration, and turns a set of DMPs into an :class:`EpisodeResult`, the
+one record of an episode: the env's ``info`` is its :meth:`~EpisodeResult.to_record`, a run's
+``results.csv`` holds its :meth:`~EpisodeResult.flat` form, and every benchmark reads those.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,14 +18,15 @@ from mtof_gym.control.controller import ControllerConfig
 from mtof_gym.cost import (
     FAILURE_PENALTY,
     GOAL_WEIGHT,
-    CostBreakdown,
     compatibility_cost,
     cost_terms,
+    support_margins,
     weighted_cost,
 )
 from mtof_gym.defaults import DEFAULT_N_BASIS
 from mtof_gym.robots.assets import assets
 from mtof_gym.scenarios.scenario import Scenario
+from mtof_gym.scenarios.success import REACHED, episode_success, outcomes
 from mtof_gym.sim.simulator import Recording, SimulationConfig, Simulator
 from mtof_gym.tasks.dmp import DMP, minimum_jerk
 
@@ -36,40 +39,60 @@ __all__ = [
     "torso_margins",
 ]
 
-#: A goal is reached when the palm is within this distance of it [m] (docs/model.md, "Outcomes").
-REACHED = 0.02
 _DEMO_DT = 1e-3  # demonstration sampling for the LWR fit [s]
+
+#: The per-task entries of a record (dicts keyed by task name).
+TASK_FIELDS = (
+    "final_errors",
+    "errors_at_end_time",
+    "time_to_reach",
+    "goals_reached",
+    "mean_tracking_errors",
+    "deactivated",
+)
 
 
 @dataclass
 class EpisodeResult:
-    """A scored episode.
+    """A scored episode: the one record every consumer reads (task dicts keyed by task name).
 
     Attributes:
-        cost: eq. 10 and its parts (all tasks of the runner count).
+        cost: the scenario's cost, ``sum weight * term + penalty`` (the env's reward is minus
+            it).
         cost_terms: each term of the scenario's cost, unweighted (``eq10`` without the failure
             penalty).
-        total_cost: the scenario's cost, ``sum weight * term + penalty``: the env's cost.
-        success: the scenario's success criterion holds (``Scenario.success_criterion``).
-        recording: the per-tick recording.
-        final_errors: task -> distance of its point (palm, frame or CoM) to its goal at the end
-            of the episode, or at the deactivation tick for a deactivated task [m].
+        trajectory_cost: eq. 10's tracking part (sum over tasks of the mean squared error).
+        goal_cost: eq. 10's goal part (sum over tasks of w times the squared final error).
+        penalty: the failure penalty (0 for a complete episode).
+        success: the scenario's success rule holds (:mod:`mtof_gym.scenarios.success`).
+        compatible: the cost is at most the scenario's "auto" compatibility threshold (the
+            paper's sense: every task followed within the margin its tasks leave alone), or
+            None when not asked for.
+        final_errors: task -> distance of its point to its goal at the end of the episode, or at
+            the deactivation tick for a deactivated task [m].
         errors_at_end_time: task -> that distance at t = the task's duration [m].
-        goals_reached: task -> final error < :data:`REACHED`.
+        time_to_reach: task -> motion time after which the distance stays under 2 cm [s] (None
+            if it ends over 2 cm).
+        goals_reached: task -> the scenario's rule says the goal is reached.
         mean_tracking_errors: task -> mean distance to the reference over its active ticks [m].
         deactivated: task -> motion time of its deactivation [s], or None.
+        recording: the per-tick recording.
     """
 
-    cost: CostBreakdown
-    recording: Recording
+    cost: float
+    cost_terms: dict[str, float]
+    trajectory_cost: float
+    goal_cost: float
+    penalty: float
+    success: bool
     final_errors: dict[str, float]
     errors_at_end_time: dict[str, float]
+    time_to_reach: dict[str, float | None]
     goals_reached: dict[str, bool]
     mean_tracking_errors: dict[str, float]
     deactivated: dict[str, float | None]
-    cost_terms: dict[str, float]
-    total_cost: float
-    success: bool = False
+    recording: Recording
+    compatible: bool | None = None
 
     @property
     def fell(self) -> bool:
@@ -78,40 +101,43 @@ class EpisodeResult:
     def to_record(self) -> dict:
         """The episode as JSON data, the one record every consumer reads.
 
-        The env's ``info``, the evaluators' results, ``results.csv`` (flattened by
-        :func:`flatten_record`) and the benchmarks all use these keys: the cost and its parts,
-        how the episode ended, balance (waist height error, foot slip [m]), the torso (peak
-        |pitch|, |roll|, |yaw| [rad] over the motion, :func:`torso_margins`), and per task
-        (dicts keyed by task name) ``final_errors``, ``errors_at_end_time``,
-        ``mean_tracking_errors`` [m], ``goals_reached`` and ``deactivated`` [s or None].
+        Keys: the cost and its parts, ``success`` (and ``is_success``, the same, the key
+        Stable-Baselines3 and Gymnasium-Robotics read), ``compatible``, how the episode ended,
+        balance (waist height error, foot slip, the centre of pressure's smallest margin inside
+        the feet ``support_margin`` [m]), the torso (peak |pitch|, |roll|, |yaw| [rad] over the
+        motion, :func:`torso_margins`), and the per-task dicts of :data:`TASK_FIELDS`.
         """
         rec = self.recording
         motion = rec.t >= 0
         feet0 = rec.feet[:, :1, :2]
+        margins = support_margins(rec)[motion]
         return {
-            "cost": self.total_cost,
+            "cost": self.cost,
             "cost_terms": dict(self.cost_terms),
+            "trajectory_cost": self.trajectory_cost,
+            "goal_cost": self.goal_cost,
+            "penalty": self.penalty,
             "success": self.success,
-            "trajectory_cost": self.cost.trajectory,
-            "goal_cost": self.cost.goal,
-            "penalty": self.cost.penalty,
+            "is_success": self.success,
+            "compatible": self.compatible,
             "fell": rec.fell,
             "termination_reason": rec.termination_reason,
             "qp_failures": rec.qp_failures,
+            "qp_failure_detail": list(rec.qp_failure_detail),
+            "joint_limit_relaxations": rec.joint_limit_relaxations,
             "waist_height_error": float(np.abs(rec.waist[:, 2] - rec.waist[0, 2]).max()),
             "foot_slip": float(np.linalg.norm(rec.feet[:, :, :2] - feet0, axis=2).max()),
+            "support_margin": float(margins.min()) if margins.size else float("-inf"),
             "peak_torso_pitch": float(np.abs(rec.torso[motion, 0]).max(initial=0.0)),
             "peak_torso_roll": float(np.abs(rec.torso[motion, 1]).max(initial=0.0)),
             "peak_torso_yaw": float(np.abs(rec.torso[motion, 2]).max(initial=0.0)),
-            "final_errors": self.final_errors,
-            "errors_at_end_time": self.errors_at_end_time,
-            "goals_reached": self.goals_reached,
-            "mean_tracking_errors": self.mean_tracking_errors,
-            "deactivated": self.deactivated,
-            "qp_failure_detail": list(rec.qp_failure_detail),
-            "joint_limit_relaxations": rec.joint_limit_relaxations,
             **torso_margins(rec),
+            **{key: dict(getattr(self, key)) for key in TASK_FIELDS},
         }
+
+    def flat(self) -> dict:
+        """:meth:`to_record` with one level of keys (the form of ``results.csv``)."""
+        return flatten_record(self.to_record())
 
 
 def flatten_record(record: dict) -> dict:
@@ -244,44 +270,44 @@ class EpisodeRunner:
             else None
         )
         rec = self.simulator.rollout(refs, deactivation=deactivation)
+        return self.score(rec)
+
+    def score(self, rec: Recording) -> EpisodeResult:
+        """The record of a recording of this runner's scenario."""
+        sc = self.scenario
         names = {t.key: t.name for t in sc.tasks}
-        cost = compatibility_cost(
+        eq10 = compatibility_cost(
             rec, names, goal_weight=self.goal_weight, penalty=self.failure_penalty
         )
         weights = sc.cost_weights
         terms = cost_terms(
-            rec,
-            cost,
-            list(weights),
-            goals=self.goals,
-            durations=[t.duration for t in sc.tasks],
-            goal_weight=self.goal_weight,
-        )
-        return self._score(rec, cost, terms, weighted_cost(terms, weights, cost.penalty))
-
-    def _score(
-        self, rec: Recording, cost: CostBreakdown, terms: dict[str, float], total: float
-    ) -> EpisodeResult:
-        final, at_end, reached, tracking, deact = {}, {}, {}, {}, {}
-        for i, task in enumerate(self.scenario.tasks):
-            k_deact = rec.deactivated_at[task.key]
-            k_last = k_deact if k_deact is not None else rec.n_ticks - 1
-            dist = np.linalg.norm(rec.position[i] - self.goals[i], axis=1)  # (n,)
-            final[task.name] = float(dist[k_last]) if rec.n_ticks else float("inf")
-            k_end = int(np.searchsorted(rec.t, task.duration - 1e-9))
-            at_end[task.name] = float(dist[min(k_end, rec.n_ticks - 1)]) if rec.n_ticks else 0.0
-            ok = rec.termination_reason is None or k_deact is not None
-            reached[task.name] = bool(ok and final[task.name] < REACHED)
+            rec, eq10, list(weights), goals=self.goals,
+            durations=[t.duration for t in sc.tasks], goal_weight=self.goal_weight,
+        )  # fmt: skip
+        complete = rec.termination_reason is None
+        distances = np.linalg.norm(rec.position - self.goals[:, None, :], axis=2)
+        per_task = outcomes(
+            rec.t, distances, [t.duration for t in sc.tasks],
+            [rec.deactivated_at[t.key] for t in sc.tasks], complete, sc.success_at,
+        )  # fmt: skip
+        by_name = {t.name: o for t, o in zip(sc.tasks, per_task, strict=True)}
+        tracking = {}
+        for i, task in enumerate(sc.tasks):
             mask = rec.active[i] & (rec.t >= 0)
             err = np.linalg.norm(rec.position[i, mask] - rec.reference[i, mask], axis=1)
             tracking[task.name] = float(err.mean()) if err.size else 0.0
-            deact[task.name] = float(rec.t[k_deact]) if k_deact is not None else None
-        sc = self.scenario
-        if sc.success_at == "end":
-            success = all(reached.get(n, False) for n in sc.success_goals)
-        else:
-            complete = rec.termination_reason is None
-            success = complete and all(at_end.get(n, math.inf) < REACHED for n in sc.success_goals)
         return EpisodeResult(
-            cost, rec, final, at_end, reached, tracking, deact, terms, total, bool(success)
+            cost=float(weighted_cost(terms, weights, eq10.penalty)),
+            cost_terms=terms,
+            trajectory_cost=eq10.trajectory,
+            goal_cost=eq10.goal,
+            penalty=eq10.penalty,
+            success=episode_success(by_name, sc.success_goals, complete, sc.success_at),
+            final_errors={n: o.final_error for n, o in by_name.items()},
+            errors_at_end_time={n: o.error_at_end_time for n, o in by_name.items()},
+            time_to_reach={n: o.time_to_reach for n, o in by_name.items()},
+            goals_reached={n: o.reached for n, o in by_name.items()},
+            mean_tracking_errors=tracking,
+            deactivated={n: o.deactivated for n, o in by_name.items()},
+            recording=rec,
         )

@@ -36,7 +36,7 @@ def test_bad_id_exits_2_naming_the_ids(capsys, command):
     ("argv", "expected"),
     [
         (["optimize", "MTOF-Configuration-v0", "--backend", "mpi"], "'serial', 'process', 'ray'"),
-        (["optimize", "MTOF-Configuration-v0", "--optimizer", "sgd"], "'cmaes', 'pibb', 'random'"),
+        (["optimize", "MTOF-Configuration-v0", "--optimizer", "sgd"], "valid names: cmaes, pibb"),
         (["optimize", "MTOF-Configuration-v0", "--threshold", "soon"], "'auto' or a cost"),
         (["optimize", "MTOF-Configuration-v0", "--popsize", "0"], "integer >= 1"),
         (["optimize", "MTOF-Configuration-v0", "--env", "gravity=1"], "valid options: scenario"),

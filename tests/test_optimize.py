@@ -262,7 +262,7 @@ def test_callback_stops_and_run_resumes(tiny_kwargs, tmp_path):
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
-        ({"optimizer": "nelder"}, OptimizationError, "valid optimizers: cmaes, pibb, random"),
+        ({"optimizer": "nelder"}, OptimizationError, "valid names: cmaes, pibb, random"),
         ({"backend": "mpi"}, OptimizationError, "valid backends: serial, process, ray"),
         ({"threshold": "sometimes"}, OptimizationError, "'auto' or a number"),
         ({"popsize": 0}, OptimizationError, "popsize must be an integer >= 1"),

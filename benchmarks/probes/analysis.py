@@ -306,18 +306,21 @@ def standing_episode(
         err = np.linalg.norm(rec.position[i, motion] - rec.reference[i, motion], axis=1)
         tracking[key] = float(err.mean()) if err.size else 0.0
     cost = compatibility_cost(rec)
+    complete = rec.termination_reason is None
     return EpisodeResult(
-        cost=cost,
-        recording=rec,
+        cost=cost.total,
+        cost_terms={"eq10": cost.trajectory + cost.goal},
+        trajectory_cost=cost.trajectory,
+        goal_cost=cost.goal,
+        penalty=cost.penalty,
+        success=complete and all(e < REACHED for e in final.values()),
         final_errors=final,
         errors_at_end_time=dict(final),
-        goals_reached={
-            n: bool(rec.termination_reason is None and e < REACHED) for n, e in final.items()
-        },
+        time_to_reach=dict.fromkeys(final),
+        goals_reached={n: bool(complete and e < REACHED) for n, e in final.items()},
         mean_tracking_errors=tracking,
         deactivated=dict.fromkeys(final),
-        cost_terms={"eq10": cost.trajectory + cost.goal},
-        total_cost=cost.total,
+        recording=rec,
     )
 
 

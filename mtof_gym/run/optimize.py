@@ -389,10 +389,10 @@ def _settings(
     optimizer_options: Mapping[str, Any] | None,
 ) -> dict[str, Any]:
     """Every setting of a run checked (before anything is built or written), as JSON data."""
-    if optimizer not in optimizers.names():
-        raise OptimizationError(
-            f"unknown optimizer {optimizer!r}; valid optimizers: {', '.join(optimizers.names())}"
-        )
+    try:
+        optimizers.check_name(optimizer)  # ours, "cma:CMAEvolutionStrategy" or "ng:<name>"
+    except optimizers.OptimizerError as exc:
+        raise OptimizationError(str(exc)) from None
     for name, value, low in (("updates", updates, 0), ("popsize", popsize, 1), ("seed", seed, 0)):
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
             raise OptimizationError(f"{name} must be an integer >= {low}, got {value!r}")
@@ -404,7 +404,7 @@ def _settings(
         )
     check_sigma(sigma)
     options = dict(optimizer_options or {})
-    reserved = sorted(set(options) & {"mean", "sigma", "popsize", "seed", "bounds"})
+    reserved = sorted(set(options) & {"mean", "sigma", "popsize", "seed", "bounds", "budget"})
     if reserved:
         raise OptimizationError(
             f"optimizer option(s) {reserved} are set by the loop; use the arguments of "
@@ -447,6 +447,10 @@ def _optimizer(settings: dict, checkpoint: dict | None, sigma: np.ndarray, dim: 
         if opt.dim != dim:
             raise OptimizationError(f"{out}: checkpoint has dim {opt.dim}, the env has {dim}")
         return opt
+    extra = {}
+    if "budget" in optimizers.options(settings["optimizer"]):
+        # nevergrad plans by its budget of evaluations (NGOpt picks its algorithm by it).
+        extra["budget"] = settings["updates"] * settings["popsize"]
     return optimizers.make(
         settings["optimizer"],
         mean=np.zeros(dim),
@@ -454,6 +458,7 @@ def _optimizer(settings: dict, checkpoint: dict | None, sigma: np.ndarray, dim: 
         popsize=settings["popsize"],
         seed=settings["seed"],
         bounds=(-1.0, 1.0),
+        **extra,
         **settings["optimizer_options"],
     )
 

@@ -40,6 +40,7 @@ import numpy as np
 from mtof_gym.cost import DEFAULT_COST, check_cost
 from mtof_gym.errors import ReachWarning, RobotError, ScenarioError
 from mtof_gym.robots.spec import COM_KEY, DEFAULT_ROBOT, SIDES, RobotSpec, load_robot, robot_files
+from mtof_gym.scenarios.success import RULES, SETTLE_WINDOW
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -115,9 +116,10 @@ class Scenario:
         deactivation_margin: see ``deactivation`` [m].
         success: the tasks whose goals must be reached for the episode to succeed (the
             ``[success]`` table's ``goals``; default every optimised task).
-        success_at: "end": each goal reached at the end of the episode (after the hold, or at
-            the task's deactivation); "end_time": within the reach distance at the task's own
-            end time (its duration), in a complete episode.
+        success_at: the success rule (the ``[success]`` table's ``at``), one of
+            :data:`~mtof_gym.scenarios.success.RULES`: "settled" and "attained" for the v1
+            scenarios, "end" and "end_time" as the v0 ones had them (see
+            :mod:`mtof_gym.scenarios.success`).
         cost: the cost's terms and weights (the ``[cost]`` table; default eq. 10 alone), see
             :data:`~mtof_gym.cost.COST_TERMS`.
         recommended_sigma: the Gaussian step (in action units) an optimiser should start with:
@@ -151,7 +153,12 @@ class Scenario:
     @property
     def success_criterion(self) -> str:
         """The success criterion in words, e.g. "left_hand, right_hand reached at the end"."""
-        when = "at the end" if self.success_at == "end" else "at each task's end time"
+        when = {
+            "settled": f"within 2 cm from {SETTLE_WINDOW:g} s after each end time to the end",
+            "attained": "within 2 cm at each task's end time",
+            "end": "at the end",
+            "end_time": "at each task's end time",
+        }[self.success_at]
         return f"{', '.join(self.success_goals)} reached {when}"
 
     @property
@@ -405,7 +412,7 @@ def _kind_and_frame(raw: dict, robot: RobotSpec, key: str) -> tuple[str, str | N
 
 
 #: When a scenario's success criterion looks at the goals (``[success]`` table, key ``at``).
-SUCCESS_AT = ("end", "end_time")
+SUCCESS_AT = RULES
 
 
 def _robot(name, where: str) -> RobotSpec:
