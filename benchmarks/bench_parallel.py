@@ -1,7 +1,7 @@
 """Speed-up of the process backend over serial evaluation, for one population.
 
 Evaluates the same seeded population of 8 actions (PI^BB's first population with the default
-sigma) of ``MTOF-Configuration-v0`` with the serial backend and with the process backend (2
+sigma) of ``MTOF-Configuration-v1`` with the serial backend and with the process backend (2
 workers), checks that both give the same costs, and prints the wall times and their ratio. Pool
 start-up (spawning the workers and building one env each) is timed separately: it is paid once
 per run, not per update. Target: speed-up >= 1.7 on 2 free cores. As a control it also times a
@@ -52,7 +52,7 @@ def free_cores(workers: int) -> float:
 def main() -> None:
     """Time both backends and the control; print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--env-id", default="MTOF-Configuration-v0")
+    parser.add_argument("--env-id", default="MTOF-Configuration-v1")
     parser.add_argument("--popsize", type=int, default=8)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)

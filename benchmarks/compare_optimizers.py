@@ -41,9 +41,9 @@ HANDS = ("left_hand", "right_hand")
 #: Goals each scenario allows (paper section IV) -> the error that says it is reached: after the
 #: hold (or at deactivation), or at the task's own end time for a goal that is later lost.
 ALLOWED = {
-    "MTOF-Configuration-v0": {"left_hand": "final_error", "right_hand": "final_error"},
-    "MTOF-Workspace-v0": {"right_hand": "error_at_end"},
-    "MTOF-WorkspaceDeactivation-v0": {"left_hand": "final_error", "right_hand": "final_error"},
+    "MTOF-Configuration-v1": {"left_hand": "final_error", "right_hand": "final_error"},
+    "MTOF-Workspace-v1": {"right_hand": "error_at_end"},
+    "MTOF-WorkspaceDeactivation-v1": {"left_hand": "final_error", "right_hand": "final_error"},
 }
 
 

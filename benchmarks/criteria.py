@@ -54,24 +54,24 @@ ROOT = Path(__file__).resolve().parents[1]
 #: name -> (env id, cost weights). The energy weight puts the term at the scale of eq. 10 on the
 #: fitted reaches (energy ~0.23, eq. 10 ~0.06); balance likewise (~0.39).
 CASES: dict[str, tuple[str, dict[str, float]]] = {
-    "tc1_eq10": ("MTOF-Configuration-v0", {"eq10": 1.0}),
-    "tc1_punctuality": ("MTOF-Configuration-v0", {"eq10": 1.0, "punctuality": 1.0}),
-    "tc1_energy": ("MTOF-Configuration-v0", {"eq10": 1.0, "energy": 0.1}),
-    "tc1_energy_low": ("MTOF-Configuration-v0", {"eq10": 1.0, "energy": 0.02}),
-    "tc1_balance": ("MTOF-Configuration-v0", {"eq10": 1.0, "balance": 0.1}),
+    "tc1_eq10": ("MTOF-Configuration-v1", {"eq10": 1.0}),
+    "tc1_punctuality": ("MTOF-Configuration-v1", {"eq10": 1.0, "punctuality": 1.0}),
+    "tc1_energy": ("MTOF-Configuration-v1", {"eq10": 1.0, "energy": 0.1}),
+    "tc1_energy_low": ("MTOF-Configuration-v1", {"eq10": 1.0, "energy": 0.02}),
+    "tc1_balance": ("MTOF-Configuration-v1", {"eq10": 1.0, "balance": 0.1}),
     # Punctual reaches are brisk and take the centre of pressure near the edge of the feet:
     # balance on top of punctuality.
     "tc1_punctuality_balance": (
-        "MTOF-Configuration-v0",
+        "MTOF-Configuration-v1",
         {"eq10": 1.0, "punctuality": 1.0, "balance": 0.1},
     ),
     # A fifth of that balance weight: how much of the punctuality survives a light margin term.
     "tc1_punctuality_balance_low": (
-        "MTOF-Configuration-v0",
+        "MTOF-Configuration-v1",
         {"eq10": 1.0, "punctuality": 1.0, "balance": 0.02},
     ),
-    "tc2_eq10": ("MTOF-Workspace-v0", {"eq10": 1.0}),
-    "tc2_punctuality": ("MTOF-Workspace-v0", {"eq10": 1.0, "punctuality": 1.0}),
+    "tc2_eq10": ("MTOF-Workspace-v1", {"eq10": 1.0}),
+    "tc2_punctuality": ("MTOF-Workspace-v1", {"eq10": 1.0, "punctuality": 1.0}),
 }
 
 

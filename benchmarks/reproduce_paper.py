@@ -33,9 +33,9 @@ from mtof_gym import ENV_IDS  # importing mtof_gym sets MUJOCO_GL before mujoco 
 ROOT = Path(__file__).resolve().parents[1]
 
 SHORT = {
-    "MTOF-Configuration-v0": "configuration",
-    "MTOF-Workspace-v0": "workspace",
-    "MTOF-WorkspaceDeactivation-v0": "workspace_deactivation",
+    "MTOF-Configuration-v1": "configuration",
+    "MTOF-Workspace-v1": "workspace",
+    "MTOF-WorkspaceDeactivation-v1": "workspace_deactivation",
 }
 HANDS = ("left_hand", "right_hand")
 
@@ -182,7 +182,7 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
     ax.axhline(span, color="k", ls="--", lw=1, label=f"maximal hand span ({span:.2f} m)")
     from mtof_gym.scenarios.scenario import load_scenario
 
-    goals = [np.array(t.goal) for t in load_scenario("MTOF-Workspace-v0").tasks]
+    goals = [np.array(t.goal) for t in load_scenario("MTOF-Workspace-v1").tasks]
     ax.axhline(
         float(np.linalg.norm(goals[0] - goals[1])),
         color="r",

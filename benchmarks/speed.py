@@ -29,7 +29,7 @@ from mtof_gym.episode import EpisodeRunner
 from mtof_gym.scenarios.scenario import load_scenario
 
 
-def measure(env_id: str = "MTOF-Configuration-v0", episodes: int = 3) -> dict:
+def measure(env_id: str = "MTOF-Configuration-v1", episodes: int = 3) -> dict:
     """A control tick split into QP, physics and glue, and an episode's wall vs simulated time
     (medians over ``episodes`` after a warm-up episode)."""
     runner = EpisodeRunner(load_scenario(env_id))
@@ -73,7 +73,7 @@ def measure(env_id: str = "MTOF-Configuration-v0", episodes: int = 3) -> dict:
     }
 
 
-def throughput(env_id: str = "MTOF-Configuration-v0", population: int = 8) -> dict:
+def throughput(env_id: str = "MTOF-Configuration-v1", population: int = 8) -> dict:
     """Rollouts per second of one population, serial, on 2 processes and on Ray (if installed),
     the speed-ups and whether the costs equal the serial ones."""
     from mtof_gym.run.optimize import EnvSpec, make_evaluator
@@ -107,7 +107,7 @@ def throughput(env_id: str = "MTOF-Configuration-v0", population: int = 8) -> di
 
 
 def memory(
-    env_id: str = "MTOF-Configuration-v0", checkpoints: tuple[int, int] = (100, 1000)
+    env_id: str = "MTOF-Configuration-v1", checkpoints: tuple[int, int] = (100, 1000)
 ) -> dict:
     """Resident memory [MiB] after each number of rollouts of ``checkpoints``, in one process."""
     import resource

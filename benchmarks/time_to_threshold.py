@@ -23,7 +23,7 @@ import mtof_gym  # noqa: F401  (registers the envs)
 
 ROOT = Path(__file__).resolve().parents[1]
 
-ENV_ID = "MTOF-Configuration-v0"
+ENV_ID = "MTOF-Configuration-v1"
 FACTORS = (1, 2, 4, 8, 16)
 
 

@@ -31,7 +31,7 @@ from mtof_gym.episode import EpisodeResult
 
 ROOT = Path(__file__).resolve().parents[1]
 
-ENV_ID = "MTOF-Workspace-v0"
+ENV_ID = "MTOF-Workspace-v1"
 DELAYS = (0.0, 1.0, 2.0, 2.5, 3.0)  # [s]
 DEFAULT_RUNS = (
     ROOT / "benchmarks" / "results" / "compare" / "runs",
@@ -43,7 +43,7 @@ def summarise(env: Any, result: EpisodeResult) -> dict:
     """Cost parts and the right palm's timing of an episode of the workspace env.
 
     Args:
-        env: the unwrapped ``MTOF-Workspace-v0`` env the episode ran on.
+        env: the unwrapped ``MTOF-Workspace-v1`` env the episode ran on.
         result: the episode.
     """
     record = result.to_record()

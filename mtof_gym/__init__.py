@@ -8,7 +8,7 @@ envs. Importing the package registers the envs (nothing heavy is built at import
     import gymnasium as gym
     import mtof_gym  # noqa: F401
 
-    env = gym.make("MTOF-Configuration-v0")
+    env = gym.make("MTOF-Configuration-v1")
 
 ``mtof_gym.to_dm_env(env_id, **kwargs)`` gives the same envs a ``dm_env.Environment`` face (see
 :mod:`mtof_gym.dm_env_face`; dm_env is imported on first use).
@@ -19,8 +19,14 @@ from __future__ import annotations
 import importlib.metadata
 from typing import Any
 
-from mtof_gym.errors import RobotError
-from mtof_gym.registration import ENV_ID_CHOICES, ENV_IDS, SCENARIO_IDS
+from mtof_gym.errors import OutdatedScenarioWarning, RobotError
+from mtof_gym.registration import (
+    CURRENT_IDS,
+    ENV_ID_CHOICES,
+    ENV_IDS,
+    LEGACY_IDS,
+    SCENARIO_IDS,
+)
 from mtof_gym.robots.spec import load_robot, robot_files
 from mtof_gym.scenarios.scenario import (
     ReachWarning,
@@ -31,9 +37,12 @@ from mtof_gym.scenarios.scenario import (
 )
 
 __all__ = [
+    "CURRENT_IDS",
     "ENV_IDS",
     "ENV_ID_CHOICES",
+    "LEGACY_IDS",
     "SCENARIO_IDS",
+    "OutdatedScenarioWarning",
     "ReachWarning",
     "RobotError",
     "Scenario",

@@ -2,14 +2,14 @@
 
 ::
 
-    mtof optimize MTOF-Configuration-v0            # PI^BB, 15 updates of 8, then the restore step
-    mtof evaluate MTOF-Configuration-v0 --params runs/MTOF-Configuration-v0-pibb-s0
-    mtof plot runs/MTOF-Configuration-v0-pibb-s0    # cost.png from results.csv
-    mtof render runs/MTOF-Configuration-v0-pibb-s0  # render.png (time-lapse), render.mp4
-    mtof diagnose MTOF-Configuration-v0             # which tasks interfere
+    mtof optimize MTOF-Configuration-v1            # PI^BB, 15 updates of 8, then the restore step
+    mtof evaluate MTOF-Configuration-v1 --params runs/MTOF-Configuration-v1-pibb-s0
+    mtof plot runs/MTOF-Configuration-v1-pibb-s0    # cost.png from results.csv
+    mtof render runs/MTOF-Configuration-v1-pibb-s0  # render.png (time-lapse), render.mp4
+    mtof diagnose MTOF-Configuration-v1             # which tasks interfere
     mtof list [--json]                              # the scenarios
     mtof robot iCubGazeboV2_5                       # a robot's model facts and palm reach
-    mtof restore runs/MTOF-Workspace-v0-pibb-s0     # undo the changes the cost does not need
+    mtof restore runs/MTOF-Workspace-v1-pibb-s0     # undo the changes the cost does not need
 
 A usage error (unknown id, option or value) prints one line naming the valid choices and exits
 with status 2; a failure while running (a bad scenario file, a run directory in use, workers that
@@ -340,7 +340,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 def _cmd_list(args: argparse.Namespace) -> int:
     import pandas as pd
 
+    from mtof_gym.registration import LEGACY_IDS
     from mtof_gym.scenarios.scenario import load_scenario
+    from mtof_gym.scenarios.witness import status
     from mtof_gym.tasks.dmp import PARAM_GROUPS
 
     rows = []
@@ -353,6 +355,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
                 "robot": sc.robot,
                 "tasks": [t.name for t in sc.optimised_tasks],
                 "action_dim": dims * len(sc.optimised_tasks),
+                "version": "legacy" if env_id in LEGACY_IDS else "current",
+                "status": status(env_id),
                 "success": sc.success_criterion,
                 "recommended_sigma": sc.recommended_sigma,
             }
@@ -360,9 +364,11 @@ def _cmd_list(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(rows)
         return 0
-    table = pd.DataFrame(rows).drop(columns="recommended_sigma")
+    table = pd.DataFrame(rows).drop(columns=["recommended_sigma", "success"])
     table["tasks"] = table["tasks"].map(", ".join)
     print(table.to_string(index=False))
+    print("status: graded (a witness solves it, action 0 does not), tutorial (action 0 solves")
+    print("it), open (no witness known); legacy ids are kept at their last definition")
     print("MTOF-Scenario-v0 --scenario FILE: your own scenario file")
     return 0
 

@@ -2,14 +2,16 @@
 
 ``reset(seed=...)`` returns the scenario's context (start, goal, duration of each optimised
 task); ``step(action)`` maps the normalised action to DMP parameters, simulates the episode and
-returns ``reward = -J`` with ``terminated=True``. Use ``gymnasium.make("MTOF-Configuration-v0")``
+returns ``reward = -J`` with ``terminated=True``. Use ``gymnasium.make("MTOF-Configuration-v1")``
 (ids registered on ``import mtof_gym``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 
 import gymnasium as gym
@@ -17,14 +19,15 @@ import numpy as np
 
 from mtof_gym.control.controller import ControllerConfig
 from mtof_gym.cost import FAILURE_PENALTY, GOAL_WEIGHT, check_cost
-from mtof_gym.defaults import DEFAULT_N_BASIS
+from mtof_gym.defaults import DEFAULT_MARGIN, DEFAULT_N_BASIS
 from mtof_gym.episode import EpisodeResult, EpisodeRunner
+from mtof_gym.errors import OutdatedScenarioWarning
 from mtof_gym.scenarios.scenario import Scenario, TaskSpec, load_scenario
 from mtof_gym.sim.simulator import SimulationConfig
 from mtof_gym.tasks.dmp import PARAM_GROUPS
 from mtof_gym.tasks.params import ParameterSpace
 
-__all__ = ["MultiTaskEnv", "scenario_env", "shipped_env"]
+__all__ = ["MultiTaskEnv", "scenario_env", "shipped_env", "vector_env"]
 
 _OBS_BOUND = 10.0  # [m] / [s]: observation box, far beyond any reachable context
 
@@ -33,7 +36,7 @@ class MultiTaskEnv(gym.Env):
     """A set of simultaneous whole-body tasks on a simulated humanoid, as a one-step episode.
 
     Args:
-        scenario: a shipped scenario id (e.g. "MTOF-Configuration-v0"), a TOML file path, or a
+        scenario: a shipped scenario id (e.g. "MTOF-Configuration-v1"), a TOML file path, or a
             :class:`~mtof_gym.scenarios.scenario.Scenario`.
         render_mode: None or "rgb_array" (offscreen MuJoCo render of the last episode's end).
         control_period: QP period [s].
@@ -56,9 +59,15 @@ class MultiTaskEnv(gym.Env):
         record: put the per-tick :class:`~mtof_gym.sim.simulator.Recording` and the episode's wall
             time in ``info`` (``last_wall_time`` always holds the latter).
         render_size: (width, height) of rendered frames [px].
+        instance: which of the scenario's seeded instances (1: the shipped goals; k > 1: every
+            optimised goal moved within the scenario's instance radius, chosen by k alone; see
+            :meth:`~mtof_gym.scenarios.Scenario.instance`).
+        compatibility: report ``info["compatible"]``, the cost against the scenario's "auto"
+            threshold (each optimised task alone, fitted reaches: one episode per task the first
+            time a set of goals is stepped); False leaves it None and skips those episodes.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}  # noqa: RUF012 (Gymnasium API)
+    metadata = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": 30}  # noqa: RUF012
 
     def __init__(
         self,
@@ -81,7 +90,13 @@ class MultiTaskEnv(gym.Env):
         cost: Mapping[str, float] | None = None,
         record: bool = False,
         render_size: tuple[int, int] = (480, 360),
+        instance: int = 1,
+        compatibility: bool = True,
     ) -> None:
+        if isinstance(instance, bool) or not isinstance(instance, int) or instance < 1:
+            raise ValueError(
+                f"instance={instance!r}: expected an integer >= 1 (1: the shipped one)"
+            )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r}; expected None or one of "
@@ -90,18 +105,7 @@ class MultiTaskEnv(gym.Env):
         if not (np.isfinite(goal_noise) and goal_noise >= 0):
             raise ValueError(f"goal_noise={goal_noise!r} must be a finite distance >= 0 [m]")
         sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        if deactivation is not None or deactivation_margin is not None:
-            sc = Scenario(
-                **{
-                    **{f: getattr(sc, f) for f in sc.__dataclass_fields__},
-                    "deactivation": sc.deactivation if deactivation is None else deactivation,
-                    "deactivation_margin": sc.deactivation_margin
-                    if deactivation_margin is None
-                    else float(deactivation_margin),
-                }
-            )
-        if cost is not None:
-            sc = dataclasses.replace(sc, cost=tuple(check_cost(cost, "cost").items()))
+        sc = _variant(sc, deactivation, deactivation_margin, cost, instance)
         options = dict(controller_options or {})
         options.update(hand_kp=float(hand_kp), regularisation=regularisation)
         self.render_mode = render_mode
@@ -127,6 +131,10 @@ class MultiTaskEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self.parameters.dim,), np.float64)
         self.last_result: EpisodeResult | None = None
         self.last_wall_time = 0.0
+        self.instance = int(instance)
+        self.compatibility = bool(compatibility)
+        self._alone: dict[str, EpisodeRunner] = {}
+        self._thresholds: dict[bytes, tuple[float, dict[str, float]]] = {}
         self._renderer = None
 
     @property
@@ -200,7 +208,7 @@ class MultiTaskEnv(gym.Env):
         if goals or self.scenario is not self.base_scenario:
             self.runner.set_scenario(self.base_scenario.with_goals(goals))
             self._build_space()
-        return self._observation(), {"scenario": self.scenario.id}
+        return self._observation(), {"scenario": self.scenario.id, "instance": self.instance}
 
     def step(self, action):
         arr = self._check_action(action)
@@ -211,6 +219,8 @@ class MultiTaskEnv(gym.Env):
         for i, dmp in zip(self._optimised, self.parameters.dmps_from_raw(theta), strict=True):
             dmps[i] = dmp
         result = self.runner.run(dmps)
+        if self.compatibility:
+            result.compatible = bool(result.cost <= self.compatibility_threshold()[0])
         self.last_result = result
         info = {**result.to_record(), "action_clipped": clipped}
         self.last_wall_time = time.perf_counter() - start
@@ -221,19 +231,64 @@ class MultiTaskEnv(gym.Env):
             info["wall_time"] = self.last_wall_time
         return self._observation(), -float(result.cost), True, False, info
 
+    def compatibility_threshold(self) -> tuple[float, dict[str, float]]:
+        """The "auto" compatibility threshold of the current goals: each optimised task alone
+        with the standing task, fitted reaches, the sum of their costs times 1 + the default
+        margin (the same episodes as ``mtof optimize --threshold auto``). Cached per goals.
+
+        Returns:
+            (threshold, the cost of each task alone)
+        """
+        key = self.runner.goals.tobytes()
+        if key not in self._thresholds:
+            alone = {}
+            for task in self.scenario.optimised_tasks:
+                single = self.scenario.with_tasks([task.name])
+                runner = self._alone.get(task.name)
+                if runner is None:
+                    runner = self._alone[task.name] = self.runner.restricted(single)
+                else:
+                    runner.set_scenario(single)
+                alone[task.name] = runner.run().cost
+            self._thresholds[key] = (sum(alone.values()) * (1.0 + DEFAULT_MARGIN), alone)
+        return self._thresholds[key]
+
     def render(self):
-        if self.render_mode != "rgb_array":
+        """ "rgb_array": a frame of the last episode's end (of the standing pose before any);
+        "rgb_array_list": the last episode's frames at ``metadata["render_fps"]`` (Gymnasium's
+        ``RecordVideo`` records a whole episode from them)."""
+        if self.render_mode is None:
             return None
         from mtof_gym.render import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.runner.simulator, *self.render_size)
-        return self._renderer.frame()
+        if self.render_mode == "rgb_array":
+            return self._renderer.frame()
+        if self.last_result is None:
+            return [self._renderer.frame()]
+        rec = self.last_result.recording
+        times = np.arange(rec.t[0], rec.t[-1] + 1e-9, 1.0 / self.metadata["render_fps"])
+        ticks = np.minimum(np.searchsorted(rec.t, times), rec.n_ticks - 1)
+        return [self._renderer.frame(rec.qpos[k]) for k in ticks]
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _variant(sc: Scenario, deactivation, margin, cost, instance: int) -> Scenario:
+    """The scenario with the env's overrides: deactivation, its margin, the cost, the instance."""
+    if deactivation is not None or margin is not None:
+        sc = dataclasses.replace(
+            sc,
+            deactivation=sc.deactivation if deactivation is None else bool(deactivation),
+            deactivation_margin=sc.deactivation_margin if margin is None else float(margin),
+        )
+    if cost is not None:
+        sc = dataclasses.replace(sc, cost=tuple(check_cost(cost, "cost").items()))
+    return sc.instance(instance)
 
 
 def shipped_env(env_id: str, **kwargs) -> MultiTaskEnv:
@@ -246,6 +301,16 @@ def shipped_env(env_id: str, **kwargs) -> MultiTaskEnv:
         raise ValueError(
             f"{env_id} runs its own scenario and takes no scenario={kwargs['scenario']!r}; "
             "use gymnasium.make('MTOF-Scenario-v0', scenario=...) for a scenario file or object"
+        )
+    from mtof_gym.registration import latest_version
+
+    newest = latest_version(env_id)
+    if newest != env_id:
+        warnings.warn(
+            f"{env_id} is kept at its last definition; {newest} is its current version "
+            '(CHANGELOG.md, "Environments")',
+            OutdatedScenarioWarning,
+            stacklevel=2,
         )
     return MultiTaskEnv(env_id, **kwargs)
 
@@ -262,3 +327,37 @@ def scenario_env(scenario: str | Scenario | None = None, **kwargs) -> MultiTaskE
             "scenarios have ids of their own (mtof list)"
         )
     return MultiTaskEnv(scenario, **kwargs)
+
+
+#: How ``gymnasium.make_vec(id, n)`` vectorises by default: in one process ("sync") or one
+#: process per env ("async").
+VECTORIZATIONS = ("sync", "async")
+
+
+def vector_env(
+    num_envs: int = 1,
+    *,
+    vectorization: str = "sync",
+    autoreset_mode: str | gym.vector.AutoresetMode = gym.vector.AutoresetMode.SAME_STEP,
+    **kwargs,
+) -> gym.vector.VectorEnv:
+    """The vector entry point of every id: ``gymnasium.make_vec(id, n)`` steps a whole episode in
+    each of its ``n`` envs at every call.
+
+    A one-step episode under Gymnasium's default autoreset ("next step") would spend every second
+    vector step on resets (rewards 0, nothing terminated); here the envs reset in the same step
+    that ends their episode.
+
+    Args:
+        num_envs: envs in the vector.
+        vectorization: "sync" (one process) or "async" (a process per env), passed as
+            ``gymnasium.make_vec(id, n, vectorization="async")``.
+        autoreset_mode: Gymnasium's autoreset mode (default "same step").
+        **kwargs: the env's options (those of :class:`MultiTaskEnv`).
+    """
+    if vectorization not in VECTORIZATIONS:
+        raise ValueError(f"vectorization={vectorization!r}; expected one of {list(VECTORIZATIONS)}")
+    make = shipped_env if "env_id" in kwargs else scenario_env
+    fns = [functools.partial(make, **kwargs) for _ in range(int(num_envs))]
+    cls = gym.vector.SyncVectorEnv if vectorization == "sync" else gym.vector.AsyncVectorEnv
+    return cls(fns, autoreset_mode=gym.vector.AutoresetMode(autoreset_mode))

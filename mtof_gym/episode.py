@@ -46,6 +46,7 @@ TASK_FIELDS = (
     "final_errors",
     "errors_at_end_time",
     "time_to_reach",
+    "rule_errors",
     "goals_reached",
     "mean_tracking_errors",
     "deactivated",
@@ -73,6 +74,8 @@ class EpisodeResult:
         errors_at_end_time: task -> that distance at t = the task's duration [m].
         time_to_reach: task -> motion time after which the distance stays under 2 cm [s] (None
             if it ends over 2 cm).
+        rule_errors: task -> the largest distance the success rule looks at [m]
+            (:attr:`~mtof_gym.scenarios.success.TaskOutcome.rule_error`).
         goals_reached: task -> the scenario's rule says the goal is reached.
         mean_tracking_errors: task -> mean distance to the reference over its active ticks [m].
         deactivated: task -> motion time of its deactivation [s], or None.
@@ -88,6 +91,7 @@ class EpisodeResult:
     final_errors: dict[str, float]
     errors_at_end_time: dict[str, float]
     time_to_reach: dict[str, float | None]
+    rule_errors: dict[str, float]
     goals_reached: dict[str, bool]
     mean_tracking_errors: dict[str, float]
     deactivated: dict[str, float | None]
@@ -207,6 +211,13 @@ class EpisodeRunner:
         self.goal_weight = goal_weight
         self.failure_penalty = failure_penalty
         self.n_basis = n_basis
+        self._settings = {
+            "controller": controller,
+            "simulation": simulation,
+            "n_basis": n_basis,
+            "goal_weight": goal_weight,
+            "failure_penalty": failure_penalty,
+        }
         self.simulator = Simulator(
             assets(scenario.robot),
             tuple(t.key for t in scenario.tasks),
@@ -216,6 +227,10 @@ class EpisodeRunner:
         self.ticks = self.simulator.tick_times(scenario.duration)  # (n_ticks,) motion time [s]
         self._motion = self.ticks >= 0.0
         self.set_scenario(scenario)
+
+    def restricted(self, scenario: Scenario) -> EpisodeRunner:
+        """A runner of another scenario (e.g. one task alone) with this one's settings."""
+        return EpisodeRunner(scenario, **self._settings)
 
     def set_scenario(self, scenario: Scenario) -> None:
         """Switch to a scenario with the same tasks but other goals/starts and refit the DMPs."""
@@ -306,6 +321,7 @@ class EpisodeRunner:
             final_errors={n: o.final_error for n, o in by_name.items()},
             errors_at_end_time={n: o.error_at_end_time for n, o in by_name.items()},
             time_to_reach={n: o.time_to_reach for n, o in by_name.items()},
+            rule_errors={n: o.rule_error for n, o in by_name.items()},
             goals_reached={n: o.reached for n, o in by_name.items()},
             mean_tracking_errors=tracking,
             deactivated={n: o.deactivated for n, o in by_name.items()},

@@ -5,6 +5,7 @@ from __future__ import annotations
 __all__ = [
     "BackendUnavailable",
     "OptimizationError",
+    "OutdatedScenarioWarning",
     "ReachWarning",
     "RenderUnavailable",
     "RobotError",
@@ -45,3 +46,8 @@ class ReachWarning(UserWarning):
 
 class RenderUnavailable(RuntimeError):
     """Offscreen rendering does not work here (the message says what to install or set)."""
+
+
+class OutdatedScenarioWarning(FutureWarning):
+    """A scenario id with a newer version: it still gives what it gave, the newer one is what the
+    benchmark grades (the message names it; CHANGELOG.md, "Environments")."""

@@ -1,28 +1,64 @@
 """The Gymnasium ids: one per shipped scenario file, and "MTOF-Scenario-v0" for a file of yours.
 
-Importing this module registers them (once; reading the ids parses a few small TOML files and
-builds no model). ``import mtof_gym`` imports it.
+Ids are versioned as Gymnasium's are (``MTOF-<Name>-v<k>``): a change of what an id gives (goals,
+hold, success rule, controller, rates) makes a new version, and the old one stays registered at
+its last definition, warning that a newer one exists (CHANGELOG.md, "Environments"). Importing
+this module registers them (once; reading the ids parses a few small TOML files and builds no
+model). ``import mtof_gym`` imports it.
 """
 
 from __future__ import annotations
+
+import re
 
 from gymnasium.envs.registration import register, registry
 
 from mtof_gym.scenarios.scenario import scenario_files
 
-__all__ = ["ENV_IDS", "ENV_ID_CHOICES", "SCENARIO_IDS"]
+__all__ = [
+    "CURRENT_IDS",
+    "ENV_IDS",
+    "ENV_ID_CHOICES",
+    "GENERIC_ID",
+    "LEGACY_IDS",
+    "SCENARIO_IDS",
+    "latest_version",
+]
 
-#: The paper's scenarios (the iCub's), one file each in the repository's ``envs/``
-#: (installed as ``mtof_gym/envs/``).
-ENV_IDS = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
+#: The id that runs a scenario file (or object) of the user's: ``scenario=`` is required.
+GENERIC_ID = "MTOF-Scenario-v0"
+_VERSIONED = re.compile(r"^(?P<name>.+)-v(?P<version>\d+)$")
+_FILES = scenario_files()
 
-#: Every shipped scenario file's id (the paper's first, then the others by id): each is
-#: registered. Reading them parses a few small TOML files; no model is built.
-SCENARIO_IDS = (*ENV_IDS, *sorted(set(scenario_files()) - set(ENV_IDS)))
 
-#: Every registered id: the shipped scenarios and "MTOF-Scenario-v0", which takes ``scenario=``
-#: a file.
-ENV_ID_CHOICES = (*SCENARIO_IDS, "MTOF-Scenario-v0")
+def _split(env_id: str) -> tuple[str, int]:
+    match = _VERSIONED.match(env_id)
+    return (match["name"], int(match["version"])) if match else (env_id, 0)
+
+
+def latest_version(env_id: str) -> str:
+    """The newest shipped version of the scenario ``env_id`` names (itself if it is the newest)."""
+    name, _ = _split(env_id)
+    versions = [i for i in _FILES if _split(i)[0] == name]
+    return max(versions, key=lambda i: _split(i)[1]) if versions else env_id
+
+
+def _ordered(ids) -> tuple[str, ...]:
+    paper = ("Configuration", "Workspace", "WorkspaceDeactivation")
+    first = [i for p in paper for i in ids if _split(i)[0] == f"MTOF-{p}"]
+    return (*first, *sorted(set(ids) - set(first)))
+
+
+#: The newest version of every shipped scenario (the paper's three first).
+CURRENT_IDS = _ordered([i for i in _FILES if latest_version(i) == i])
+#: Older versions, kept registered at their last definition.
+LEGACY_IDS = _ordered([i for i in _FILES if latest_version(i) != i])
+#: The paper's scenarios at their current version.
+ENV_IDS = CURRENT_IDS[:3]
+#: Every shipped scenario id, current ones first.
+SCENARIO_IDS = (*CURRENT_IDS, *LEGACY_IDS)
+#: Every registered id: the shipped scenarios and :data:`GENERIC_ID`.
+ENV_ID_CHOICES = (*SCENARIO_IDS, GENERIC_ID)
 
 
 def _register() -> None:
@@ -30,10 +66,16 @@ def _register() -> None:
         if env_id in registry:
             continue
         # One step is one whole episode: no TimeLimit; the env terminates itself.
-        if env_id == "MTOF-Scenario-v0":
-            register(id=env_id, entry_point="mtof_gym.env:scenario_env")
+        vector = "mtof_gym.env:vector_env"  # one whole episode per vector step (same-step reset)
+        if env_id == GENERIC_ID:
+            register(id=env_id, entry_point="mtof_gym.env:scenario_env", vector_entry_point=vector)
         else:
-            register(id=env_id, entry_point="mtof_gym.env:shipped_env", kwargs={"env_id": env_id})
+            register(
+                id=env_id,
+                entry_point="mtof_gym.env:shipped_env",
+                vector_entry_point=vector,
+                kwargs={"env_id": env_id},
+            )
 
 
 _register()

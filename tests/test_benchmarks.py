@@ -124,8 +124,8 @@ def test_compare_optimizers_success_and_markdown():
         "error_at_end_left_hand": 0.2,
         "error_at_end_right_hand": 0.015,
     }
-    assert not compare.success(row, "MTOF-Configuration-v0")  # the right hand ends 3 cm off
-    assert compare.success(row, "MTOF-Workspace-v0")  # the right hand attains at its end time
+    assert not compare.success(row, "MTOF-Configuration-v1")  # the right hand ends 3 cm off
+    assert compare.success(row, "MTOF-Workspace-v1")  # the right hand attains at its end time
     table = compare.markdown(pd.DataFrame({"a": ["x"], "b": [0.123456]}))
     assert table == "| a | b |\n|---|---|\n| x | 0.1235 |\n"
 
@@ -261,7 +261,7 @@ def test_speed_measure_splits_a_tick():
     assert parts == pytest.approx(1.0, abs=1e-9)
     assert res["faster_than_real_time"] > 0 and 0 < res["dmp_share_of_episode"] < 1
     cfg = SimulationConfig()  # the settle, then the scenario's motion, in control ticks
-    duration = load_scenario("MTOF-Configuration-v0").duration
+    duration = load_scenario("MTOF-Configuration-v1").duration
     assert res["ticks_per_episode"] == round((cfg.settle + duration) / cfg.control_period)
     assert res["episode_simulated_s"] == pytest.approx(cfg.settle + duration)
 
@@ -279,15 +279,15 @@ def test_fuzz_env_few_episodes(tmp_path):
 
 @pytest.mark.slow
 def test_action_scale_counts_completed_episodes():
-    argv = ["--scenarios", "MTOF-Configuration-v0", "--sigmas", "0.05", "--samples", "2"]
+    argv = ["--scenarios", "MTOF-Configuration-v1", "--sigmas", "0.05", "--samples", "2"]
     proc = run_script("action_scale", *argv, "--workers", "1", "--json")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    cell = out["scenarios"]["MTOF-Configuration-v0"]["0.05"]
+    cell = out["scenarios"]["MTOF-Configuration-v1"]["0.05"]
     assert cell["samples"] == 2 and sum(cell["reasons"].values()) == 2
     assert cell["completed_fraction"] == cell["reasons"].get("complete", 0) / 2
     assert 0.0 <= cell["success_fraction"] <= cell["completed_fraction"]
-    assert out["recommended_sigma"]["MTOF-Configuration-v0"] == (
+    assert out["recommended_sigma"]["MTOF-Configuration-v1"] == (
         0.05 if cell["completed_fraction"] >= 0.9 or cell["success_fraction"] > 0 else None
     )
 
@@ -295,7 +295,7 @@ def test_action_scale_counts_completed_episodes():
 @pytest.mark.slow
 def test_compare_optimizers_smoke(tmp_path):
     argv = ["--budget", "11", "--seeds", "0", "--optimizers", "random"]
-    argv += ["--scenarios", "MTOF-Configuration-v0", "--workers", "1"]
+    argv += ["--scenarios", "MTOF-Configuration-v1", "--workers", "1"]
     argv += ["--out", str(tmp_path / "cmp"), "--figures", str(tmp_path / "fig")]
     proc = run_script("compare_optimizers", *argv)
     assert proc.returncode == 0, proc.stderr
@@ -315,12 +315,12 @@ def test_compare_optimizers_smoke(tmp_path):
 @pytest.mark.slow
 def test_reproduce_paper_smoke(tmp_path):
     argv = ["--updates", "1", "--popsize", "2", "--workers", "1", "--quiet"]
-    argv += ["--scenarios", "MTOF-Configuration-v0"]
+    argv += ["--scenarios", "MTOF-Configuration-v1"]
     argv += ["--out", str(tmp_path / "paper"), "--figures", str(tmp_path / "fig")]
     proc = run_script("reproduce_paper", *argv)
     assert proc.returncode == 0, proc.stderr
     summaries = json.loads((tmp_path / "paper" / "summaries.json").read_text())
-    cases = summaries["MTOF-Configuration-v0"]
+    cases = summaries["MTOF-Configuration-v1"]
     assert set(cases) == {"fitted", "optimised", "restored", "left_alone", "right_alone"}
     # Test case 1 without optimisation: each hand alone reaches its goal, together they do not.
     assert cases["left_alone"]["goals_reached"] == {"left_hand": True}

@@ -35,17 +35,17 @@ def test_bad_id_exits_2_naming_the_ids(capsys, command):
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
-        (["optimize", "MTOF-Configuration-v0", "--backend", "mpi"], "'serial', 'process', 'ray'"),
-        (["optimize", "MTOF-Configuration-v0", "--optimizer", "sgd"], "valid names: cmaes, pibb"),
-        (["optimize", "MTOF-Configuration-v0", "--threshold", "soon"], "'auto' or a cost"),
-        (["optimize", "MTOF-Configuration-v0", "--popsize", "0"], "integer >= 1"),
-        (["optimize", "MTOF-Configuration-v0", "--env", "gravity=1"], "valid options: scenario"),
+        (["optimize", "MTOF-Configuration-v1", "--backend", "mpi"], "'serial', 'process', 'ray'"),
+        (["optimize", "MTOF-Configuration-v1", "--optimizer", "sgd"], "valid names: cmaes, pibb"),
+        (["optimize", "MTOF-Configuration-v1", "--threshold", "soon"], "'auto' or a cost"),
+        (["optimize", "MTOF-Configuration-v1", "--popsize", "0"], "integer >= 1"),
+        (["optimize", "MTOF-Configuration-v1", "--env", "gravity=1"], "valid options: scenario"),
         (["optimize", "MTOF-Scenario-v0"], "needs --scenario FILE"),
-        (["optimize", "MTOF-Configuration-v0", "--sigma", "d=1"], "valid groups: a, b, c, sigma2"),
+        (["optimize", "MTOF-Configuration-v1", "--sigma", "d=1"], "valid groups: a, b, c, sigma2"),
         (["frobnicate"], "invalid choice: 'frobnicate'"),
         (["render", "/nonexistent/run"], "no such file or directory"),
-        (["evaluate", "MTOF-Configuration-v0", "--params", "/nonexistent.json"], "no such file"),
-        (["evaluate", "MTOF-Configuration-v0", "--best"], "--best needs --params"),
+        (["evaluate", "MTOF-Configuration-v1", "--params", "/nonexistent.json"], "no such file"),
+        (["evaluate", "MTOF-Configuration-v1", "--best"], "--best needs --params"),
     ],
 )
 def test_bad_options_exit_2_with_one_line(capsys, argv, expected):
@@ -133,7 +133,7 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out), "--best"]) == 0
     table = capsys.readouterr().out
     assert "(its best sample)" in table and "best" in table.splitlines()[1]
-    assert main(["evaluate", "MTOF-Configuration-v0", "--params", str(out)]) == 2
+    assert main(["evaluate", "MTOF-Configuration-v1", "--params", str(out)]) == 2
     assert "holds parameters of MTOF-Scenario-v0" in _error_line(capsys)
 
     assert main(["diagnose", *common, "--backend", "serial"]) == 0
@@ -163,10 +163,10 @@ def test_optimize_checks_its_options_before_the_run_directory(capsys):
     # working directory must not hide a bad option behind "already holds a run".
     from mtof_gym.run.optimize import default_out
 
-    out = default_out("MTOF-Configuration-v0", "pibb", 0)
+    out = default_out("MTOF-Configuration-v1", "pibb", 0)
     out.mkdir(parents=True)
     (out / "checkpoint.json").write_text("{}")
-    assert main(["optimize", "MTOF-Configuration-v0", "--sigma", "d=1"]) == 2
+    assert main(["optimize", "MTOF-Configuration-v1", "--sigma", "d=1"]) == 2
     assert "valid groups: a, b, c, sigma2" in _error_line(capsys)
     assert sorted(p.name for p in out.iterdir()) == ["checkpoint.json"]
 

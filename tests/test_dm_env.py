@@ -76,7 +76,7 @@ class TestDmEnvConformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
 # ---------------------------------------------------------------------- time steps and rewards
 @pytest.mark.parametrize(
     ("env_id", "extra"),
-    [("MTOF-Configuration-v0", {}), ("MTOF-Scenario-v0", {"goal_noise": 0.03})],
+    [("MTOF-Configuration-v1", {}), ("MTOF-Scenario-v0", {"goal_noise": 0.03})],
 )
 def test_reset_first_step_last_with_the_gym_reward(env_id, extra, short_kwargs):
     kwargs = {**kwargs_for(env_id, short_kwargs), **extra}
@@ -125,7 +125,7 @@ def test_step_after_last_starts_an_episode_without_simulating(short_kwargs):
 def test_reset_mid_episode_and_twice(short_kwargs):
     face = to_dm_env("MTOF-Scenario-v0", **short_kwargs)
     assert face.reset().first() and face.reset().first()
-    assert face.last_reset_info == {"scenario": face.unwrapped.scenario.id}
+    assert face.last_reset_info == {"scenario": face.unwrapped.scenario.id, "instance": 1}
     face.close()
 
 

@@ -8,7 +8,6 @@ episodes of the shipped ids are marked slow, except one.
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import warnings
@@ -28,7 +27,7 @@ from mtof_gym.tasks.dmp import DMP, minimum_jerk
 
 ROOT = Path(__file__).resolve().parents[1]
 
-SHIPPED = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
+SHIPPED = ("MTOF-Configuration-v1", "MTOF-Workspace-v1", "MTOF-WorkspaceDeactivation-v1")
 ALL_IDS = (*SHIPPED, "MTOF-Scenario-v0")
 INFO_FLOATS = ("cost", "trajectory_cost", "goal_cost")
 TASKS = ("left_hand", "right_hand")
@@ -104,7 +103,7 @@ def test_spaces_and_observation(env_id, envs):
     assert env.parameters.dim == n_tasks * 3 * 4 * env.runner.n_basis
     obs, info = env.reset(seed=0)
     assert obs.dtype == np.float64 and obs in env.observation_space
-    assert info == {"scenario": sc.id}
+    assert info == {"scenario": sc.id, "instance": 1}
     for i, task in enumerate(sc.tasks):
         start, goal, duration = obs[7 * i : 7 * i + 3], obs[7 * i + 3 : 7 * i + 6], obs[7 * i + 6]
         np.testing.assert_array_equal(goal, task.goal)
@@ -190,7 +189,7 @@ def test_same_seed_same_action_identical_shipped(env_id, envs):
 
 def test_fitted_reaches_of_a_shipped_scenario(envs):
     """One full-length episode in the default run: the fitted reaches run to the end."""
-    env = envs["MTOF-WorkspaceDeactivation-v0"]
+    env = envs["MTOF-WorkspaceDeactivation-v1"]
     env.reset(seed=0)
     _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
     assert terminated and np.isfinite(reward)
@@ -218,7 +217,7 @@ def test_fitted_reaches_run_to_the_end(env_id, envs):
 # ---------------------------------------------------------------------- action validation
 @pytest.mark.parametrize("shape", [(), (1,), (119,), (121,), (1, 120), (120, 1), (2, 60)], ids=str)
 def test_wrong_action_shape_raises_before_simulating(shape, envs, monkeypatch):
-    env = envs["MTOF-Workspace-v0"]
+    env = envs["MTOF-Workspace-v1"]
     assert env.action_space.shape == (120,)
     monkeypatch.setattr(env.runner.simulator, "rollout", NoSimulation())
     env.reset(seed=0)
@@ -344,7 +343,7 @@ def test_param_groups_subset(short_kwargs):
     assert info["termination_reason"] is None and np.isfinite(reward)
 
 
-@pytest.mark.parametrize("env_id", ["MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0"])
+@pytest.mark.parametrize("env_id", ["MTOF-Workspace-v1", "MTOF-WorkspaceDeactivation-v1"])
 def test_box_expresses_a_left_hand_that_waits(env_id, envs):
     """Test case 2's sequential solution needs the left hand to wait tau/2 before reaching."""
     env = envs[env_id]
@@ -505,7 +504,7 @@ def test_bad_constructor_arguments_raise(kwargs, match, short_kwargs):
 
 
 def test_unknown_scenario_raises():
-    with pytest.raises(mtof_gym.ScenarioError, match="MTOF-Configuration-v0"):
+    with pytest.raises(mtof_gym.ScenarioError, match="MTOF-Configuration-v1"):
         gym.make("MTOF-Scenario-v0", scenario="MTOF-Nowhere-v0")
 
 
@@ -576,28 +575,13 @@ def test_render_large_frame(short_kwargs):
         env.close()
 
 
-@pytest.mark.parametrize("env_id", mtof_gym.ENV_IDS)
-def test_shipped_envs_publish_the_measured_start_scale(env_id):
-    """benchmarks/results/action_scale.json: test case 1, 0.1, where the most Gaussian actions
-    around 0 reach both goals; test case 2, 0.05, the largest sigma at which >= 90 % of them
-    complete, measured before successes were counted (re-measured with them,
-    results/action_scale_workspace.json gives 0.1; the files keep 0.05 until their results are
-    re-run: README, "The scale to start from")."""
-    import gymnasium as gym
-
-    expected = 0.1 if env_id == "MTOF-Configuration-v0" else 0.05
-    assert gym.make(env_id).unwrapped.recommended_sigma == expected
-    measured = json.loads((ROOT / "benchmarks/results/action_scale.json").read_text())
-    assert measured["recommended_sigma"][env_id] == expected
-
-
 # --- the cost's named terms ------------------------------------------------------------------
 
 
 def test_default_cost_is_eq10_alone_to_the_last_bit():
     from mtof_gym.cost import compatibility_cost
 
-    env = gym.make("MTOF-Configuration-v0", record=True)
+    env = gym.make("MTOF-Configuration-v1", record=True)
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(env.action_space.shape))
     names = {t.key: t.name for t in env.unwrapped.scenario.tasks}
@@ -629,7 +613,7 @@ def test_cost_kwarg_adds_terms(short_kwargs):
 )
 def test_bad_cost_raises_at_construction(cost, match):
     with pytest.raises(ValueError, match=match):
-        gym.make("MTOF-Configuration-v0", cost=cost)
+        gym.make("MTOF-Configuration-v1", cost=cost)
 
 
 def test_scenario_cost_table_and_the_kwarg_wins(tmp_path, short_scenario):
@@ -658,7 +642,7 @@ def test_info_success_follows_the_scenario_criterion(short_kwargs):
 
 
 # ---------------------------------------------------------------------- a second robot
-G1_ID = "MTOF-G1-Reach-v0"
+G1_ID = "MTOF-G1-Reach-v1"
 
 
 @pytest.fixture(scope="module")
@@ -716,10 +700,13 @@ def test_every_listed_scenario_passes_check_env_and_stands_at_action_0(env_id):
     from helpers import robot_or_skip
 
     robot_or_skip(mtof_gym.load_scenario(env_id).robot)
-    env = gym.make(env_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mtof_gym.OutdatedScenarioWarning)  # tested on its own
+        env = gym.make(env_id)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error")
+            warnings.simplefilter("ignore", mtof_gym.OutdatedScenarioWarning)
             check_env(env.unwrapped)
         env.reset(seed=0)
         _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
@@ -729,7 +716,7 @@ def test_every_listed_scenario_passes_check_env_and_stands_at_action_0(env_id):
         env.close()
 
 
-G1_CONFIGURATION_ID = "MTOF-G1-Configuration-v0"
+G1_CONFIGURATION_ID = "MTOF-G1-Configuration-v1"
 
 
 def test_g1_configuration_scenario_checks_and_interferes(g1_robot):
@@ -753,6 +740,46 @@ def test_g1_configuration_scenario_checks_and_interferes(g1_robot):
 def test_ids_cannot_lie():
     """A shipped id runs its own scenario only; the generic id needs one."""
     with pytest.raises(ValueError, match=r"runs its own scenario and takes no scenario="):
-        gym.make("MTOF-Workspace-v0", scenario="short.toml")
+        gym.make("MTOF-Workspace-v1", scenario="short.toml")
     with pytest.raises(ValueError, match=r"MTOF-Scenario-v0 needs scenario="):
         gym.make("MTOF-Scenario-v0")
+
+
+@pytest.mark.parametrize("env_id", mtof_gym.LEGACY_IDS)
+def test_a_legacy_id_still_works_and_names_its_current_version(env_id):
+    current = env_id.replace("-v0", "-v1")
+    assert current in mtof_gym.CURRENT_IDS
+    with pytest.warns(mtof_gym.OutdatedScenarioWarning, match=current):
+        env = gym.make(env_id)
+    assert env.unwrapped.scenario.id == env_id
+    env.close()
+
+
+def test_instances_are_seeded_by_their_number_alone():
+    base = mtof_gym.load_scenario("MTOF-Configuration-v1")
+    assert base.instance(1) is base
+    two, again, three = base.instance(2), base.instance(2), base.instance(3)
+    for task, moved, same, other in zip(
+        base.tasks, two.tasks, again.tasks, three.tasks, strict=True
+    ):
+        shift = np.linalg.norm(np.subtract(moved.goal, task.goal))
+        assert 0 < shift <= base.instance_radius
+        assert moved.goal == same.goal and moved.goal != other.goal
+    with pytest.raises(mtof_gym.ScenarioError, match="instance 0: expected an integer >= 1"):
+        base.instance(0)
+    with pytest.raises(ValueError, match=r"instance=1\.5"):
+        gym.make("MTOF-Configuration-v1", instance=1.5)
+
+
+def test_vector_envs_step_a_whole_episode_in_every_env(short_kwargs):
+    """gym.make_vec(id, n): every vector step is n whole episodes, sync and async alike."""
+    for mode in ("sync", "async"):
+        vec = gym.make_vec(
+            "MTOF-Scenario-v0", num_envs=2, vectorization=mode, compatibility=False, **short_kwargs
+        )
+        vec.reset(seed=0)
+        for _ in range(2):
+            _, reward, terminated, truncated, info = vec.step(np.zeros(vec.action_space.shape))
+            assert terminated.all() and not truncated.any() and np.all(reward < 0), mode
+            assert list(info["final_info"]["is_success"]) == [True, True]
+        vec.close()

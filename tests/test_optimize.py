@@ -156,8 +156,8 @@ def test_cmaes_resume_is_bit_identical(tiny_kwargs, tmp_path):
 
 
 def test_default_out_is_under_runs():
-    assert default_out("MTOF-Configuration-v0", "pibb", 3).relative_to(Path.cwd()) == Path(
-        "runs/MTOF-Configuration-v0-pibb-s3"
+    assert default_out("MTOF-Configuration-v1", "pibb", 3).relative_to(Path.cwd()) == Path(
+        "runs/MTOF-Configuration-v1-pibb-s3"
     )
 
 
@@ -286,7 +286,7 @@ def test_bad_settings_raise_naming_the_choices(tiny_kwargs, tmp_path, kwargs, er
 
 
 def test_bad_env_id(tmp_path):
-    with pytest.raises(OptimizationError, match="valid ids: MTOF-Configuration-v0"):
+    with pytest.raises(OptimizationError, match="valid ids: MTOF-Configuration-v1"):
         run_optimization("MTOF-Nope-v0", out=tmp_path, progress=False)
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 import re
 import warnings
 from pathlib import Path
@@ -29,15 +28,15 @@ from mtof_gym.scenarios.scenario import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ("MTOF-Configuration-v0", "MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0")
+SHIPPED = ("MTOF-Configuration-v1", "MTOF-Workspace-v1", "MTOF-WorkspaceDeactivation-v1")
 #: The shipped scenarios that are not the paper's (other robots).
 OTHERS = (
-    "MTOF-G1-CoMShift-v0",
-    "MTOF-G1-Configuration-v0",
-    "MTOF-G1-HeadAndPalms-v0",
-    "MTOF-G1-Reach-v0",
-    "MTOF-G1-WorkspaceDeactivation-v0",
-    "MTOF-HeadAndPalms-v0",
+    "MTOF-G1-CoMShift-v1",
+    "MTOF-G1-Configuration-v1",
+    "MTOF-G1-HeadAndPalms-v1",
+    "MTOF-G1-Reach-v1",
+    "MTOF-G1-WorkspaceDeactivation-v1",
+    "MTOF-HeadAndPalms-v1",
 )
 #: The iCub's task frames.
 FRAMES = {"l_hand": "left", "r_hand": "right"}
@@ -58,9 +57,12 @@ def ok_data() -> dict:
 # ---------------------------------------------------------------------- shipped files
 def test_shipped_files_are_the_registered_ids():
     files = scenario_files()
-    assert tuple(files) == tuple(sorted(SHIPPED + OTHERS)) and mtof_gym.ENV_IDS == SHIPPED
-    assert mtof_gym.SCENARIO_IDS == SHIPPED + OTHERS
-    assert mtof_gym.ENV_ID_CHOICES == (*SHIPPED, *OTHERS, "MTOF-Scenario-v0")
+    legacy = tuple(i.replace("-v1", "-v0") for i in SHIPPED + OTHERS)
+    assert tuple(files) == tuple(sorted(SHIPPED + OTHERS + legacy))
+    assert mtof_gym.ENV_IDS == SHIPPED and mtof_gym.CURRENT_IDS == SHIPPED + OTHERS
+    assert mtof_gym.LEGACY_IDS == legacy
+    assert mtof_gym.SCENARIO_IDS == SHIPPED + OTHERS + legacy
+    assert mtof_gym.ENV_ID_CHOICES == (*SHIPPED, *OTHERS, *legacy, "MTOF-Scenario-v0")
     for env_id, path in files.items():
         assert path.is_file() and path.suffix == ".toml"
         assert env_id in gym.registry
@@ -69,16 +71,12 @@ def test_shipped_files_are_the_registered_ids():
 
 def test_g1_scenario_loads_without_its_model():
     """Loading reads the scenario and robot files only: no URDF, so no example-robot-data."""
-    sc = load_scenario("MTOF-G1-Reach-v0")
+    sc = load_scenario("MTOF-G1-Reach-v1")
     assert sc.robot == "g1" and sc.success_goals == ("left_hand", "right_hand")
     g1 = load_robot("g1")
     assert [t.frame for t in sc.tasks] == [g1.hand_frames["left"], g1.hand_frames["right"]]
     assert [t.hand for t in sc.tasks] == ["left", "right"]
     assert check_reach(sc) == []
-    # Its start scale is the measured one (benchmarks/action_scale.py).
-    results = ROOT / "benchmarks" / "results" / "action_scale_g1.json"
-    measured = json.loads(results.read_text())["recommended_sigma"]["MTOF-G1-Reach-v0"]
-    assert sc.recommended_sigma == measured == 0.2
 
 
 @pytest.mark.parametrize("env_id", SHIPPED)
@@ -87,9 +85,7 @@ def test_every_shipped_file_loads(env_id):
     assert sc.id == env_id
     assert sc.source == str(scenario_files()[env_id])
     assert load_scenario(sc.source) == sc  # by path too
-    # Test case 1 holds 3 s: its optimised references may arrive late (envs/configuration.toml).
-    hold = 3.0 if env_id == "MTOF-Configuration-v0" else 2.0
-    assert sc.robot == "iCubGazeboV2_5" and sc.hold == hold and sc.description
+    assert sc.robot == "iCubGazeboV2_5" and sc.hold == 2.0 and sc.description
     assert [t.name for t in sc.tasks] == ["left_hand", "right_hand"]
     assert [t.hand for t in sc.tasks] == ["left", "right"]
     assert all(t.optimised and t.start is None for t in sc.tasks)
@@ -99,30 +95,33 @@ def test_every_shipped_file_loads(env_id):
 
 
 def test_configuration_goals_front_and_back():
-    sc = load_scenario("MTOF-Configuration-v0")
+    sc = load_scenario("MTOF-Configuration-v1")
     left, right = sc.task("left_hand"), sc.task("right_hand")
     assert left.duration == right.duration == 4.0
     assert left.goal[0] > 0.3  # in front of the robot (palms start at x = 0.22)
     assert right.goal[0] < 0.0  # behind it
     assert not sc.deactivation
-    assert sc.duration == 7.0
+    assert sc.duration == 6.0
+    # v0 kept its own: the previous goals and a 3 s hold.
+    v0 = load_scenario("MTOF-Configuration-v0")
+    assert v0.hold == 3.0 and v0.task("left_hand").goal == (0.39, -0.15, 0.90)
 
 
-@pytest.mark.parametrize("env_id", ["MTOF-Workspace-v0", "MTOF-WorkspaceDeactivation-v0"])
+@pytest.mark.parametrize("env_id", ["MTOF-Workspace-v1", "MTOF-WorkspaceDeactivation-v1"])
 def test_workspace_scenarios(env_id):
     sc = load_scenario(env_id)
     left, right = sc.task("left_hand"), sc.task("right_hand")
     assert (left.duration, right.duration) == (4.0, 3.0)
     # At the robot's sides (the exact goals come from benchmarks/find_goals.py).
     assert left.goal[1] > 0.4 and right.goal[1] < -0.4
-    assert sc.deactivation == (env_id == "MTOF-WorkspaceDeactivation-v0")
+    assert sc.deactivation == (env_id == "MTOF-WorkspaceDeactivation-v1")
     assert sc.deactivation_margin == 0.02
     assert sc.duration == 6.0
 
 
 def test_workspace_variants_differ_only_in_deactivation():
-    plain = load_scenario("MTOF-Workspace-v0")
-    deact = load_scenario("MTOF-WorkspaceDeactivation-v0")
+    plain = load_scenario("MTOF-Workspace-v1")
+    deact = load_scenario("MTOF-WorkspaceDeactivation-v1")
     assert plain.tasks == deact.tasks
     assert (
         dataclasses.replace(
@@ -540,8 +539,19 @@ def test_success_table_defaults_and_errors():
 
 def test_shipped_success_criteria():
     crit = {i: load_scenario(i).success_criterion for i in SHIPPED}
+    settled = "reached within 2 cm from 0.5 s after each end time to the end"
     assert crit == {
-        "MTOF-Configuration-v0": "left_hand, right_hand reached at the end",
-        "MTOF-Workspace-v0": "right_hand reached at each task's end time",
-        "MTOF-WorkspaceDeactivation-v0": "left_hand, right_hand reached at the end",
+        "MTOF-Configuration-v1": f"left_hand, right_hand {settled}",
+        "MTOF-Workspace-v1": "right_hand reached within 2 cm at each task's end time",
+        "MTOF-WorkspaceDeactivation-v1": f"left_hand, right_hand {settled}",
     }
+    assert load_scenario("MTOF-Workspace-v0").success_criterion == (
+        "right_hand reached at each task's end time"
+    )
+
+
+@pytest.mark.parametrize("env_id", SHIPPED + OTHERS)
+def test_every_v1_scenario_holds_at_most_2_s_and_names_its_rule(env_id):
+    sc = load_scenario(env_id)
+    assert 0.5 <= sc.hold <= 2.0
+    assert sc.success_at == ("attained" if env_id == "MTOF-Workspace-v1" else "settled")

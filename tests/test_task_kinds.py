@@ -13,6 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from helpers import scenario_raises as raises
 
+import mtof_gym
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.episode import REACHED, EpisodeRunner
 from mtof_gym.scenarios.scenario import COM_KEY, TASK_KINDS, load_scenario, parse_scenario
@@ -155,7 +156,8 @@ def test_standing_keeps_its_com_target_without_a_com_task(robot_assets):
 def test_the_icubs_shipped_costs_are_unchanged(env_id, cost):
     """Keying tasks by frame instead of hand side changes nothing. Within 1e-4 relative: CPUs
     differ at 2.4e-5 (the same MuJoCo and placo on two x86 machines), a real change does not."""
-    env = gym.make(env_id)
+    with pytest.warns(mtof_gym.OutdatedScenarioWarning):
+        env = gym.make(env_id)
     env.reset(seed=0)
     _, reward, *_, info = env.step(np.zeros(env.action_space.shape))
     assert info["cost"] == pytest.approx(cost, rel=1e-4) and reward == -info["cost"]
@@ -178,18 +180,18 @@ def _checked_step(env_id: str) -> tuple[tuple[int, ...], dict]:
 
 
 def test_head_and_palms_is_shipped_and_checked():
-    sc = load_scenario("MTOF-HeadAndPalms-v0")
+    sc = load_scenario("MTOF-HeadAndPalms-v1")
     assert [t.key for t in sc.tasks] == ["left_hand", "right_hand", "head"]
     assert sc.success_goals == ("left_hand", "right_hand", "head")
-    shape, info = _checked_step("MTOF-HeadAndPalms-v0")
+    shape, info = _checked_step("MTOF-HeadAndPalms-v1")
     assert shape == (180,)
     assert info["termination_reason"] is None and not info["fell"]
 
 
 def test_g1_com_shift_is_shipped_and_checked(g1_robot):
-    sc = load_scenario("MTOF-G1-CoMShift-v0")
+    sc = load_scenario("MTOF-G1-CoMShift-v1")
     assert [t.key for t in sc.tasks] == [COM_KEY, "right_hand"]
-    _, info = _checked_step("MTOF-G1-CoMShift-v0")
+    _, info = _checked_step("MTOF-G1-CoMShift-v1")
     assert info["termination_reason"] is None and not info["fell"] and info["success"]
     for name in ("com", "right_hand"):
         alone = MultiTaskEnv(sc.with_tasks([name]))

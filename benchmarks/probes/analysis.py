@@ -317,6 +317,7 @@ def standing_episode(
         final_errors=final,
         errors_at_end_time=dict(final),
         time_to_reach=dict.fromkeys(final),
+        rule_errors=dict(final),
         goals_reached={n: bool(complete and e < REACHED) for n, e in final.items()},
         mean_tracking_errors=tracking,
         deactivated=dict.fromkeys(final),

@@ -13,7 +13,7 @@ when the cost of the mean is at or below the compatibility threshold
 resumed run continues bit-identically to an uninterrupted one.
 
 Example:
-    >>> result = run_optimization("MTOF-Configuration-v0", updates=15, popsize=8,
+    >>> result = run_optimization("MTOF-Configuration-v1", updates=15, popsize=8,
     ...                           out=Path("runs/demo"))  # doctest: +SKIP
     >>> result.cost_of_mean < result.initial_cost  # doctest: +SKIP
     True
@@ -270,7 +270,7 @@ def run_optimization(
     told. ``out`` is held by one process at a time (else :class:`RunDirectoryBusy`).
 
     Args:
-        env_id: a registered id, e.g. "MTOF-Configuration-v0" ("MTOF-Scenario-v0" with
+        env_id: a registered id, e.g. "MTOF-Configuration-v1" ("MTOF-Scenario-v0" with
             ``env_kwargs={"scenario": "file.toml"}``).
         optimizer: "pibb", "cmaes" or "random" (see :mod:`optimizers`).
         updates: update budget (total, across resumes).

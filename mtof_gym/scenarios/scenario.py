@@ -14,7 +14,7 @@ Loading a scenario whose goal (or explicit start) lies beyond its palm's reach w
 
 Example (``envs/configuration.toml``, installed as ``mtof_gym/envs/``)::
 
-    id = "MTOF-Configuration-v0"
+    id = "MTOF-Configuration-v1"
     description = "Test case 1: configuration interferences"
     robot = "iCubGazeboV2_5"
     hold = 1.0
@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import sys
 import warnings
+import zlib
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
@@ -60,6 +61,9 @@ __all__ = [
     "scenario_files",
 ]
 
+
+#: How far a seeded instance moves each optimised goal at most, unless the file says [m].
+INSTANCE_RADIUS = 0.03
 
 #: The kinds of task a scenario may declare (a ``[[tasks]]`` table's ``kind``; docs/model.md,
 #: "Task kinds"): the position of a named frame, or the centre of mass.
@@ -105,7 +109,7 @@ class Scenario:
     """A set of simultaneous tasks and the options of their execution.
 
     Attributes:
-        id: Gymnasium id (e.g. "MTOF-Configuration-v0").
+        id: Gymnasium id (e.g. "MTOF-Configuration-v1").
         description: one line for humans.
         tasks: the tasks, in optimiser-vector order.
         robot: the robot's name (a robot file, :func:`mtof_gym.robots.spec.robot_files`).
@@ -120,6 +124,8 @@ class Scenario:
             :data:`~mtof_gym.scenarios.success.RULES`: "settled" and "attained" for the v1
             scenarios, "end" and "end_time" as the v0 ones had them (see
             :mod:`mtof_gym.scenarios.success`).
+        instance_radius: how far :meth:`instance` moves each optimised goal at most [m] (the
+            ``[instances]`` table's ``radius``).
         cost: the cost's terms and weights (the ``[cost]`` table; default eq. 10 alone), see
             :data:`~mtof_gym.cost.COST_TERMS`.
         recommended_sigma: the Gaussian step (in action units) an optimiser should start with:
@@ -139,6 +145,7 @@ class Scenario:
     cost: tuple[tuple[str, float], ...] = (("eq10", 1.0),)
     success: tuple[str, ...] | None = None
     success_at: str = "end"
+    instance_radius: float = INSTANCE_RADIUS
     source: str | None = None
 
     @property
@@ -188,6 +195,30 @@ class Scenario:
         if success is not None:
             success = tuple(g for g in success if g in names) or None
         return Scenario(**{**_asdict(self), "tasks": chosen, "success": success})
+
+    def instance(self, k: int) -> Scenario:
+        """The scenario's seeded instance ``k`` (in the manner of COCO's function instances).
+
+        Instance 1 is the scenario itself. Instance ``k > 1`` moves each optimised task's goal
+        by a point drawn uniformly in a ball of radius :attr:`instance_radius`, from a generator
+        seeded by the scenario's id and ``k`` alone: the same on every machine and run, and never
+        chosen by how any optimiser does on it.
+
+        Raises:
+            ScenarioError: ``k`` is not an integer >= 1.
+        """
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
+            raise ScenarioError(f"instance {k!r}: expected an integer >= 1 (1: the shipped one)")
+        if k == 1:
+            return self
+        rng = np.random.default_rng([zlib.crc32(self.id.encode()), int(k)])
+        goals = {}
+        for task in self.optimised_tasks:
+            direction = rng.normal(size=3)
+            direction /= np.linalg.norm(direction)
+            radius = self.instance_radius * rng.uniform() ** (1.0 / 3.0)
+            goals[task.name] = np.asarray(task.goal) + radius * direction
+        return self.with_goals(goals)
 
     def with_goals(self, goals: dict[str, np.ndarray]) -> Scenario:
         """The same scenario with some tasks' goals replaced (task name -> (3,) [m])."""
@@ -314,6 +345,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
             "recommended_sigma",
             "cost",
             "success",
+            "instances",
         },
         where,
     )
@@ -376,6 +408,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
         ),
         cost=_cost(data.get("cost", DEFAULT_COST), where),
         **_success(data.get("success", {}), names, where),
+        instance_radius=_instances(data.get("instances", {}), where),
         source=source,
     )
 
@@ -447,6 +480,17 @@ def _success(table, names: list[str], where: str) -> dict:
     return {"success": goals, "success_at": at}
 
 
+def _instances(table, where: str) -> float:
+    key = f"{where}: [instances]"
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{key} must be a table with key radius")
+    _check_keys(table, set(), {"radius"}, key)
+    radius = table.get("radius", INSTANCE_RADIUS)
+    if isinstance(radius, bool) or not isinstance(radius, int | float) or not 0 <= radius < 1:
+        raise ScenarioError(f"{key}.radius = {radius!r}: expected a distance in [0, 1) [m]")
+    return float(radius)
+
+
 def _cost(table, where: str) -> tuple[tuple[str, float], ...]:
     try:
         return tuple(check_cost(table, f"{where}: [cost]").items())
@@ -454,13 +498,18 @@ def _cost(table, where: str) -> tuple[tuple[str, float], ...]:
         raise ScenarioError(str(exc)) from None
 
 
+#: The data packages holding scenario files: the current versions, then the frozen v0 ones.
+SCENARIO_PACKAGES = ("mtof_gym.envs", "mtof_gym.envs.v0")
+
+
 def scenario_files() -> dict[str, Path]:
-    """The scenario files shipped with the package, keyed by their id."""
+    """The scenario files shipped with the package, keyed by their id (every version)."""
     out = {}
-    for entry in resources.files("mtof_gym.envs").iterdir():  # robots/ is a folder: not listed
-        if entry.name.endswith(".toml"):
-            with entry.open("rb") as fh:
-                out[tomllib.load(fh)["id"]] = Path(str(entry))
+    for package in SCENARIO_PACKAGES:
+        for entry in resources.files(package).iterdir():  # folders (robots/, v0/) are skipped
+            if entry.name.endswith(".toml"):
+                with entry.open("rb") as fh:
+                    out[tomllib.load(fh)["id"]] = Path(str(entry))
     return dict(sorted(out.items()))
 
 

@@ -52,6 +52,11 @@ class TaskOutcome:
             the end (or the deactivation) [s], None if it ends over it.
         reached: the scenario's rule says the goal is reached.
         deactivated: motion time of the deactivation [s], or None.
+        rule_error: the largest error the rule looks at [m]: over its window from
+            :data:`SETTLE_WINDOW` after the end time to the end (or the deactivation) for
+            "settled" (the distance at the end of the window if the episode ended before it),
+            at the end time for "attained" and "end_time", at the end for "end". A goal the rule
+            reaches has ``rule_error < REACHED``; a witness needs a margin on it.
     """
 
     final_error: float
@@ -59,6 +64,7 @@ class TaskOutcome:
     time_to_reach: float | None
     reached: bool
     deactivated: float | None
+    rule_error: float = float("inf")
 
 
 def outcomes(
@@ -88,7 +94,7 @@ def outcomes(
     n = len(t)
     for dist, duration, k_deact in zip(distances, durations, deactivated_at, strict=True):
         if n == 0:
-            out.append(TaskOutcome(float("inf"), float("inf"), None, False, None))
+            out.append(TaskOutcome(float("inf"), float("inf"), None, False, None, float("inf")))
             continue
         last = k_deact if k_deact is not None else n - 1
         k_end = min(int(np.searchsorted(t, duration - 1e-9)), n - 1)
@@ -106,7 +112,14 @@ def outcomes(
         else:  # the v0 rules' verdict
             reached = (complete or k_deact is not None) and final < REACHED
         deact = float(t[k_deact]) if k_deact is not None else None
-        out.append(TaskOutcome(final, at_end, ttr, bool(reached), deact))
+        if rule == "settled":
+            window = dist[np.searchsorted(t, duration + SETTLE_WINDOW - 1e-9) : last + 1]
+            rule_error = float(window.max()) if window.size else final
+        elif rule in ("attained", "end_time"):
+            rule_error = at_end
+        else:
+            rule_error = final
+        out.append(TaskOutcome(final, at_end, ttr, bool(reached), deact, rule_error))
     return out
 
 

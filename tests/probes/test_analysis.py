@@ -51,10 +51,10 @@ def test_goal_grid_is_the_box_x_slowest():
 @pytest.mark.parametrize(
     ("name", "kind"),
     [
-        ("MTOF-Configuration-v0", "configuration"),
+        ("MTOF-Configuration-v1", "configuration"),
         ("configuration_v2_fine", "configuration"),
-        ("MTOF-Workspace-v0", "workspace"),
-        ("MTOF-WorkspaceDeactivation-v0", "workspace"),
+        ("MTOF-Workspace-v1", "workspace"),
+        ("MTOF-WorkspaceDeactivation-v1", "workspace"),
         ("workspace_v2", "workspace"),
     ],
 )

@@ -49,7 +49,7 @@ def test_interference_criteria_of_a_short_scenario(short_scenario_file):
 
     interference = load_script("interference")
     res = interference.run_scenario(
-        "MTOF-Configuration-v0", scenario=load_scenario(short_scenario_file)
+        "MTOF-Configuration-v1", scenario=load_scenario(short_scenario_file)
     )
     crit = res["criteria"]
     assert crit["never_falls"] and crit["standing_waist_within_1cm"]
@@ -127,10 +127,10 @@ def test_screen_goals_qualifying_and_scenario_file(tmp_path):
     )
 
     toml = screen_goals.scenario_file(
-        "MTOF-Configuration-v0", [0.3, 0.1, 0.7], [0.2, -0.1, 0.8], tmp_path
+        "MTOF-Configuration-v1", [0.3, 0.1, 0.7], [0.2, -0.1, 0.8], tmp_path
     )
     sc = load_scenario(toml)
-    base = load_scenario("MTOF-Configuration-v0")
+    base = load_scenario("MTOF-Configuration-v1")
     assert [t.goal for t in sc.tasks] == [(0.3, 0.1, 0.7), (0.2, -0.1, 0.8)]
     assert sc.duration == base.duration and sc.recommended_sigma == base.recommended_sigma
 
@@ -146,7 +146,7 @@ def test_regularisation_stand_short():
 
 @pytest.mark.slow
 def test_interference_of_the_shipped_workspace_scenario():
-    res = load_script("interference").run_scenario("MTOF-Workspace-v0")
+    res = load_script("interference").run_scenario("MTOF-Workspace-v1")
     assert res["all_criteria_hold"], res["criteria"]
     assert min(h["final_error"] for h in res["both"]["hands"].values()) > 0.05
     assert res["left"]["hands"]["left"]["final_error"] < 0.02

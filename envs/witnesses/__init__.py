@@ -1,0 +1,1 @@
+"""Witnesses: for each scenario id, an action that meets its success rule, and how it was found."""
