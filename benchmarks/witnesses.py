@@ -5,10 +5,12 @@ For each scenario id (default: every current id, then every legacy id), in order
 1. action 0 is evaluated (a scenario whose action 0 already succeeds is a tutorial);
 2. every committed optimised solution of that id (``benchmarks/results/**/params.json``) is
    replayed on the id's own env;
-3. if none is a witness: CMA-ES (this package's ``cmaes``, popsize 8, the scenario's
-   recommended sigma, seed 0) searches from action 0 with a cost that asks for the margins,
-   ``eq10 + punctuality + 0.02 balance``, for at most ``--budget`` rollouts (not for legacy ids,
-   which get only steps 1 and 2).
+3. if none is a witness: PI^BB (popsize 8, the scenario's recommended sigma, seed 0; the
+   paper's optimiser, which found such solutions on v0) searches from action 0 with a cost that
+   asks for the margins, ``eq10 + punctuality + 0.02 balance``, its samples and its mean after
+   each update evaluated, for at most ``--budget`` rollouts (not for legacy ids, which get only
+   steps 1 and 2). (A first version searched with CMA-ES at popsize 8, whose best sample did not
+   improve in 104 rollouts on MTOF-Configuration-v1.)
 
 The first action that meets :func:`mtof_gym.scenarios.witness.meets_margin` on the id's own env
 (needed goals within 1.5 cm where the rule looks, no failed QP, centre of pressure 1 cm inside
@@ -71,20 +73,22 @@ def _committed(env_id: str) -> list[tuple[str, np.ndarray]]:
 
 
 def _search(env_id: str, evaluator, own, sigma: float, budget: int, needed: list[str]):
-    """CMA-ES with the search cost; returns (action, record, rollouts) of the first witness."""
+    """PI^BB with the search cost; returns (action, record, rollouts) of the first witness."""
     from mtof_gym.scenarios.witness import meets_margin
 
     dim = own.spec_dim
     opt = optimizers.make(
-        "cmaes", mean=np.zeros(dim), sigma=sigma, popsize=POPSIZE, seed=0, bounds=(-1.0, 1.0)
+        "pibb", mean=np.zeros(dim), sigma=sigma, popsize=POPSIZE, seed=0, bounds=(-1.0, 1.0)
     )
     used = 0
     while used < budget and not opt.stop():
         samples = opt.ask()
         records = evaluator.map(list(samples))
-        used += len(samples)
         opt.tell(samples, [r["cost"] for r in records])
-        for x, r in zip(samples, records, strict=True):
+        mean = opt.mean.copy()
+        candidates = [*zip(samples, records, strict=True), (mean, evaluator.map([mean])[0])]
+        used += len(candidates)
+        for x, r in candidates:
             if r["success"] and r["support_margin"] >= 0.01:
                 mine = own.map([x])[0]  # the id's own env (its own cost)
                 if not meets_margin(mine, needed):
@@ -132,7 +136,7 @@ def find(env_id: str, budget: int, workers: int, search: bool) -> dict | None:
     how = {
         **found_by,
         "how": "search",
-        "optimizer": "cmaes",
+        "optimizer": "pibb",
         "seed": 0,
         "popsize": POPSIZE,
         "sigma": own.sigma,
