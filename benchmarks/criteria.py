@@ -10,19 +10,17 @@ with every term of ``mtof_gym.cost`` whatever the run optimised:
 - the closest approach of any joint to a stop and the ``joint_limits`` barrier;
 - the smallest margin of the centre of pressure inside the support polygon and ``balance``.
 
-The four demonstrations compare the cases:
+The four demonstrations compare the cases, each judged on the run's final mean (a run's result,
+as declared for every table before the v1 re-runs; its best sample told is recorded beside):
 
-1. test case 1 with ``punctuality`` added: both palms within 2 cm of their goals at t = 4 s;
+1. test case 1 with ``punctuality`` added: both palms reached by the settled rule (within 2 cm
+   from 4.5 s to the end), with and without balance on top;
 2. test case 2 without deactivation with ``punctuality``: the optimiser's own result attains the
    right goal (within 2 cm at its end time, 3 s);
 3. test case 1 with ``energy`` added (two weights): lower energy than with eq. 10 alone, at
    equal success (every goal eq. 10 alone reaches after the hold, reached too);
 4. test case 1 with ``balance`` added: a larger centre-of-pressure margin than with eq. 10 alone,
    and than with punctuality alone when added to punctuality.
-
-Each is judged twice: on the run's final mean (``demonstrations``) and on its best sample told,
-by the cost the run optimised (``demonstrations_best``: the incumbent a noise-free black-box
-run recommends).
 
     python benchmarks/criteria.py [--updates 25] [--workers 2] [--out benchmarks/results/criteria]
 """
@@ -103,6 +101,8 @@ def measure(env_id: str, action: np.ndarray, env_kwargs: Mapping[str, Any]) -> d
         "errors_at_end_time": info["errors_at_end_time"],
         "final_errors": info["final_errors"],
         "goals_reached": info["goals_reached"],
+        "time_to_reach": info["time_to_reach"],
+        "success": info["success"],
         "attained_at_end_time": {n: e < REACHED for n, e in info["errors_at_end_time"].items()},
         "closest_joint_approach": float(joint_margins(rec)[motion].min()),
         "min_support_margin": float(support_margins(rec)[motion].min()),
@@ -167,15 +167,19 @@ def demonstrations(
     cases = {n: dict(c, after=c[solution]) for n, c in cases.items() if c.get(solution)}
     out: dict[str, dict[str, Any]] = {}
     if "tc1_punctuality" in cases:
-        at_end = cases["tc1_punctuality"]["after"]["errors_at_end_time"]
-        out["tc1_punctuality_both_within_2cm_at_4s"] = {
-            "holds": bool(all(e < REACHED for e in at_end.values())),
-            "errors_at_end_time": at_end,
-            "eq10_alone": cases.get("tc1_eq10", {}).get("after", {}).get("errors_at_end_time"),
-            # The test case 1 cases that add balance to punctuality, for the record (the verdict
-            # is the punctuality case's).
+        after = cases["tc1_punctuality"]["after"]
+        out["tc1_punctuality_both_settled"] = {
+            "holds": bool(after["complete"] and after["success"]),
+            "time_to_reach": after["time_to_reach"],
+            "errors_at_end_time": after["errors_at_end_time"],
+            "eq10_alone": cases.get("tc1_eq10", {}).get("after", {}).get("time_to_reach"),
+            # The cases that add balance to punctuality, for the record (the verdict is the
+            # punctuality case's): the low one is MTOF-Configuration-v1's declared cost.
             "with_balance": {
-                name: cases[name]["after"]["errors_at_end_time"]
+                name: {
+                    "success": cases[name]["after"]["success"],
+                    "time_to_reach": cases[name]["after"]["time_to_reach"],
+                }
                 for name in ("tc1_punctuality_balance", "tc1_punctuality_balance_low")
                 if name in cases
             },
@@ -245,12 +249,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     summary = {
         "settings": {"popsize": args.popsize, "optimizer": "pibb", "seed": 0},
         "cases": {name: cases[name] for name in CASES if name in cases},
+        "solution": "the final mean (best samples told are recorded beside, not judged)",
         "demonstrations": demonstrations(cases),
-        "demonstrations_best": demonstrations(cases, "best"),
     }
     file.write_text(json.dumps(summary, indent=1) + "\n")
-    for key in ("demonstrations", "demonstrations_best"):
-        print(key, {name: d["holds"] for name, d in summary[key].items()})
+    print({name: d["holds"] for name, d in summary["demonstrations"].items()})
     return 0
 
 

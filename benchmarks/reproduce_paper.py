@@ -4,6 +4,11 @@ One command, seeded and resumable (each optimisation continues from its checkpoi
 
     python benchmarks/reproduce_paper.py [--updates 30] [--popsize 10] [--workers 2] [--seed 0]
 
+A run's result is its final mean (declared before the v1 re-runs, for every optimiser and every
+table); the restore step is reported beside it as a tool, never as the path to a claim. Test
+case 1 is run twice: as its v1 file declares it (eq. 10 + punctuality + 0.02 balance) and with
+eq. 10 alone, as the paper optimises it (``configuration_eq10``).
+
 Stages (each writes files; the figures are drawn from those files only):
 
 1. optimise each scenario (``mtof_gym.run.optimize.run_optimization``) into ``<out>/<scenario>/``,
@@ -28,23 +33,29 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from mtof_gym import ENV_IDS  # importing mtof_gym sets MUJOCO_GL before mujoco is imported
-
 ROOT = Path(__file__).resolve().parents[1]
 
-SHORT = {
-    "MTOF-Configuration-v1": "configuration",
-    "MTOF-Workspace-v1": "workspace",
-    "MTOF-WorkspaceDeactivation-v1": "workspace_deactivation",
+#: Run name -> (scenario id, env options).
+RUNS = {
+    "configuration": ("MTOF-Configuration-v1", {}),
+    "configuration_eq10": ("MTOF-Configuration-v1", {"cost": {"eq10": 1.0}}),
+    "workspace": ("MTOF-Workspace-v1", {}),
+    "workspace_deactivation": ("MTOF-WorkspaceDeactivation-v1", {}),
 }
 HANDS = ("left_hand", "right_hand")
+SUMMARY_KEYS = (
+    "cost", "success", "compatible", "final_errors", "errors_at_end_time", "time_to_reach",
+    "rule_errors", "goals_reached", "fell", "termination_reason", "deactivated",
+    "support_margin",
+)  # fmt: skip
 
 
-def optimise(env_id: str, out: Path, args: argparse.Namespace) -> dict:
-    """Run (or resume) PI^BB on a scenario into ``<out>/<short name>/``; its final mean."""
+def optimise(name: str, out: Path, args: argparse.Namespace) -> dict:
+    """Run (or resume) PI^BB on a run of :data:`RUNS` into ``<out>/<name>/``; its final mean."""
     from mtof_gym.run.optimize import run_optimization
 
-    run_dir = out / SHORT[env_id]
+    env_id, kwargs = RUNS[name]
+    run_dir = out / name
     resume = (run_dir / "checkpoint.json").exists()
     result = run_optimization(
         env_id,
@@ -57,6 +68,7 @@ def optimise(env_id: str, out: Path, args: argparse.Namespace) -> dict:
         out=run_dir,
         resume=resume,
         progress=not args.quiet,
+        env_kwargs=kwargs,
     )
     return {"run_dir": str(run_dir), "mean": result.mean.tolist()}
 
@@ -70,36 +82,27 @@ def restore(run_dir: Path, args: argparse.Namespace) -> dict:
 
 
 def replay(
-    env_id: str, action: np.ndarray, case: str, out: Path, tasks: list[str] | None = None
+    name: str, action: np.ndarray, case: str, out: Path, tasks: list[str] | None = None
 ) -> dict:
     """Run one episode with recording on; write its per-tick CSV; return its summary."""
     import gymnasium as gym
 
     from mtof_gym.env import MultiTaskEnv
 
+    env_id, kwargs = RUNS[name]
     if tasks is None:
-        env = gym.make(env_id, record=True).unwrapped
+        env = gym.make(env_id, record=True, **kwargs).unwrapped
     else:
-        base = gym.make(env_id).unwrapped.base_scenario
+        base = gym.make(env_id, **kwargs).unwrapped.base_scenario
         env = MultiTaskEnv(base.with_tasks(tasks), record=True)
     env.reset(seed=0)
     _, _, _, _, info = env.step(action)
     rec = info["recording"]
-    df = rec.to_dataframe()
-    path = out / "trajectories" / f"{SHORT[env_id]}__{case}.csv"
+    path = out / "trajectories" / f"{name}__{case}.csv"
     path.parent.mkdir(parents=True, exist_ok=True)
-    df.to_csv(path, index=False)
-    summary = {
-        k: info[k]
-        for k in (
-            "cost",
-            "final_errors",
-            "errors_at_end_time",
-            "goals_reached",
-            "fell",
-            "deactivated",
-        )
-    }
+    rec.to_dataframe().to_csv(path, index=False)
+    summary = {k: info[k] for k in SUMMARY_KEYS}
+    summary["torso_final"] = rec.torso[-1].tolist()
     summary["csv"] = str(path)
     return summary
 
@@ -130,17 +133,18 @@ def fig5(out: Path, figdir: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4), dpi=110)
-    for env_id, short in SHORT.items():
-        csv = out / short / "results.csv"
+    for name, (env_id, kwargs) in RUNS.items():
+        csv = out / name / "results.csv"
         if not csv.exists():
             continue
         df = pd.read_csv(csv)
         mean = df[df.is_mean.astype(str).str.lower() == "true"].groupby("update")["cost"].last()
-        ax.plot(mean.index, mean.values, "o-", ms=3, label=env_id)
+        label = env_id + (" (eq. 10 alone)" if kwargs else "")
+        ax.plot(mean.index, mean.values, "o-", ms=3, label=label)
     ax.set(
         yscale="log",
         xlabel="update",
-        ylabel="cost of the mean J (eq. 10)",
+        ylabel="cost of the mean (the scenario's)",
         title="Fig. 5: MTOF cost curves (PI^BB)",
     )
     ax.grid(True, which="both", alpha=0.3)
@@ -210,7 +214,7 @@ def fig6(out: Path, figdir: Path) -> list[str]:
     from mtof_gym.run.render import render_run
 
     written = []
-    for short in SHORT.values():
+    for short in RUNS:
         try:
             files = render_run(
                 out / short, figdir / f"fig6_{short}.png", frames=5, size=(240, 200), video=False
@@ -236,54 +240,76 @@ def fig6(out: Path, figdir: Path) -> list[str]:
 CASES = {"fitted": "fitted tasks", "optimised": "PI^BB mean", "restored": "PI^BB mean + restore"}
 
 
+def _row(name: str, case: str, s: dict, df: pd.DataFrame) -> dict:
+    cm = lambda d: {k: None if v is None else round(v * 100, 2) for k, v in d.items()}  # noqa: E731
+    env_id, kwargs = RUNS[name]
+    return {
+        "run": name,
+        "scenario": env_id,
+        "cost": "scenario's" if not kwargs else kwargs["cost"],
+        "case": CASES[case],
+        "objective": s["cost"],
+        "success": s["success"],
+        "compatible": s["compatible"],
+        "final_errors_cm": cm(s["final_errors"]),
+        "errors_at_end_time_cm": cm(s["errors_at_end_time"]),
+        "time_to_reach_s": s["time_to_reach"],
+        "reached": s["goals_reached"],
+        "deactivated": s["deactivated"],
+        "restored": s.get("restored_tasks"),
+        "rollouts": int(df["evaluation"].max()) if case != "fitted" else 1,
+        "cpu_time_s": float(df["wall_time"].sum()) if case != "fitted" else None,
+    }
+
+
 def table(out: Path, summaries: dict, figdir: Path) -> Path:
-    """One row per scenario and case; "attained" = within 2 cm at the task's own end time."""
+    """One row per run and case; "reached" by the scenario's own rule."""
     rows = []
-    for env_id, short in SHORT.items():
-        df = pd.read_csv(out / short / "results.csv")
-        for case, label in CASES.items():
-            s = summaries[env_id].get(case)
-            if s is None:
-                continue
-            cm = lambda d: {k: round(v * 100, 2) for k, v in d.items()}  # noqa: E731
-            rows.append(
-                {
-                    "scenario": env_id,
-                    "case": label,
-                    "cost": s["cost"],
-                    "final_errors_cm": cm(s["final_errors"]),
-                    "reached": s["goals_reached"],
-                    "errors_at_end_time_cm": cm(s["errors_at_end_time"]),
-                    "attained_at_end_time": {
-                        k: bool(v < 0.02) for k, v in s["errors_at_end_time"].items()
-                    },
-                    "deactivated": s["deactivated"],
-                    "restored": s.get("restored_tasks"),
-                    "rollouts": int(df["evaluation"].max()) if case != "fitted" else 1,
-                    "cpu_time_s": float(df["wall_time"].sum()) if case != "fitted" else None,
-                }
-            )
+    for name in RUNS:
+        df = pd.read_csv(out / name / "results.csv")
+        for case in CASES:
+            if case in summaries[name]:
+                rows.append(_row(name, case, summaries[name][case], df))
     (figdir / "table.json").write_text(json.dumps(rows, indent=1))
     lines = [
-        "| scenario | case | cost | final errors [cm] | reached | errors at own end time [cm] "
-        "| attained at end time | rollouts | CPU time [s] |",
+        "| run | case | success | final errors [cm] | errors at own end time [cm] "
+        "| time to reach [s] | reached | rollouts | CPU time [s] |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     yn = lambda d: ", ".join(f"{k.split('_')[0]} {'yes' if v else 'no'}" for k, v in d.items())  # noqa: E731
-    num = lambda d: ", ".join(f"{k.split('_')[0]} {v}" for k, v in d.items())  # noqa: E731
+    num = lambda d: ", ".join(f"{k.split('_')[0]} {'-' if v is None else v}" for k, v in d.items())  # noqa: E731
     for r in rows:
         case = r["case"]
         if r["restored"] is not None:
             case += f" ({', '.join(r['restored']) or 'nothing'} restored)"
         cpu = "" if r["cpu_time_s"] is None else f"{r['cpu_time_s']:.0f}"
+        ttr = {k: None if v is None else round(v, 2) for k, v in r["time_to_reach_s"].items()}
         lines.append(
-            f"| {r['scenario'].replace('MTOF-', '')} | {case} | {r['cost']:.4f} | "
-            f"{num(r['final_errors_cm'])} | {yn(r['reached'])} | {num(r['errors_at_end_time_cm'])} "
-            f"| {yn(r['attained_at_end_time'])} | {r['rollouts']} | {cpu} |"
+            f"| {r['run']} | {case} | {'yes' if r['success'] else 'no'} | "
+            f"{num(r['final_errors_cm'])} | {num(r['errors_at_end_time_cm'])} | {num(ttr)} | "
+            f"{yn(r['reached'])} | {r['rollouts']} | {cpu} |"
         )
     path = figdir / "table.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _replays(name: str, args: argparse.Namespace) -> dict:
+    """Optimise (or resume) one run, restore, and replay its cases and each hand alone."""
+    run = optimise(name, args.out, args)
+    mean = np.array(run["mean"])
+    restored = restore(Path(run["run_dir"]), args)
+    out = {
+        "fitted": replay(name, np.zeros_like(mean), "fitted", args.out),
+        "optimised": replay(name, mean, "optimised", args.out),
+        "restored": replay(name, np.array(restored["action"]), "restored", args.out),
+    }
+    out["restored"]["restored_tasks"] = restored["restored"]
+    for task in HANDS:
+        hand = task.split("_")[0]
+        one = np.zeros(mean.size // 2)
+        out[f"{hand}_alone"] = replay(name, one, f"{hand}_alone", args.out, tasks=[task])
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -295,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "paper")
     p.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures")
-    p.add_argument("--scenarios", nargs="+", default=list(ENV_IDS), choices=list(ENV_IDS))
+    p.add_argument("--runs", nargs="+", default=list(RUNS), choices=list(RUNS))
     p.add_argument("--quiet", action="store_true")
     p.add_argument(
         "--figures-only",
@@ -309,28 +335,14 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     args.figures.mkdir(parents=True, exist_ok=True)
     summaries = {}
-    if args.figures_only:
-        summaries = json.loads((args.out / "summaries.json").read_text())
-    for env_id in [] if args.figures_only else args.scenarios:
-        run = optimise(env_id, args.out, args)
-        mean = np.array(run["mean"])
-        restored = restore(Path(run["run_dir"]), args)
-        summaries[env_id] = {
-            "fitted": replay(env_id, np.zeros_like(mean), "fitted", args.out),
-            "optimised": replay(env_id, mean, "optimised", args.out),
-            "restored": replay(env_id, np.array(restored["action"]), "restored", args.out),
-        }
-        summaries[env_id]["restored"]["restored_tasks"] = restored["restored"]
-        for task in HANDS:
-            hand = task.split("_")[0]
-            one = np.zeros(mean.size // 2)
-            summaries[env_id][f"{hand}_alone"] = replay(
-                env_id, one, f"{hand}_alone", args.out, tasks=[task]
-            )
-        print(env_id, json.dumps({k: v["final_errors"] for k, v in summaries[env_id].items()}))
-    if not args.figures_only:
-        (args.out / "summaries.json").write_text(json.dumps(summaries, indent=1, default=str))
-    if set(args.scenarios) == set(ENV_IDS):
+    path = args.out / "summaries.json"
+    if path.is_file():
+        summaries = json.loads(path.read_text())
+    for name in [] if args.figures_only else args.runs:
+        summaries[name] = _replays(name, args)
+        print(name, json.dumps({k: v["final_errors"] for k, v in summaries[name].items()}))
+        path.write_text(json.dumps(summaries, indent=1, default=str))
+    if set(summaries) == set(RUNS):
         print("wrote", fig4(args.out, args.figures), fig5(args.out, args.figures))
         path, span = fig7(args.out, args.figures)
         print("wrote", path, f"(maximal hand span {span:.3f} m)")

@@ -1,222 +1,386 @@
-"""The scenario suite: every optimiser on every scenario, several seeds, one rollout budget.
+"""The benchmark suite: anytime runtime to success of black-box optimisers on the graded scenarios.
 
-Each (scenario, optimiser, seed) is one resumable run of ``mtof_gym.run.optimize.run_optimization``
-(popsize 8, the scenario's recommended sigma, no threshold, no restore step) in
-``<out>/runs/<id>-<optimizer>-s<seed>/``; an interrupted suite continues where it stopped, and a
-finished run is only read. The budget is in rollouts: update 0 (the initial mean) plus
-``(budget - 1) // (popsize + 1)`` updates of ``popsize`` samples and one mean each.
+In the manner of COCO / BBOB and IOHprofiler. A *graded* scenario is a current scenario with a
+witness (an action known to meet its success rule) whose action 0 fails it
+(``mtof list``'s status); tutorials and open scenarios are listed, not graded. Each graded
+scenario is run on its seeded instances 1, 2, 3 (``gym.make(id, instance=k)``: instance 1 is the
+shipped one, the others move every goal within 3 cm, chosen by k alone). Every (scenario,
+instance, optimiser, seed) is one resumable run of ``mtof_gym.run.run_optimization`` (popsize 8,
+the scenario's recommended sigma, its own cost) with a budget of at least ``--budget`` rollouts
+(means included) that stops after the update of its first success: the *runtime to success* of a
+run is the number of rollouts up to and including its first successful evaluation (a sample or
+a mean); a run without one is unsolved at its budget. Every evaluation is recorded.
 
-Success is the scenario's own criterion (its ``[success]`` table: which goals, and whether after
-the hold or at each task's end time), read from every evaluation's record (``success`` in
-``results.csv``). Written to ``<out>``:
+Written to ``benchmarks/results/suite/`` (every CSV starts with a ``#`` line of the software
+versions and the CPU; read them with ``pandas.read_csv(path, comment="#")``):
 
-- ``suite.csv``: one flat row per evaluation of a mean (scenario, optimizer, seed, update,
-  rollouts so far, cost, success) plus, per run, the rollouts to its first successful
-  evaluation (sample or mean); a suite run on some scenarios (``--scenarios``), optimisers or
-  seeds replaces those runs' rows and keeps the others';
-- ``summary.csv`` and ``summary.md``: per scenario and optimiser, in the manner of COCO and
-  nevergrad: success rate of the final mean, success rate of any evaluation within the budget,
-  median rollouts to the first success (over the seeds that succeed), median final cost; and for
-  random search whether its first population already holds a success;
-- ``suite.png``: per scenario, the median (and inter-quartile range over seeds) of the cost of
-  the mean against rollouts, one line per optimiser.
+- ``evaluations.csv``: one row per rollout (scenario, instance, optimizer, seed, rollouts, cost,
+  success, is_mean, update);
+- ``runs.csv``: one row per run (runtime to success or empty, rollouts used, best cost);
+- ``instances.csv``: per graded scenario and instance, its goals, whether its tasks interfere
+  (each alone and together, action 0: ``mtof diagnose``'s verdict) and whether a witness is
+  known (instance 1: the shipped witness; others: a success found by any run of the suite);
+- ``ert.csv``: the expected running time to success per scenario and optimiser (rollouts of all
+  its runs, unsolved ones at their full budget, over its successes) with the number of successes;
+- ``summary.json``: per optimiser the area under the ECDF of the runtime to success (log axis,
+  1 to the budget), overall and per difficulty tier (``benchmarks/results/difficulty/``); the
+  fraction of (scenario, instance, seed) triples solved at budgets 10, 30, 100 and the budget;
+  the pairwise tests (below); the CPU hours spent; the versions;
+- ``ecdf.png``: the ECDFs, overall and per tier; ``ioh/``: every run in IOHprofiler's format
+  (written by the ``ioh`` package's Analyzer logger when it is installed), which IOHanalyzer
+  reads.
 
-    python benchmarks/suite.py [--budget 46] [--seeds 0 1 2 3 4] [--workers 2] [--backend process]
+Statistics: for each pair of optimisers, a Wilcoxon signed-rank test over the triples of their
+runtimes (an unsolved run ranks after every solved one) and, at each reported budget, an exact
+McNemar test (binomial test of the triples one solves and the other does not).
+
+    python benchmarks/suite.py [--quick] [--budget 300] [--instances 1 2 3] [--seeds 0 1 2]
+        [--optimizers ...] [--scenarios ...] [--workers 2] [--ray-address ADDR]
+
+``--quick`` (a laptop check: one instance, two seeds, PI^BB, CMA-ES and random search, 60
+rollouts) writes to ``benchmarks/results/suite_quick/``.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
+import math
 import sys
-from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
-import mtof_gym
-from mtof_gym.run.optimize import CHECKPOINT, load_checkpoint, run_optimization
+from mtof_gym.run.provenance import provenance
 
 ROOT = Path(__file__).resolve().parents[1]
-OPTIMIZERS = ("pibb", "cmaes", "random")
+OUT = ROOT / "benchmarks" / "results" / "suite"
+DIFFICULTY = ROOT / "benchmarks" / "results" / "difficulty" / "difficulty.json"
+OPTIMIZERS = ("pibb", "cmaes", "random", "ng:NGOpt", "ng:TBPSA")
 POPSIZE = 8
+REPORT_BUDGETS = (10, 30, 100)
+TIERS = ("easy", "medium", "hard")
+
+
+def write_csv(frame: pd.DataFrame, path: Path, meta: dict) -> None:
+    with path.open("w") as fh:
+        fh.write(f"# {json.dumps(meta, sort_keys=True)}\n")
+        frame.to_csv(fh, index=False)
+
+
+def graded() -> list[str]:
+    import mtof_gym
+    from mtof_gym.scenarios.witness import status
+
+    return [i for i in mtof_gym.CURRENT_IDS if status(i) == "graded"]
+
+
+def updates_for(budget: int) -> int:
+    """Updates whose rollouts (the initial mean, then popsize samples and a mean each) reach
+    ``budget``."""
+    return max(1, math.ceil((budget - 1) / (POPSIZE + 1)))
+
+
+def run_dir(out: Path, job: tuple) -> Path:
+    env_id, instance, optimizer, seed = job
+    return out / "runs" / f"{env_id}-i{instance}-{optimizer.replace(':', '-')}-s{seed}"
+
+
+def run_one(args: tuple) -> pd.DataFrame:
+    """One resumable run (serial, in a pool process); its evaluations, labelled."""
+    job, out, budget = args
+    env_id, instance, optimizer, seed = job
+    from mtof_gym.run.optimize import run_optimization
+    from mtof_gym.run.rundir import CHECKPOINT, load_checkpoint
+
+    path = run_dir(out, job)
+    updates = updates_for(budget)
+    finished = False
+    if (path / CHECKPOINT).is_file():
+        done = pd.read_csv(path / "results.csv")
+        finished = load_checkpoint(path)["update"] >= updates or _truthy(done["success"]).any()
+    if not finished:
+        run_optimization(
+            env_id, optimizer=optimizer, updates=updates, popsize=POPSIZE, seed=seed,
+            backend="serial", out=path, resume=True, progress=False, stop_on_success=True,
+            env_kwargs={"instance": instance, "compatibility": False},
+        )  # fmt: skip
+    df = pd.read_csv(path / "results.csv")
+    return pd.DataFrame(
+        {
+            "scenario": env_id,
+            "instance": instance,
+            "optimizer": optimizer,
+            "seed": seed,
+            "rollouts": df["evaluation"].astype(int),
+            "update": df["update"].astype(int),
+            "is_mean": _truthy(df["is_mean"]),
+            "cost": df["cost"].astype(float),
+            "success": _truthy(df["success"]),
+            "wall_time": df["wall_time"].astype(float),
+        }
+    )
 
 
 def _truthy(column: pd.Series) -> pd.Series:
     return column.astype(str).str.lower().isin(("true", "1"))
 
 
-def run_one(env_id: str, optimizer: str, seed: int, args: argparse.Namespace) -> pd.DataFrame:
-    """One resumable run; returns its ``results.csv`` rows."""
-    out = args.out / "runs" / f"{env_id}-{optimizer}-s{seed}"
-    updates = max((args.budget - 1) // (POPSIZE + 1), 0)
-    if (out / CHECKPOINT).is_file() and load_checkpoint(out)["update"] >= updates:
-        return pd.read_csv(out / "results.csv")  # finished: read it, build nothing
-    run_optimization(
-        env_id,
-        optimizer=optimizer,
-        updates=updates,
-        popsize=POPSIZE,
-        seed=seed,
-        workers=args.workers,
-        backend=args.backend,
-        out=out,
-        resume=True,
-        env_kwargs=args.env_kwargs,
-        progress=False,
-    )
-    return pd.read_csv(out / "results.csv")
-
-
-def flatten(env_id: str, optimizer: str, seed: int, df: pd.DataFrame) -> list[dict]:
-    """The rows of ``suite.csv`` for one run."""
-    success = _truthy(df["success"])
-    first = int(df.loc[success, "evaluation"].min()) if success.any() else None
-    first_population = bool(success[df["update"] == 1].any())
+def runs_table(evaluations: pd.DataFrame, budget: int) -> pd.DataFrame:
     rows = []
-    for _, r in df[_truthy(df["is_mean"])].iterrows():
+    keys = ["scenario", "instance", "optimizer", "seed"]
+    for key, g in evaluations.groupby(keys, sort=False):
+        hit = g[g["success"]]
         rows.append(
             {
-                "scenario": env_id,
-                "optimizer": optimizer,
-                "seed": seed,
-                "update": int(r["update"]),
-                "rollouts": int(r["evaluation"]),
-                "cost_of_mean": float(r["cost"]),
-                "mean_success": str(r["success"]).lower() == "true",
-                "first_success_rollouts": first,
-                "first_population_success": first_population,
-            }
-        )
-    return rows
-
-
-def merge(new: pd.DataFrame, path: Path) -> pd.DataFrame:
-    """``new`` with the rows of the runs it does not hold kept from an earlier ``suite.csv``.
-
-    A suite run on some scenarios, optimisers or seeds replaces their rows only; the rows are
-    ordered as the registered scenarios and ``OPTIMIZERS``.
-    """
-    if path.is_file():
-        old = pd.read_csv(path)
-        runs = ["scenario", "optimizer", "seed"]
-        done = set(map(tuple, new[runs].drop_duplicates().itertuples(index=False)))
-        keep = [tuple(r) not in done for r in old[runs].itertuples(index=False)]
-        new = pd.concat([old[keep], new], ignore_index=True)
-    order = {sid: i for i, sid in enumerate(mtof_gym.SCENARIO_IDS)}
-    new = new.assign(
-        _s=new["scenario"].map(order).fillna(len(order)),
-        _o=new["optimizer"].map({o: i for i, o in enumerate(OPTIMIZERS)}),
-    )
-    new = new.sort_values(["_s", "_o", "seed", "update"], kind="stable")
-    return new.drop(columns=["_s", "_o"]).reset_index(drop=True)
-
-
-def summarise(suite: pd.DataFrame) -> pd.DataFrame:
-    """Per scenario and optimiser: success rates, rollouts to first success, final cost."""
-    rows = []
-    for (env_id, opt), g in suite.groupby(["scenario", "optimizer"], sort=False):
-        final = g.sort_values("update").groupby("seed").tail(1)
-        first = final["first_success_rollouts"].dropna()
-        rows.append(
-            {
-                "scenario": env_id,
-                "optimizer": opt,
-                "seeds": len(final),
-                "budget": int(final["rollouts"].max()),
-                "success_rate_final_mean": float(final["mean_success"].mean()),
-                "success_rate_any": float(final["first_success_rollouts"].notna().mean()),
-                "median_rollouts_to_first_success": float(first.median()) if len(first) else None,
-                "median_final_cost": float(final["cost_of_mean"].median()),
-                "first_population_success_rate": float(final["first_population_success"].mean()),
+                **dict(zip(keys, key, strict=True)),
+                "runtime": int(hit["rollouts"].min()) if len(hit) else None,
+                "rollouts_used": int(g["rollouts"].max()),
+                "budget": budget,
+                "best_cost": float(g["cost"].min()),
             }
         )
     return pd.DataFrame(rows)
 
 
-def markdown(summary: pd.DataFrame) -> str:
-    """The summary as a Markdown table."""
-    lines = [
-        "| scenario | optimiser | success (final mean) | success (any, in budget) | "
-        "median rollouts to 1st success | median final cost |",
-        "|---|---|---|---|---|---|",
-    ]
-    for _, r in summary.iterrows():
-        med = r["median_rollouts_to_first_success"]
-        lines.append(
-            f"| {r['scenario']} | {r['optimizer']} | {r['success_rate_final_mean']:.0%} | "
-            f"{r['success_rate_any']:.0%} | {'-' if pd.isna(med) else f'{med:.0f}'} | "
-            f"{r['median_final_cost']:.4g} |"
+def ecdf(runtimes: pd.Series, grid: np.ndarray) -> np.ndarray:
+    """Fraction of runs solved within each budget of ``grid``."""
+    values = runtimes.to_numpy(dtype=float)
+    return np.array([np.mean(np.nan_to_num(values, nan=np.inf) <= b) for b in grid])
+
+
+def auc(runtimes: pd.Series, budget: int) -> float:
+    """Area under the ECDF on a log axis from 1 to ``budget``, normalised to [0, 1]."""
+    grid = np.unique(np.round(np.logspace(0, math.log10(budget), 200)))
+    return float(np.mean(ecdf(runtimes, grid)))
+
+
+def ert(runs: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for (env_id, opt), g in runs.groupby(["scenario", "optimizer"], sort=False):
+        solved = g["runtime"].notna()
+        spent = np.where(solved, g["runtime"], g[["rollouts_used", "budget"]].max(axis=1)).sum()
+        rows.append(
+            {
+                "scenario": env_id,
+                "optimizer": opt,
+                "runs": len(g),
+                "successes": int(solved.sum()),
+                "ert_rollouts": float(spent / solved.sum()) if solved.any() else None,
+            }
         )
-    return "\n".join(lines) + "\n"
+    return pd.DataFrame(rows)
 
 
-def plot(suite: pd.DataFrame, png: Path) -> None:
-    """Median and inter-quartile range of the cost of the mean vs rollouts, per scenario."""
+def pairwise_tests(runs: pd.DataFrame, budgets: list[int]) -> list[dict]:
+    """Wilcoxon signed-rank on runtimes and exact McNemar at each budget, per optimiser pair."""
+    from scipy import stats
+
+    triple = ["scenario", "instance", "seed"]
+    wide = runs.pivot_table(index=triple, columns="optimizer", values="runtime", aggfunc="first")
+    cap = 2 * int(runs["budget"].max())  # an unsolved run ranks after every solved one
+    out = []
+    for a, b in itertools.combinations(list(wide.columns), 2):
+        ra, rb = wide[a].fillna(cap), wide[b].fillna(cap)
+        differ = ra != rb
+        entry = {"a": a, "b": b, "triples": len(wide)}
+        if differ.sum() >= 1:
+            entry["wilcoxon_p"] = float(stats.wilcoxon(ra[differ], rb[differ]).pvalue)
+        else:
+            entry["wilcoxon_p"] = 1.0
+        entry["median_runtime"] = {a: float(ra.median()), b: float(rb.median())}
+        for budget in budgets:
+            sa, sb = ra <= budget, rb <= budget
+            only_a, only_b = int((sa & ~sb).sum()), int((sb & ~sa).sum())
+            p = stats.binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else 1.0
+            entry[f"at_{budget}"] = {"only_a": only_a, "only_b": only_b, "mcnemar_p": float(p)}
+        out.append(entry)
+    return out
+
+
+def tiers_of(scenarios: list[str]) -> dict[str, str]:
+    if not DIFFICULTY.is_file():
+        return dict.fromkeys(scenarios, "unmeasured")
+    data = json.loads(DIFFICULTY.read_text())
+    return {s: data.get(s, {}).get("tier", "unmeasured") for s in scenarios}
+
+
+def plot_ecdf(runs: pd.DataFrame, tiers: dict, budget: int, png: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    scenarios = list(dict.fromkeys(suite["scenario"]))
-    cols = min(3, len(scenarios))
-    rows = -(-len(scenarios) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
-    for ax, env_id in zip(axes.flat, scenarios, strict=False):
-        for opt, g in suite[suite["scenario"] == env_id].groupby("optimizer", sort=False):
-            q = g.groupby("rollouts")["cost_of_mean"].quantile([0.25, 0.5, 0.75]).unstack()
-            ax.plot(q.index, q[0.5], label=opt)
-            ax.fill_between(q.index, q[0.25], q[0.75], alpha=0.2)
-        ax.set(title=env_id, xlabel="rollouts", ylabel="cost of the mean")
-        ax.set_yscale("log")
+    groups = [("all graded scenarios", runs)]
+    groups += [(t, runs[runs["scenario"].map(tiers) == t]) for t in TIERS]
+    groups = [(name, g) for name, g in groups if len(g)]
+    grid = np.unique(np.round(np.logspace(0, math.log10(budget), 200)))
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 3.4), squeeze=False)
+    for ax, (name, g) in zip(axes[0], groups, strict=True):
+        for opt, r in g.groupby("optimizer", sort=False):
+            ax.step(grid, ecdf(r["runtime"], grid), where="post", label=opt)
+        ax.set(title=f"{name} ({g[['scenario', 'instance', 'seed']].drop_duplicates().shape[0]})")
+        ax.set(xlabel="rollouts", ylabel="fraction solved", xscale="log", ylim=(0, 1.02))
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-    for ax in list(axes.flat)[len(scenarios) :]:
-        ax.set_axis_off()
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     plt.close(fig)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--scenarios", nargs="+", default=list(mtof_gym.SCENARIO_IDS))
-    parser.add_argument("--optimizers", nargs="+", choices=OPTIMIZERS, default=list(OPTIMIZERS))
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
-    parser.add_argument("--budget", type=int, default=46, help="rollouts per run (46 = 5 updates)")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--backend", choices=("serial", "process", "ray"), default="process")
-    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "suite")
-    parser.add_argument(
-        "--env", dest="env_kwargs", type=json.loads, default={}, help="extra env options (JSON)"
-    )
-    args = parser.parse_args(argv)
-    unknown = sorted(set(args.scenarios) - set(mtof_gym.SCENARIO_IDS) - {"MTOF-Scenario-v0"})
-    if unknown:
-        parser.error(f"unknown scenario(s) {unknown}; valid: {', '.join(mtof_gym.SCENARIO_IDS)}")
-    args.out.mkdir(parents=True, exist_ok=True)
+def ioh_log(evaluations: pd.DataFrame, folder: Path, dims: dict[str, int]) -> bool:
+    """Every run in IOHprofiler's format through the ioh package's own logger (False when ioh
+    is not installed): function = scenario, instance = instance, algorithm = optimiser, one run
+    per seed; the logged objective is each rollout's cost, in the order it was evaluated."""
+    try:
+        import ioh
+    except ImportError:
+        return False
+    for (opt, env_id, instance), g in evaluations.groupby(["optimizer", "scenario", "instance"]):
+        logger = ioh.logger.Analyzer(
+            root=str(folder), folder_name=opt.replace(":", "-"), algorithm_name=opt,
+            store_positions=False,
+        )  # fmt: skip
+        for _, run in g.groupby("seed"):
+            costs = iter(run.sort_values("rollouts")["cost"].tolist())
+            problem = ioh.wrap_problem(
+                lambda x, c=costs: next(c), name=env_id, dimension=dims[env_id],
+                instance=int(instance), lb=-1.0, ub=1.0,
+            )  # fmt: skip
+            problem.attach_logger(logger)
+            for _ in range(len(run)):
+                problem(np.zeros(dims[env_id]))
+            problem.reset()
+        logger.close()
+    return True
+
+
+def instance_table(scenarios: list[str], instances: list[int], runs: pd.DataFrame) -> pd.DataFrame:
+    """Per scenario and instance: goals, interference of its tasks (action 0), witness known."""
+    from mtof_gym.run.compatibility import interference_table, pair_verdicts
+    from mtof_gym.run.evaluators import EnvSpec, make_evaluator
+    from mtof_gym.scenarios.witness import load_witness
+
     rows = []
-    for env_id in args.scenarios:
-        for opt in args.optimizers:
-            for seed in args.seeds:
-                df = run_one(env_id, opt, seed, args)
-                rows += flatten(env_id, opt, seed, df)
-                last = rows[-1]
-                print(
-                    f"{env_id} {opt} s{seed}: cost {last['cost_of_mean']:.4g}, success "
-                    f"{last['mean_success']}, first success at "
-                    f"{last['first_success_rollouts']} rollouts",
-                    file=sys.stderr,
-                    flush=True,
-                )
-    suite = merge(pd.DataFrame(rows), args.out / "suite.csv")
-    suite.to_csv(args.out / "suite.csv", index=False)
-    summary = summarise(suite)
-    summary.to_csv(args.out / "summary.csv", index=False)
-    (args.out / "summary.md").write_text(markdown(summary))
-    plot(suite, args.out / "suite.png")
-    print(markdown(summary))
+    for env_id, k in itertools.product(scenarios, instances):
+        spec = EnvSpec(env_id, {"instance": k, "compatibility": False})
+        env = spec.make()
+        scenario = env.unwrapped.base_scenario
+        with make_evaluator("serial", spec, env=env) as ev:
+            verdicts = pair_verdicts(interference_table(ev, scenario))
+        solved = runs[(runs["scenario"] == env_id) & (runs["instance"] == k)]["runtime"].notna()
+        known = (k == 1 and load_witness(env_id) is not None) or bool(solved.any())
+        rows.append(
+            {
+                "scenario": env_id,
+                "instance": k,
+                "goals": json.dumps({t.name: list(t.goal) for t in scenario.optimised_tasks}),
+                "interference": "; ".join(f"{v['tasks']}: {v['verdict']}" for v in verdicts),
+                "witness_known": known,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def _jobs(args) -> list[tuple]:
+    return list(itertools.product(args.scenarios, args.instances, args.optimizers, args.seeds))
+
+
+def _run_all(args, jobs: list[tuple]) -> list[pd.DataFrame]:
+    work = [(job, args.out, args.budget) for job in jobs]
+    if args.ray_address:
+        import ray
+
+        ray.init(address=args.ray_address, log_to_driver=False)
+        remote = ray.remote(num_cpus=1)(run_one)
+        return ray.get([remote.remote(w) for w in work])
+    frames = []
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for k, frame in enumerate(pool.map(run_one, work), 1):
+            frames.append(frame)
+            solved = frame["success"].any()
+            first = int(frame.loc[frame["success"], "rollouts"].min()) if solved else None
+            print(f"[{k}/{len(work)}] {tuple(frame.iloc[0, :4])}: {first}", file=sys.stderr)
+    return frames
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="a laptop check (see the docstring)")
+    parser.add_argument("--scenarios", nargs="+", default=None, help="default: the graded ones")
+    parser.add_argument("--instances", nargs="+", type=int, default=[1, 2, 3])
+    parser.add_argument("--optimizers", nargs="+", default=list(OPTIMIZERS))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--budget", type=int, default=300, help="rollouts per run, at least")
+    parser.add_argument("--workers", type=int, default=2, help="runs in parallel")
+    parser.add_argument("--ray-address", default=None, help="run the runs on a Ray cluster")
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.instances, args.seeds, args.budget = [1], [0, 1], 60
+        args.optimizers = ["pibb", "cmaes", "random"]
+    args.out = args.out or (OUT.with_name("suite_quick") if args.quick else OUT)
+    args.scenarios = args.scenarios or graded()
+    args.out.mkdir(parents=True, exist_ok=True)
+    frames = _run_all(args, _jobs(args))
+    report(args, pd.concat(frames, ignore_index=True))
     return 0
+
+
+def _aucs(runs: pd.DataFrame, tiers: dict, budget: int) -> dict[str, float]:
+    out = {"all": auc(runs["runtime"], budget)}
+    for t in TIERS:
+        sel = runs["scenario"].map(tiers) == t
+        if sel.any():
+            out[t] = auc(runs[sel]["runtime"], budget)
+    return out
+
+
+def report(args, evaluations: pd.DataFrame) -> dict:
+    """Every results file of the suite from its evaluations."""
+    import gymnasium as gym
+
+    import mtof_gym  # noqa: F401
+
+    meta = provenance()
+    budget = 1 + updates_for(args.budget) * (POPSIZE + 1)
+    runs = runs_table(evaluations, budget)
+    tiers = tiers_of(sorted(set(runs["scenario"])))
+    write_csv(evaluations, args.out / "evaluations.csv", meta)
+    write_csv(runs, args.out / "runs.csv", meta)
+    write_csv(ert(runs), args.out / "ert.csv", meta)
+    write_csv(
+        instance_table(args.scenarios, args.instances, runs), args.out / "instances.csv", meta
+    )
+    plot_ecdf(runs, tiers, budget, args.out / "ecdf.png")
+    dims = {}
+    for s in tiers:
+        env = gym.make(s, compatibility=False)
+        dims[s] = int(env.action_space.shape[0])
+        env.close()
+    budgets = [b for b in REPORT_BUDGETS if b < budget] + [budget]
+    summary = {
+        **meta,
+        "settings": {k: getattr(args, k) for k in ("instances", "optimizers", "seeds", "budget")},
+        "budget_rollouts": budget,
+        # The episodes' own wall time: what the suite costs on one core, resumes included.
+        "cpu_hours": float(evaluations["wall_time"].sum() / 3600),
+        "scenarios": {s: tiers[s] for s in tiers},
+        "auc": {opt: _aucs(g, tiers, budget) for opt, g in runs.groupby("optimizer", sort=False)},
+        "solved_fraction": {
+            opt: {str(b): float((g["runtime"].fillna(np.inf) <= b).mean()) for b in budgets}
+            for opt, g in runs.groupby("optimizer", sort=False)
+        },
+        "tests": pairwise_tests(runs, budgets),
+        "ioh_log": ioh_log(evaluations, args.out / "ioh", dims),
+    }
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    for opt, value in summary["auc"].items():
+        print(f"{opt}: ECDF area {value['all']:.3f}, solved {summary['solved_fraction'][opt]}")
+    return summary
 
 
 if __name__ == "__main__":

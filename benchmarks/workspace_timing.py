@@ -8,7 +8,7 @@ both". Two measurements explain why an optimiser alone does not deliver the "at 
    that). For each delay: the cost and its parts, the right palm's error at 3 s, and the largest
    |action| the sequence needs (the env's box is [-1, 1]).
 2. **Flatness along the right task.** For every optimised run given (default: the workspace runs
-   of ``compare_optimizers.py`` and ``reproduce_paper.py``), the final mean is evaluated as it is,
+   of ``reproduce_paper.py``, ``main_job.py`` and the suite), the final mean is evaluated as it is,
    with the right task put back to its fitted reach and with the left task put back, recording
    the cost, the right palm's error at 3 s and its closest approach to the goal (distance and time).
 
@@ -33,10 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 ENV_ID = "MTOF-Workspace-v1"
 DELAYS = (0.0, 1.0, 2.0, 2.5, 3.0)  # [s]
-DEFAULT_RUNS = (
-    ROOT / "benchmarks" / "results" / "compare" / "runs",
-    ROOT / "benchmarks" / "results" / "paper",
-)
+DEFAULT_RUNS = (ROOT / "benchmarks" / "results" / "paper",)
 
 
 def summarise(env: Any, result: EpisodeResult) -> dict:
@@ -141,7 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", nargs="*", type=Path, default=list(DEFAULT_RUNS))
     p.add_argument("--delays", nargs="+", type=float, default=list(DELAYS))
     p.add_argument(
-        "--out", type=Path, default=ROOT / "benchmarks" / "results" / "workspace_timing.json"
+        "--out",
+        type=Path,
+        default=ROOT / "benchmarks" / "results" / "workspace_timing" / "workspace_timing.json",
     )
     args = p.parse_args(argv)
     env = gym.make(ENV_ID, record=True).unwrapped

@@ -35,6 +35,7 @@ from optimizers.driver import (
     History,
     Step,
     StopAtCost,
+    StopWhenAny,
     drive,
     history_row,
 )
@@ -81,6 +82,7 @@ __all__ = [
     "Seed",
     "Step",
     "StopAtCost",
+    "StopWhenAny",
     "UnknownOptimizerError",
     "UnknownOptionError",
     "adapt",

@@ -44,6 +44,7 @@ __all__ = [
     "History",
     "Step",
     "StopAtCost",
+    "StopWhenAny",
     "drive",
     "history_row",
 ]
@@ -263,6 +264,18 @@ class History(Callback):
         if self.extra is not None:
             row.update(self.extra(step))
         self.rows.append(row)
+
+
+@dataclass
+class StopWhenAny(Callback):
+    """Stops (reason ``key``) once any evaluation of a step (a sample or the mean) has a truthy
+    ``key`` in its result, e.g. ``StopWhenAny("success")`` for a runtime-to-success benchmark."""
+
+    key: str
+
+    def stop(self, optimizer: AskTell, step: Step) -> str | None:
+        results = [*(step.results or ()), *([step.mean_result] if step.mean_result else [])]
+        return self.key if any(r.get(self.key) for r in results) else None
 
 
 @dataclass

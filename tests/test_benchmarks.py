@@ -90,46 +90,6 @@ def test_script_help(name):
 # --- the scripts' logic on small inputs ------------------------------------------------------
 
 
-def test_action_scale_recommended_is_the_largest_sigma_on_target():
-    action_scale = load_script("action_scale")
-    summary = {
-        "0.05": {"completed_fraction": 1.0},
-        "0.1": {"completed_fraction": 0.92},
-        "0.2": {"completed_fraction": 0.6},
-        "0.3": {"completed_fraction": 0.95},  # the largest on target, even after a dip
-    }
-    assert action_scale.recommended(summary, 0.9) == 0.3
-    assert action_scale.recommended(summary, 0.99) == 0.05
-    assert action_scale.recommended(summary, 1.01) is None
-
-
-def test_action_scale_recommended_is_where_most_samples_succeed():
-    action_scale = load_script("action_scale")
-    summary = {
-        "0.05": {"completed_fraction": 1.0, "success_fraction": 0.0},
-        "0.1": {"completed_fraction": 0.7, "success_fraction": 0.08},
-        "0.2": {"completed_fraction": 0.2, "success_fraction": 0.08},  # a tie: the smaller
-        "0.3": {"completed_fraction": 0.02, "success_fraction": 0.0},
-    }
-    assert action_scale.recommended(summary, 0.9) == 0.1
-    none = {k: {**v, "success_fraction": 0.0} for k, v in summary.items()}
-    assert action_scale.recommended(none, 0.9) == 0.05
-
-
-def test_compare_optimizers_success_and_markdown():
-    compare = load_script("compare_optimizers")
-    row = {
-        "final_error_left_hand": 0.01,
-        "final_error_right_hand": 0.03,
-        "error_at_end_left_hand": 0.2,
-        "error_at_end_right_hand": 0.015,
-    }
-    assert not compare.success(row, "MTOF-Configuration-v1")  # the right hand ends 3 cm off
-    assert compare.success(row, "MTOF-Workspace-v1")  # the right hand attains at its end time
-    table = compare.markdown(pd.DataFrame({"a": ["x"], "b": [0.123456]}))
-    assert table == "| a | b |\n|---|---|\n| x | 0.1235 |\n"
-
-
 def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenario_file):
     crit = load_script("criteria")
     kwargs = {"scenario": short_scenario_file, "settle": 0.1}
@@ -142,6 +102,10 @@ def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenar
         goals = dict(zip(("left_hand", "right_hand"), reached, strict=True))
         after = {
             "complete": True,
+            "success": all(e < 0.02 for e in at_end),
+            "time_to_reach": {
+                k: 4.2 if e < 0.02 else None for k, e in zip(goals, at_end, strict=True)
+            },
             "errors_at_end_time": dict(zip(("left_hand", "right_hand"), at_end, strict=True)),
             "attained_at_end_time": {k: v < 0.02 for k, v in zip(goals, at_end, strict=True)},
             "terms": {"energy": energy},
@@ -163,7 +127,7 @@ def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenar
     )
     holds = {k: v["holds"] for k, v in verdicts.items()}
     assert holds == {
-        "tc1_punctuality_both_within_2cm_at_4s": False,  # the right palm is 3 cm off at 4 s
+        "tc1_punctuality_both_settled": False,  # the right palm is 3 cm off
         "tc2_punctuality_right_attained_at_3s": True,
         "tc1_energy_lower_at_equal_success": True,
         "tc1_balance_larger_cop_margin": True,
@@ -179,64 +143,77 @@ def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenar
     }
     for solution, holds in (("after", False), ("best", True)):
         v = crit.demonstrations({"tc1_punctuality": punctual}, solution)
-        assert v["tc1_punctuality_both_within_2cm_at_4s"]["holds"] is holds
+        assert v["tc1_punctuality_both_settled"]["holds"] is holds
     assert crit.demonstrations({"tc1_punctuality": {"after": punctual["after"]}}, "best") == {}
     with pytest.raises(ValueError, match="solution='last'"):
         crit.demonstrations({}, "last")
 
 
-def test_suite_flattens_runs_and_summarises_like_coco():
+def _evaluations(runtimes: dict, budget: int = 10) -> pd.DataFrame:
+    """Synthetic evaluations: (optimizer, seed) -> rollouts of the first success (None: none)."""
+    rows = []
+    for (opt, seed), first in runtimes.items():
+        last = first if first is not None else budget
+        for k in range(1, last + 1):
+            rows.append(
+                {"scenario": "S-v1", "instance": 1, "optimizer": opt, "seed": seed,
+                 "rollouts": k, "update": k // 3, "is_mean": k % 3 == 0,
+                 "cost": 1.0 / k, "success": k == first, "wall_time": 1.0}
+            )  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_suite_runtimes_ecdf_ert_and_tests_on_known_runs():
     suite = load_script("suite")
-    # One run: update 0 mean fails, update 1 has a successful sample (evaluation 3), mean after.
-    df = pd.DataFrame(
-        {
-            "update": [0, 1, 1, 1, 1],
-            "evaluation": [1, 2, 3, 4, 5],
-            "is_mean": [True, False, False, False, True],
-            "cost": [0.5, 0.4, 0.1, 0.3, 0.2],
-            "success": [False, False, True, False, True],
-        }
+    runtimes = {("a", 0): 2, ("a", 1): 4, ("a", 2): 3, ("b", 0): 8, ("b", 1): None, ("b", 2): 9}
+    runs = suite.runs_table(_evaluations(runtimes), budget=10)
+    got = runs.set_index(["optimizer", "seed"])["runtime"]
+    assert got.isna().tolist() == [False] * 4 + [True, False]  # b, seed 1 never succeeds
+    assert got.dropna().tolist() == [2, 4, 3, 8, 9]
+    # ERT: rollouts of every run (the unsolved one at its budget) over the successes.
+    ert = suite.ert(runs).set_index("optimizer")
+    assert ert.loc["a", "ert_rollouts"] == pytest.approx((2 + 4 + 3) / 3)
+    assert ert.loc["b", "ert_rollouts"] == pytest.approx((8 + 10 + 9) / 2)
+    assert ert.loc["b", "successes"] == 2
+    grid = np.array([1, 3, 9, 10])
+    np.testing.assert_allclose(suite.ecdf(runs[runs.optimizer == "b"]["runtime"], grid),
+                               [0, 0, 2 / 3, 2 / 3])  # fmt: skip
+    assert suite.auc(runs[runs.optimizer == "a"]["runtime"], 10) > suite.auc(
+        runs[runs.optimizer == "b"]["runtime"], 10
     )
-    rows = suite.flatten("S", "random", 0, df)
-    assert [(r["update"], r["rollouts"], r["mean_success"]) for r in rows] == [
-        (0, 1, False),
-        (1, 5, True),
-    ]
-    assert rows[0]["first_success_rollouts"] == 3 and rows[0]["first_population_success"]
-    failing = suite.flatten("S", "random", 1, df.assign(success=False))
-    summary = suite.summarise(pd.DataFrame(rows + failing))
-    (row,) = summary.to_dict("records")
-    assert row["seeds"] == 2 and row["success_rate_final_mean"] == 0.5
-    assert row["success_rate_any"] == 0.5 and row["median_rollouts_to_first_success"] == 3
-    assert row["median_final_cost"] == pytest.approx(0.2)
-    assert "| S | random | 50% | 50% | 3 | 0.2 |" in suite.markdown(summary)
+    (test,) = suite.pairwise_tests(runs, [5, 10])
+    assert (test["a"], test["b"], test["triples"]) == ("a", "b", 3)
+    assert test["at_5"] == {"only_a": 3, "only_b": 0, "mcnemar_p": pytest.approx(0.25)}
+    assert 0 < test["wilcoxon_p"] <= 0.25
+    assert suite.updates_for(300) == 34 and 1 + 34 * 9 >= 300
 
 
-def test_suite_run_on_some_scenarios_keeps_the_other_runs_rows(tmp_path):
+def test_suite_csvs_carry_versions_and_read_back(tmp_path):
     suite = load_script("suite")
-    ids = mtof_gym.SCENARIO_IDS
+    from mtof_gym.run.provenance import provenance
 
-    def rows(env_id, opt, seed, cost):
-        return [
-            {"scenario": env_id, "optimizer": opt, "seed": seed, "update": u, "cost_of_mean": cost}
-            for u in (0, 1)
-        ]
+    meta = provenance()
+    assert {"mtof-gym", "mujoco", "placo", "numpy", "cma", "nevergrad"} <= set(meta["versions"])
+    assert meta["cpu"]
+    frame = _evaluations({("a", 0): 2})
+    suite.write_csv(frame, tmp_path / "e.csv", meta)
+    assert json.loads((tmp_path / "e.csv").read_text().splitlines()[0][2:]) == meta
+    back = pd.read_csv(tmp_path / "e.csv", comment="#")
+    assert back.shape == frame.shape and list(back["rollouts"]) == [1, 2]
 
-    old = pd.DataFrame(
-        rows(ids[1], "pibb", 0, 1.0) + rows(ids[0], "random", 0, 1.0) + rows(ids[0], "pibb", 1, 1.0)
-    )
-    old.to_csv(tmp_path / "suite.csv", index=False)
-    new = pd.DataFrame(rows(ids[0], "random", 0, 2.0))  # one run re-run
-    merged = suite.merge(new, tmp_path / "suite.csv")
-    runs = list(merged[["scenario", "optimizer", "seed"]].drop_duplicates().itertuples(index=False))
-    assert [tuple(r) for r in runs] == [
-        (ids[0], "pibb", 1),
-        (ids[0], "random", 0),
-        (ids[1], "pibb", 0),
-    ]
-    assert merged.loc[merged["optimizer"] == "random", "cost_of_mean"].tolist() == [2.0, 2.0]
-    assert len(merged) == 6
-    assert suite.merge(new, tmp_path / "absent.csv").equals(new)
+
+def test_suite_ioh_log_is_read_back(tmp_path):
+    pytest.importorskip("ioh", reason="the bench extra: pip install mtof-gym[bench]")
+    suite = load_script("suite")
+    evaluations = _evaluations({("a", 0): 3, ("a", 1): None}, budget=4)
+    assert suite.ioh_log(evaluations, tmp_path / "ioh", {"S-v1": 6})
+    (info,) = (tmp_path / "ioh").rglob("IOHprofiler_f*.json")
+    meta = json.loads(info.read_text())
+    assert meta["algorithm"]["name"] == "a" and meta["function_name"] == "S-v1"
+    assert [run["evals"] for run in meta["scenarios"][0]["runs"]] == [3, 4]
+    (dat,) = (tmp_path / "ioh").rglob("*.dat")
+    logged = pd.read_csv(dat, sep=" ", comment="e")  # the header line of each run starts "evals"
+    assert len(logged) >= 2 and (logged.iloc[:, 1] > 0).all()
 
 
 def test_bench_dmp_rolls_out_the_three_reaches(capsys):
@@ -278,49 +255,14 @@ def test_fuzz_env_few_episodes(tmp_path):
 
 
 @pytest.mark.slow
-def test_action_scale_counts_completed_episodes():
-    argv = ["--scenarios", "MTOF-Configuration-v1", "--sigmas", "0.05", "--samples", "2"]
-    proc = run_script("action_scale", *argv, "--workers", "1", "--json")
-    assert proc.returncode == 0, proc.stderr
-    out = json.loads(proc.stdout)
-    cell = out["scenarios"]["MTOF-Configuration-v1"]["0.05"]
-    assert cell["samples"] == 2 and sum(cell["reasons"].values()) == 2
-    assert cell["completed_fraction"] == cell["reasons"].get("complete", 0) / 2
-    assert 0.0 <= cell["success_fraction"] <= cell["completed_fraction"]
-    assert out["recommended_sigma"]["MTOF-Configuration-v1"] == (
-        0.05 if cell["completed_fraction"] >= 0.9 or cell["success_fraction"] > 0 else None
-    )
-
-
-@pytest.mark.slow
-def test_compare_optimizers_smoke(tmp_path):
-    argv = ["--budget", "11", "--seeds", "0", "--optimizers", "random"]
-    argv += ["--scenarios", "MTOF-Configuration-v1", "--workers", "1"]
-    argv += ["--out", str(tmp_path / "cmp"), "--figures", str(tmp_path / "fig")]
-    proc = run_script("compare_optimizers", *argv)
-    assert proc.returncode == 0, proc.stderr
-    rows = pd.read_csv(tmp_path / "cmp" / "compare_optimizers.csv")
-    assert list(rows["update"]) == [0, 1] and list(rows["rollouts"]) == [1, 12]  # mean, 10, mean
-    assert (rows.cost_of_mean > 0).all()
-    (summary,) = pd.read_csv(tmp_path / "cmp" / "summary.csv").to_dict("records")
-    assert summary["seeds"] == 1
-    assert summary["median_final_cost"] == pytest.approx(rows.cost_of_mean.iloc[-1])
-    assert summary["threshold"] > 0 and 0 <= summary["success_rate"] <= 1
-    assert (tmp_path / "cmp" / "summary.md").read_text().startswith("| scenario")
-    restored = pd.read_csv(tmp_path / "cmp" / "restore.csv")
-    assert len(restored) == 1 and restored.cost[0] <= restored.cost_before[0] * 1.01
-    assert (tmp_path / "fig" / "compare_optimizers.png").stat().st_size > 0
-
-
-@pytest.mark.slow
 def test_reproduce_paper_smoke(tmp_path):
     argv = ["--updates", "1", "--popsize", "2", "--workers", "1", "--quiet"]
-    argv += ["--scenarios", "MTOF-Configuration-v1"]
+    argv += ["--runs", "configuration"]
     argv += ["--out", str(tmp_path / "paper"), "--figures", str(tmp_path / "fig")]
     proc = run_script("reproduce_paper", *argv)
     assert proc.returncode == 0, proc.stderr
     summaries = json.loads((tmp_path / "paper" / "summaries.json").read_text())
-    cases = summaries["MTOF-Configuration-v1"]
+    cases = summaries["configuration"]
     assert set(cases) == {"fitted", "optimised", "restored", "left_alone", "right_alone"}
     # Test case 1 without optimisation: each hand alone reaches its goal, together they do not.
     assert cases["left_alone"]["goals_reached"] == {"left_hand": True}
@@ -340,21 +282,6 @@ def test_workspace_timing_smoke(tmp_path):
     assert result["flatness"] == []
     assert row["right_error_at_3s_cm"] > 2.0  # together, the right hand does not attain its goal
     assert row["cost"] == pytest.approx(row["trajectory_cost"] + row["goal_cost"])
-
-
-@pytest.mark.slow
-def test_time_to_threshold_smoke(tmp_path):
-    argv = ["--optimizers", "random", "--updates", "1", "--popsize", "2", "--workers", "1"]
-    proc = run_script("time_to_threshold", *argv, "--out", str(tmp_path))
-    assert proc.returncode == 0, proc.stderr
-    (row,) = json.loads((tmp_path / "summary.json").read_text())
-    assert row["optimizer"] == "random" and row["rollouts"] == 4  # mean, 2 samples, mean
-    assert set(row["first_under"]) == {"1x", "2x", "4x", "8x", "16x"}
-    assert row["threshold"] == pytest.approx(1.1 * sum(row["alone_costs"].values()))
-    final = row["final"]
-    assert final["cost_of_mean"] == pytest.approx(
-        final["trajectory_cost_of_mean"] + final["goal_cost_of_mean"]
-    )
 
 
 def test_reproduce_paper_reads_the_recording_columns():

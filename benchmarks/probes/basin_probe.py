@@ -7,8 +7,9 @@ smallest margin: single hands under 2 cm, the pair over 5 cm, the hold under 2 c
 ``--samples`` seeded Gaussian actions N(0, sigma^2 I) per sigma, steps the pair's scenario once
 for each and counts the episodes that complete and those that reach both goals.
 
-    python benchmarks/basin_probe.py benchmarks/results/joint_reach_configuration_v3.json \\
-        --top 6 --sigmas 0.05 0.1 --samples 30 --out benchmarks/results/basin_probe.json
+    python benchmarks/probes/basin_probe.py \\
+        benchmarks/probes/results/joint_reach_configuration_v3.json \\
+        --top 6 --sigmas 0.05 0.1 --samples 30 --out benchmarks/probes/results/basin_probe.json
 """
 
 from __future__ import annotations

@@ -23,8 +23,8 @@ Every run's episode record and every candidate pair go to
 the pairs ending farthest off per regularisation. ``benchmarks/rank_goals.py`` and
 ``benchmarks/screen_goals.py`` read that file. Run:
 
-    python benchmarks/find_goals.py --scenario configuration_v2 --workers 2
-    python benchmarks/find_goals.py --scenario workspace_v2 --workers 2
+    python benchmarks/probes/find_goals.py --scenario configuration_v2 --workers 2
+    python benchmarks/probes/find_goals.py --scenario workspace_v2 --workers 2
 """
 
 from __future__ import annotations
@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ik", type=int, default=5, help="static IK checks of the best pairs")
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "probes" / "results")
     args = p.parse_args(argv)
 
     grid = GRIDS[args.scenario]

@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--starts", type=int, default=16, help="joint IK starting postures per pair")
     p.add_argument("--hold-check", type=float, default=2.0, help="hold from the joint IK [s]")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "probes" / "results")
     args = p.parse_args(argv)
 
     grid = GRIDS[args.grid]

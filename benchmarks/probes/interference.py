@@ -23,7 +23,7 @@ scenarios' goals (``analysis.scenario_criteria``):
 whether the single-hand runs pull the torso roll / yaw in opposite directions (the paper's
 Fig. 4), at mid-motion and at the end; that is an observation, not a criterion.
 
-    python benchmarks/interference.py --json > benchmarks/results/interference.json
+    python benchmarks/probes/interference.py --json > benchmarks/probes/results/interference.json
 """
 
 from __future__ import annotations

@@ -11,8 +11,9 @@ pair is *holdable* when both palms stay within 2 cm for ``--hold`` seconds.
 A pair that is not holdable cannot be solved by any reference: the episode's hold settles into an
 equilibrium of the controller, and none has both palms on the goals.
 
-    python benchmarks/joint_reach.py benchmarks/results/find_goals_configuration_v2*.json \\
-        --out benchmarks/results/joint_reach_configuration.json
+    python benchmarks/probes/joint_reach.py \\
+        benchmarks/probes/results/find_goals_configuration_v2*.json \\
+        --out benchmarks/probes/results/joint_reach_configuration.json
 """
 
 from __future__ import annotations
@@ -88,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--hold", type=float, default=3.0, help="hold from the IK posture [s]")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/joint_reach.json")
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks/probes/results/joint_reach.json")
     args = p.parse_args(argv)
     shipped = load_scenario("MTOF-Configuration-v0")
     shipped_pair = {

@@ -12,14 +12,14 @@ thin script over the package's public API: ``assets(robot)``, ``Simulator``, ``C
 4. a single palm reach (minimum-jerk reference) to a goal ``--reach`` metres in front of the
    palm's start: final palm error, fall, slip, torso-like joint margins.
 
-``benchmarks/results/probe_second_robot.json`` is the record of the probe as first run, before
-the integration: the G1's data then lived in this script (its ``robot_data``, now the robot
+Its record as first run (``probe_second_robot.json``, since deleted: stale) predated the
+integration: the G1's data then lived in this script (its ``robot_data``, now the robot
 file) and the package's iCub-specific places were patched (its ``icub_specific`` list: each one
 now reads the robot file; docs/model.md, "Robot files"). This script reproduces its numbers:
 the base link is no longer renamed, which changes none of them.
 
-Run: ``python benchmarks/probe_second_robot.py --robot g1 --json out.json`` (about 22 s on one
-core: 10 s standing, 10 s with both palms held, the reach; then the extras, ``--no-extras`` to
+Run: ``python benchmarks/probes/probe_second_robot.py --robot g1 --json out.json`` (about 22 s on
+one core: 10 s standing, 10 s with both palms held, the reach; then the extras, ``--no-extras`` to
 skip them: standing with the soles exactly on the floor, three more reaches, an impossible
 reach, and 10 s standing for each of ``CONTROLLER_VARIANTS``). Deterministic: the random states
 of the agreement checks come from ``--seed``; the episodes have no randomness (two runs give the

@@ -12,7 +12,8 @@ opposite signs are the opposing demands of the paper's Fig. 4). The score
 Writes the kept pairs, best first, to ``<input stem>_ranked.json`` beside the input and prints
 the ten best.
 
-    python benchmarks/rank_goals.py benchmarks/results/find_goals_configuration_v2_fine.json
+    python benchmarks/probes/rank_goals.py \\
+        benchmarks/probes/results/find_goals_configuration_v2_fine.json
 """
 
 from __future__ import annotations

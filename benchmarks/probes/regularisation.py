@@ -20,7 +20,7 @@ A variant ``stands_still`` when, standing alone and with the palms held, it does
 keeps the torso drift < 0.1 rad, the waist within 1 cm and the foot slip < 5 mm. What the
 results showed, and why the shipped variant was chosen, is in ``docs/controller.md``.
 
-    python benchmarks/regularisation.py [--json] [--duration 10] [--workers 2]
+    python benchmarks/probes/regularisation.py [--json] [--duration 10] [--workers 2]
 """
 
 from __future__ import annotations

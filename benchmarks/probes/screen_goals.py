@@ -10,8 +10,9 @@ and, for the best ``--top``, runs PI^BB (``mtof_gym.run.optimize.run_optimizatio
 recommended sigma, popsize ``--popsize``) for ``--updates`` updates. A pair is *solved* when
 the final mean reaches both goals. Every screened pair's numbers go to ``--out``, solved or not.
 
-    python benchmarks/screen_goals.py benchmarks/results/find_goals_configuration_v2_fine.json \\
-        --top 6 --updates 25 --out benchmarks/results/screen_goals_configuration.json
+    python benchmarks/probes/screen_goals.py \\
+        benchmarks/probes/results/find_goals_configuration_v2_fine.json \\
+        --top 6 --updates 25 --out benchmarks/probes/results/screen_goals_configuration.json
 """
 
 from __future__ import annotations

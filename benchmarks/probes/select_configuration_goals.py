@@ -43,7 +43,7 @@ from mtof_gym.scenarios.scenario import load_scenario
 from mtof_gym.scenarios.success import REACHED, SETTLE_WINDOW
 
 ROOT = Path(__file__).resolve().parents[2]
-SOURCE = ROOT / "benchmarks" / "results" / "joint_reach_configuration_v3.json"
+SOURCE = ROOT / "benchmarks" / "probes" / "results" / "joint_reach_configuration_v3.json"
 OUT = ROOT / "benchmarks" / "probes" / "results" / "select_configuration_goals.json"
 NOT_REACHED = 0.05
 TORSO_MARGIN = 0.05

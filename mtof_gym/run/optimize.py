@@ -59,7 +59,7 @@ from mtof_gym.run.rundir import (
     load_params,
     plain_json,
 )
-from optimizers import Callback, History, Optimizer, Step, StopAtCost
+from optimizers import Callback, History, Optimizer, Step, StopAtCost, StopWhenAny
 
 __all__ = [
     "BACKENDS",
@@ -214,7 +214,7 @@ class RunResult:
         best: the best sample told (``optimizers.Best``) or None before the first update.
         updates: updates done (across resumes).
         evaluations: episodes run in the loop (samples and means, across resumes).
-        stop_reason: "threshold", "optimizer", "budget" or "callback".
+        stop_reason: "threshold", "optimizer", "budget", "callback" or "success".
         threshold: the compatibility threshold, or None.
         history: one row per update (update 0 = the initial mean).
         worker_restarts: workers replaced after dying, in this call.
@@ -262,6 +262,7 @@ def run_optimization(
     ray_address: str | None = None,
     callback: Callable[[dict[str, Any]], bool | None] | None = None,
     episode: Episode = evaluate_action,
+    stop_on_success: bool = False,
 ) -> RunResult:
     """Optimise the tasks of an env into a :class:`RunResult` (docs/model.md, "The MTOF loop").
 
@@ -293,6 +294,9 @@ def run_optimization(
         callback: ``callback(summary)`` after each update (and update 0) is checkpointed, with the
             history row of that update; returning True stops the run (resumable).
         episode: ``(env, action) -> record``, one evaluation (picklable; :func:`evaluate_action`).
+        stop_on_success: stop (reason "success") after the first update in which any evaluation
+            (a sample or the mean) meets the scenario's success rule: the runtime to success is
+            what a benchmark measures.
 
     Raises:
         OptimizationError: bad settings (the message names the valid choices) or run directory;
@@ -328,15 +332,9 @@ def run_optimization(
         )
         with evaluator:
             outcome, rows, state = _optimise(
-                run,
-                opt,
-                evaluator,
-                checkpoint,
-                base.base_scenario,
-                int(updates),
-                progress,
-                callback,
-            )
+                run, opt, evaluator, checkpoint, base.base_scenario, int(updates), progress,
+                callback, stop_on_success,
+            )  # fmt: skip
         mean_record = dict(outcome.last.mean_result)
         run.write_params(env_id, settings["env_kwargs"], opt, float(mean_record["cost"]))
     finally:
@@ -357,6 +355,7 @@ def _optimise(
     updates: int,
     progress: bool,
     callback: Callable[[dict[str, Any]], bool | None] | None,
+    stop_on_success: bool = False,
 ) -> tuple[optimizers.DriveResult, list[dict[str, Any]], dict[str, Any]]:
     """The loop with the run's side jobs; returns its outcome, history rows and constants."""
     start, state = _start(run, checkpoint, evaluator, scenario)
@@ -369,6 +368,8 @@ def _optimise(
             callbacks.append(_UserCallback(callback, history.rows))
         if run.threshold is not None:
             callbacks.append(StopAtCost(run.threshold))
+        if stop_on_success:
+            callbacks.append(StopWhenAny("success"))
         outcome = optimizers.drive(
             opt, evaluator.map, updates, callbacks=callbacks,
             initial_mean=checkpoint is None, start=start,

@@ -1,0 +1,282 @@
+"""Write ``docs/results.md`` from the result files alone: no number on that page is typed by hand.
+
+Every table names the file it reads and the command that wrote that file; a result not yet run
+says so. ``tests/test_report.py`` regenerates the page and fails if it differs from the
+committed one, so the page cannot drift from its files.
+
+    python benchmarks/report.py [--check]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+PAGE = ROOT / "docs" / "results.md"
+SPEED = "python benchmarks/speed.py --out benchmarks/results/speed/speed.json"
+
+
+def _load(path: Path):
+    if not path.is_file():
+        return None
+    if path.suffix == ".json":
+        return json.loads(path.read_text())
+    return pd.read_csv(path, comment="#")
+
+
+def _source(path: Path, command: str) -> str:
+    return f"*File: `{path.relative_to(ROOT)}`, written by `{command}`.*\n"
+
+
+def _cm(value) -> str:
+    return "-" if value is None else f"{100 * float(value):.2f}"
+
+
+def _missing(path: Path, command: str) -> str:
+    return f"Not run yet: `{command}` writes `{path.relative_to(ROOT)}`.\n"
+
+
+def scenarios() -> str:
+    import mtof_gym
+    from mtof_gym.scenarios.witness import load_witness, status
+
+    path = RESULTS / "difficulty" / "difficulty.json"
+    diff = _load(path) or {}
+    lines = [
+        "| id | robot | tasks | status | sigma | random successes (95 % CI) | tier |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for env_id in mtof_gym.CURRENT_IDS:
+        sc = mtof_gym.load_scenario(env_id)
+        d = diff.get(env_id)
+        rate = "-"
+        if d:
+            lo, hi = d["ci95"]
+            rate = f"{d['successes']}/{d['n']} ({100 * lo:.1f}-{100 * hi:.1f} %)"
+        lines.append(
+            f"| `{env_id}` | {sc.robot} | {', '.join(t.name for t in sc.optimised_tasks)} | "
+            f"{status(env_id)} | {sc.recommended_sigma:g} | {rate} | "
+            f"{d['tier'] if d else '-'} |"
+        )
+    witnessed = [i for i in mtof_gym.SCENARIO_IDS if load_witness(i) is not None]
+    text = "\n".join(lines) + "\n\n" + _source(path, "python benchmarks/difficulty.py")
+    text += (
+        "*Status from `envs/witnesses/` (written by `python benchmarks/witnesses.py`): "
+        f"{len(witnessed)} of {len(mtof_gym.SCENARIO_IDS)} ids have a witness.*\n"
+    )
+    return text
+
+
+def witnesses() -> str:
+    import mtof_gym
+    from mtof_gym.scenarios.witness import load_witness
+
+    lines = [
+        "| id | how it was found | needed goals' errors where the rule looks [cm] "
+        "| CoP margin [cm] |",
+        "|---|---|---|---|",
+    ]
+    for env_id in mtof_gym.SCENARIO_IDS:
+        w = load_witness(env_id)
+        if w is None:
+            lines.append(f"| `{env_id}` | open: no witness known | - | - |")
+            continue
+        r = w["record"]
+        how = w["found_by"]["how"]
+        if how == "search":
+            how = f"PI^BB search, {w['found_by']['rollouts']} rollouts (seed 0)"
+        errors = ", ".join(f"{n} {_cm(e)}" for n, e in r["rule_errors"].items())
+        lines.append(f"| `{env_id}` | {how} | {errors} | {_cm(r['support_margin'])} |")
+    return "\n".join(lines) + "\n\n*Files: `envs/witnesses/<id>.json`.*\n"
+
+
+def rates() -> str:
+    path = RESULTS / "rates" / "rates.json"
+    data = _load(path)
+    if data is None:
+        return _missing(path, "python benchmarks/rates.py")
+    lines = ["| QP period [ms] | physics step [ms] | admissible | violations of the rule |"]
+    lines.append("|---|---|---|---|")
+    for c in sorted(data["candidates"], key=lambda c: (c["control_period_s"], c["physics_dt_s"])):
+        rules = sorted({v.split(":")[0] for v in c["violations"]})
+        lines.append(
+            f"| {1e3 * c['control_period_s']:g} | {1e3 * c['physics_dt_s']:g} | "
+            f"{'yes' if c['admissible'] else 'no'} | {len(c['violations'])} "
+            f"({', '.join(rules) or 'none'}) |"
+        )
+    chosen = data["chosen"]
+    text = "\n".join(lines) + "\n\n"
+    text += (
+        f"Shipped: QP every {1e3 * chosen['control_period_s']:g} ms on "
+        f"{1e3 * chosen['physics_dt_s']:g} ms physics steps ({data['probes_per_candidate']} "
+        "probes per candidate; the rule is in the file).\n\n"
+    )
+    return text + _source(path, "python benchmarks/rates.py")
+
+
+def speed() -> str:
+    path = RESULTS / "speed" / "speed.json"
+    s = _load(path)
+    if s is None:
+        return _missing(
+            path, "python benchmarks/speed.py --out benchmarks/results/speed/speed.json"
+        )
+    lines = [
+        "| figure | value |",
+        "|---|---|",
+        f"| episode (`{s['scenario']}`, {s['episode_robot_time_s']:g} s of robot time) | "
+        f"{s['episode_wall_s']:.2f} s wall, {s['faster_than_real_time']:.1f}x real time |",
+        f"| per control tick | {s['tick_ms']:.3f} ms: QP {s['qp_ms']:.3f}, physics "
+        f"{s['physics_ms']:.3f}, glue {s['glue_ms']:.3f} |",
+        f"| glue share (loop; with the controller's own Python) | {100 * s['glue_share']:.0f} %; "
+        f"{100 * s['all_python_glue_share']:.0f} % |",
+        f"| settle ticks simulated per episode | {s['settle_ticks_simulated_per_episode']} |",
+        f"| speed-up on the previous defaults (settle simulated) | "
+        f"{s['speedup_vs_previous_defaults']:.2f}x |",
+    ]
+    return "\n".join(lines) + "\n\n" + _source(path, SPEED)
+
+
+def main_job() -> str:
+    path = RESULTS / "main_job" / "summary.json"
+    s = _load(path)
+    if s is None:
+        return _missing(path, "python benchmarks/main_job.py")
+    lines = [
+        "| solution | cost | success | time to reach [s] | final errors [cm] |",
+        "|---|---|---|---|---|",
+    ]
+    for label, key in (("fitted tasks", "fitted"), ("final mean (the result)", "final_mean"),
+                       ("final mean + restore", "restored_mean")):  # fmt: skip
+        r = s[key]
+        ttr = ", ".join(
+            f"{n} {'-' if v is None else f'{v:.2f}'}" for n, v in r["time_to_reach"].items()
+        )
+        errors = ", ".join(f"{n} {_cm(v)}" for n, v in r["final_errors"].items())
+        lines.append(
+            f"| {label} | {r['cost']:.4g} | {'yes' if r['success'] else 'no'} | {ttr} | {errors} |"
+        )
+    text = f"`{s['command']}`: {s['wall_s']:.0f} s on this machine ({s['cpu']}).\n\n"
+    return text + "\n".join(lines) + "\n\n" + _source(path, "python benchmarks/main_job.py")
+
+
+def paper() -> str:
+    path = RESULTS / "paper" / "summaries.json"
+    data = _load(path)
+    if data is None:
+        return _missing(path, "python benchmarks/reproduce_paper.py")
+    lines = [
+        "| run | solution | success | time to reach [s] | errors at own end time [cm] "
+        "| final errors [cm] | compatible |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for run, cases in data.items():
+        for case in ("fitted", "optimised", "restored", "left_alone", "right_alone"):
+            r = cases.get(case)
+            if r is None:
+                continue
+            ttr = ", ".join(
+                f"{n} {'-' if v is None else f'{v:.2f}'}" for n, v in r["time_to_reach"].items()
+            )
+            at_end = ", ".join(f"{n} {_cm(v)}" for n, v in r["errors_at_end_time"].items())
+            final = ", ".join(f"{n} {_cm(v)}" for n, v in r["final_errors"].items())
+            label = {"optimised": "final mean (the result)", "restored": "mean + restore"}.get(
+                case, case.replace("_", " ")
+            )
+            lines.append(
+                f"| {run} | {label} | {'yes' if r['success'] else 'no'} | {ttr} | {at_end} | "
+                f"{final} | {r['compatible']} |"
+            )
+    figures = "".join(
+        f"![{name}](figures/{name}.png)\n"
+        for name in ("fig4_torso", "fig5_costs", "fig6_configuration", "fig7_distance")
+        if (ROOT / "docs" / "figures" / f"{name}.png").is_file()
+    )
+    text = "\n".join(lines) + "\n\n" + _source(path, "python benchmarks/reproduce_paper.py")
+    return text + "\n" + figures
+
+
+def criteria() -> str:
+    path = RESULTS / "criteria" / "criteria.json"
+    data = _load(path)
+    if data is None:
+        return _missing(path, "python benchmarks/criteria.py")
+    lines = ["| demonstration | holds |", "|---|---|"]
+    for name, d in data["demonstrations"].items():
+        lines.append(f"| {name} | {'yes' if d['holds'] else 'no'} |")
+    return "\n".join(lines) + "\n\n" + _source(path, "python benchmarks/criteria.py")
+
+
+def suite() -> str:
+    path = RESULTS / "suite" / "summary.json"
+    s = _load(path)
+    if s is None:
+        return _missing(path, "python benchmarks/suite.py")
+    budgets = list(next(iter(s["solved_fraction"].values())))
+    lines = [
+        "| optimiser | ECDF area | " + " | ".join(f"solved at {b}" for b in budgets) + " |",
+        "|---|---|" + "---|" * len(budgets),
+    ]
+    for opt, area in sorted(s["auc"].items(), key=lambda kv: -kv[1]["all"]):
+        solved = " | ".join(f"{100 * s['solved_fraction'][opt][b]:.0f} %" for b in budgets)
+        lines.append(f"| {opt} | {area['all']:.3f} | {solved} |")
+    ert = _load(RESULTS / "suite" / "ert.csv")
+    text = "\n".join(lines) + "\n\n![ECDF](../benchmarks/results/suite/ecdf.png)\n\n"
+    if ert is not None:
+        table = [
+            "| scenario | optimiser | successes / runs | ERT [rollouts] |",
+            "|---|---|---|---|",
+        ]
+        for _, r in ert.iterrows():
+            e = "-" if pd.isna(r["ert_rollouts"]) else f"{r['ert_rollouts']:.0f}"
+            table.append(
+                f"| `{r['scenario']}` | {r['optimizer']} | {r['successes']}/{r['runs']} | {e} |"
+            )
+        text += "\n".join(table) + "\n\n"
+    text += f"CPU hours: {s['cpu_hours']:.1f}; {s['cpu']}; {s['versions']}.\n\n"
+    return text + _source(path, "python benchmarks/suite.py")
+
+
+SECTIONS = (
+    ("Scenarios", scenarios),
+    ("Witnesses", witnesses),
+    ("The rates the simulation runs at", rates),
+    ("Speed", speed),
+    ("The main job (README command 1)", main_job),
+    ("Paper reproduction (section IV)", paper),
+    ("Criteria beyond eq. 10", criteria),
+    ("The benchmark suite", suite),
+)
+
+
+def render() -> str:
+    parts = [
+        "# Results\n",
+        "Generated by `python benchmarks/report.py` from the result files alone (a test checks "
+        "that this page equals what the script writes). A run's result is its final mean.\n",
+    ]
+    for title, section in SECTIONS:
+        parts.append(f"## {title}\n\n{section()}")
+    return "\n".join(parts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--check", action="store_true", help="exit 1 if the page would change")
+    args = parser.parse_args(argv)
+    text = render()
+    if args.check:
+        return 0 if PAGE.is_file() and PAGE.read_text() == text else 1
+    PAGE.write_text(text)
+    print(PAGE)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
