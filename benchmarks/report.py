@@ -90,7 +90,8 @@ def witnesses() -> str:
         r = w["record"]
         how = w["found_by"]["how"]
         if how == "search":
-            how = f"PI^BB search, {w['found_by']['rollouts']} rollouts (seed 0)"
+            f = w["found_by"]
+            how = f"search ({f['stage']} stage), {f['rollouts']} rollouts, seed {f['seed']}"
         errors = ", ".join(f"{n} {_cm(e)}" for n, e in r["rule_errors"].items())
         lines.append(f"| `{env_id}` | {how} | {errors} | {_cm(r['support_margin'])} |")
     return "\n".join(lines) + "\n\n*Files: `envs/witnesses/<id>.json`.*\n"

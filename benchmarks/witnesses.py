@@ -5,18 +5,24 @@ For each scenario id (default: every current id, then every legacy id), in order
 1. action 0 is evaluated (a scenario whose action 0 already succeeds is a tutorial);
 2. every committed optimised solution of that id (``benchmarks/results/**/params.json``) is
    replayed on the id's own env;
-3. if none is a witness: PI^BB (popsize 8, the scenario's recommended sigma, seed 0; the
-   paper's optimiser, which found such solutions on v0) searches from action 0 with a cost that
-   asks for the margins, ``eq10 + punctuality + 0.02 balance``, its samples and its mean after
-   each update evaluated, for at most ``--budget`` rollouts (not for legacy ids, which get only
-   steps 1 and 2). (A first version searched with CMA-ES at popsize 8, whose best sample did not
-   improve in 104 rollouts on MTOF-Configuration-v1.)
+3. if none is a witness (current ids only; legacy ids get steps 1 and 2):
+   a. PI^BB (popsize 8, the scenario's recommended sigma, seed 0; the paper's optimiser) from
+      action 0 on the scenario's own cost, its samples and its mean after each update evaluated,
+      for half of ``--budget`` rollouts;
+   b. then CMA-ES (pycma, popsize 16, the same sigma, seed 0) from the best action of stage a,
+      on the witness's own measure: the needed goals' errors where the success rule looks,
+      summed, plus 0.5 for an episode that ends early and the shortfall of the centre of
+      pressure's margin under 1 cm, for the other half.
 
-The first action that meets :func:`mtof_gym.scenarios.witness.meets_margin` on the id's own env
-(needed goals within 1.5 cm where the rule looks, no failed QP, centre of pressure 1 cm inside
-the feet) is written to ``envs/witnesses/<id>.json`` with its record and how it was found; an id
-without one stays open. Existing witnesses are replayed, not searched again (``--force`` to
-redo).
+The first evaluated action that meets :func:`mtof_gym.scenarios.witness.meets_margin` on the
+id's own env (needed goals within 1.5 cm where the rule looks, no failed QP, centre of pressure
+1 cm inside the feet) is written to ``envs/witnesses/<id>.json`` with its record and how it was
+found; an id without one stays open. Existing witnesses are replayed, not searched again
+(``--force`` to redo).
+
+(A first version searched with CMA-ES at popsize 8 on ``eq10 + punctuality + 0.02 balance``,
+whose best sample did not improve in 104 rollouts on MTOF-Configuration-v1; a second with PI^BB
+alone on that cost stalled at 261 rollouts.)
 
     python benchmarks/witnesses.py [--ids ID ...] [--budget 400] [--workers 2] [--force]
 """
@@ -36,8 +42,7 @@ from mtof_gym.run.rundir import load_params, plain_json
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "envs" / "witnesses"
-SEARCH_COST = {"eq10": 1.0, "punctuality": 1.0, "balance": 0.02}
-POPSIZE = 8
+POPSIZES = {"pibb": 8, "cmaes": 16}
 KEEP = (
     "cost", "success", "termination_reason", "qp_failures", "support_margin", "final_errors",
     "errors_at_end_time", "time_to_reach", "rule_errors", "goals_reached", "deactivated",
@@ -72,29 +77,45 @@ def _committed(env_id: str) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def _search(env_id: str, evaluator, own, sigma: float, budget: int, needed: list[str]):
-    """PI^BB with the search cost; returns (action, record, rollouts) of the first witness."""
+def witness_measure(record: dict, needed: list[str]) -> float:
+    """What stage b minimises: the needed goals' errors where the rule looks, summed [m], plus
+    0.5 for an episode that ends early and the centre of pressure's shortfall under 1 cm [m]."""
+    errors = sum(min(record["rule_errors"][n], 1.0) for n in needed)
+    early = 0.5 if record["termination_reason"] is not None else 0.0
+    support = record["support_margin"]
+    return float(errors + early + max(0.0, 0.01 - max(support, -1.0)))
+
+
+def _search(stage: str, evaluator, own, start, budget: int, needed: list[str], log: str):
+    """One stage; returns (action, record, rollouts, best action) of the first witness found
+    (action None if none)."""
     from mtof_gym.scenarios.witness import meets_margin
 
-    dim = own.spec_dim
     opt = optimizers.make(
-        "pibb", mean=np.zeros(dim), sigma=sigma, popsize=POPSIZE, seed=0, bounds=(-1.0, 1.0)
-    )
-    used = 0
+        stage, mean=np.asarray(start, float), sigma=own.sigma, popsize=POPSIZES[stage], seed=0,
+        bounds=(-1.0, 1.0),
+    )  # fmt: skip
+    used, best, best_x = 0, np.inf, np.asarray(start, float)
     while used < budget and not opt.stop():
         samples = opt.ask()
         records = evaluator.map(list(samples))
-        opt.tell(samples, [r["cost"] for r in records])
-        mean = opt.mean.copy()
+        if stage == "pibb":
+            costs = [r["cost"] for r in records]
+        else:
+            costs = [witness_measure(r, needed) for r in records]
+        opt.tell(samples, costs)
+        mean = np.asarray(opt.mean, float).copy()
         candidates = [*zip(samples, records, strict=True), (mean, evaluator.map([mean])[0])]
         used += len(candidates)
         for x, r in candidates:
-            if r["success"] and r["support_margin"] >= 0.01:
-                mine = own.map([x])[0]  # the id's own env (its own cost)
-                if not meets_margin(mine, needed):
-                    return x, mine, used
-        print(f"{env_id}: {used} rollouts, best {opt.best.cost:.4g}", file=sys.stderr)
-    return None, None, used
+            score = witness_measure(r, needed)
+            if score < best:
+                best, best_x = score, np.asarray(x, float)
+            if r["success"] and r["support_margin"] >= 0.01 and not meets_margin(r, needed):
+                mine = own.map([x])[0]  # the id's own env, its record complete (compatible)
+                return np.asarray(x, float), mine, used, best_x
+        print(f"{log} {stage}: {used} rollouts, closest {best:.4g}", file=sys.stderr)
+    return None, None, used, best_x
 
 
 class _Own:
@@ -127,24 +148,23 @@ def find(env_id: str, budget: int, workers: int, search: bool) -> dict | None:
             return _witness(env_id, action, record, how, zero["success"])
     if not search:
         return None
-    spec = EnvSpec(env_id, {"cost": SEARCH_COST, "compatibility": False})
+    spec = EnvSpec(env_id, {"compatibility": False})
+    start, used = np.zeros(own.spec_dim), 0
     with make_evaluator("process", spec, workers=workers) as evaluator:
-        action, record, used = _search(env_id, evaluator, own, own.sigma, budget, needed)
-    if action is None:
-        print(f"{env_id}: no witness in {used} rollouts: open", file=sys.stderr)
-        return None
-    how = {
-        **found_by,
-        "how": "search",
-        "optimizer": "pibb",
-        "seed": 0,
-        "popsize": POPSIZE,
-        "sigma": own.sigma,
-        "search_cost": SEARCH_COST,
-        "budget": budget,
-        "rollouts": used,
-    }
-    return _witness(env_id, action, record, how, zero["success"])
+        for stage in ("pibb", "cmaes"):
+            action, record, n, start = _search(
+                stage, evaluator, own, start, budget // 2, needed, env_id
+            )
+            used += n
+            if action is not None:
+                how = {
+                    **found_by, "how": "search", "stage": stage, "seed": 0,
+                    "popsize": POPSIZES[stage], "sigma": own.sigma, "budget": budget,
+                    "rollouts": used,
+                }  # fmt: skip
+                return _witness(env_id, action, record, how, zero["success"])
+    print(f"{env_id}: no witness in {used} rollouts: open", file=sys.stderr)
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,152 @@
+"""Every shipped id's action-0 record, pinned: the cost, the final errors and the verdicts.
+
+Tolerances that CPU differences do not break (the same MuJoCo and placo on two x86 machines
+differ by 2.4e-5 relative in cost) but a real change does: cost within 1e-4 relative (1e-7
+absolute for the tutorials' near-zero costs), final errors
+within 0.2 mm, the verdicts exactly (the closest to its threshold, the G1 head-and-palms' head,
+ends 0.75 mm over 2 cm). A change that moves them changes what an id gives: it makes a new
+version of the id (CHANGELOG.md, "Environments")."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mtof_gym
+
+#: id -> (cost, final errors [m], success, goals reached), the fitted reaches (action 0).
+PINNED = {
+    "MTOF-Configuration-v1": (
+        0.120796,
+        {"left_hand": 0.05805, "right_hand": 0.0501},
+        False,
+        {"left_hand": False, "right_hand": False},
+    ),
+    "MTOF-Workspace-v1": (
+        0.0824743,
+        {"left_hand": 0.06309, "right_hand": 0.06234},
+        False,
+        {"left_hand": False, "right_hand": False},
+    ),
+    "MTOF-WorkspaceDeactivation-v1": (
+        0.0824743,
+        {"left_hand": 0.06309, "right_hand": 0.06234},
+        False,
+        {"left_hand": False, "right_hand": False},
+    ),
+    "MTOF-G1-CoMShift-v1": (
+        3.43067e-07,
+        {"com": 7e-05, "right_hand": 6e-05},
+        True,
+        {"com": True, "right_hand": True},
+    ),
+    "MTOF-G1-Configuration-v1": (
+        0.0337414,
+        {"left_hand": 0.01459, "right_hand": 0.05509},
+        False,
+        {"left_hand": True, "right_hand": False},
+    ),
+    "MTOF-G1-HeadAndPalms-v1": (
+        0.00531319,
+        {"left_hand": 0.00528, "right_hand": 0.00673, "head": 0.02075},
+        False,
+        {"left_hand": True, "right_hand": True, "head": False},
+    ),
+    "MTOF-G1-Reach-v1": (
+        6.95127e-08,
+        {"left_hand": 4e-05, "right_hand": 3e-05},
+        True,
+        {"left_hand": True, "right_hand": True},
+    ),
+    "MTOF-G1-WorkspaceDeactivation-v1": (
+        0.100826,
+        {"left_hand": 0.07138, "right_hand": 0.06693},
+        False,
+        {"left_hand": False, "right_hand": False},
+    ),
+    "MTOF-HeadAndPalms-v1": (
+        0.0406539,
+        {"left_hand": 0.03539, "right_hand": 0.04438, "head": 0.02481},
+        False,
+        {"left_hand": False, "right_hand": False, "head": False},
+    ),
+    "MTOF-Configuration-v0": (
+        0.0524287,
+        {"left_hand": 0.05566, "right_hand": 0.04325},
+        False,
+        {"left_hand": False, "right_hand": False},
+    ),
+    "MTOF-Workspace-v0": (
+        0.0824743,
+        {"left_hand": 0.06309, "right_hand": 0.06234},
+        False,
+        {"left_hand": False, "right_hand": False},
+    ),
+    "MTOF-WorkspaceDeactivation-v0": (
+        0.0824743,
+        {"left_hand": 0.06309, "right_hand": 0.06234},
+        False,
+        {"left_hand": False, "right_hand": False},
+    ),
+    "MTOF-G1-CoMShift-v0": (
+        3.43067e-07,
+        {"com": 7e-05, "right_hand": 6e-05},
+        True,
+        {"com": True, "right_hand": True},
+    ),
+    "MTOF-G1-Configuration-v0": (
+        0.0337414,
+        {"left_hand": 0.01459, "right_hand": 0.05509},
+        False,
+        {"left_hand": True, "right_hand": False},
+    ),
+    "MTOF-G1-HeadAndPalms-v0": (
+        0.00531319,
+        {"left_hand": 0.00528, "right_hand": 0.00673, "head": 0.02075},
+        False,
+        {"left_hand": True, "right_hand": True, "head": False},
+    ),
+    "MTOF-G1-Reach-v0": (
+        6.95127e-08,
+        {"left_hand": 4e-05, "right_hand": 3e-05},
+        True,
+        {"left_hand": True, "right_hand": True},
+    ),
+    "MTOF-G1-WorkspaceDeactivation-v0": (
+        0.100826,
+        {"left_hand": 0.07138, "right_hand": 0.06693},
+        False,
+        {"left_hand": False, "right_hand": False},
+    ),
+    "MTOF-HeadAndPalms-v0": (
+        0.0406539,
+        {"left_hand": 0.03539, "right_hand": 0.04438, "head": 0.02481},
+        False,
+        {"left_hand": False, "right_hand": False, "head": False},
+    ),
+}
+
+
+def test_every_shipped_id_is_pinned():
+    assert set(PINNED) == set(mtof_gym.SCENARIO_IDS)
+
+
+@pytest.mark.parametrize("env_id", sorted(PINNED))
+def test_action_0_record_is_pinned(env_id):
+    from helpers import robot_or_skip
+
+    robot_or_skip(mtof_gym.load_scenario(env_id).robot)
+    cost, final, success, reached = PINNED[env_id]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mtof_gym.OutdatedScenarioWarning)
+        env = gym.make(env_id, compatibility=False)
+    env.reset(seed=0)
+    _, reward, *_, info = env.step(np.zeros(env.action_space.shape))
+    env.close()
+    assert info["termination_reason"] is None
+    assert info["cost"] == pytest.approx(cost, rel=1e-4, abs=1e-7) and reward == -info["cost"]
+    assert info["final_errors"] == pytest.approx(final, abs=2e-4)
+    assert info["success"] is success and info["goals_reached"] == reached
