@@ -28,6 +28,7 @@ bounds, if it has any.
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable
@@ -53,6 +54,7 @@ __all__ = [
     "RepairedMode",
     "Seed",
     "from_state_dict",
+    "is_number",
     "register",
     "register_state_loader",
     "registered",
@@ -162,6 +164,11 @@ def from_state_dict(state: dict[str, Any]) -> AskTell:
 
 # ----------------------------------------------------------------------------------------------
 # validation helpers (shared by the subclasses)
+
+
+def is_number(value: object) -> bool:
+    """A finite real number that is not a bool (``True`` is an int to Python, not a setting)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def as_vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:

@@ -44,6 +44,7 @@ __all__ = [
     "History",
     "Step",
     "StopAtCost",
+    "StopByCallback",
     "StopWhenAny",
     "drive",
     "history_row",
@@ -264,6 +265,20 @@ class History(Callback):
         if self.extra is not None:
             row.update(self.extra(step))
         self.rows.append(row)
+
+
+class StopByCallback(Callback):
+    """``fn(optimizer, row)`` after each step with that step's history row (``history`` must come
+    before it in the callbacks); a truthy return stops the loop (reason "callback")."""
+
+    def __init__(self, fn: Callable[[AskTell, dict[str, Any]], bool | None], history: History):
+        self.fn, self.history, self.stopped = fn, history, False
+
+    def on_step(self, optimizer: AskTell, step: Step) -> None:
+        self.stopped = bool(self.fn(optimizer, dict(self.history.rows[-1])))
+
+    def stop(self, optimizer: AskTell, step: Step) -> str | None:
+        return "callback" if self.stopped else None
 
 
 @dataclass

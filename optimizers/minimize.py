@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from optimizers.driver import HISTORY_COLUMNS, Callback, History, Step, drive
+from optimizers.driver import HISTORY_COLUMNS, Callback, History, Step, StopByCallback, drive
 from optimizers.errors import OptimizerError
 from optimizers.protocol import AskTell
 
@@ -88,7 +88,7 @@ def minimize(
     history = History(extra=_parts_columns)
     callbacks: list[Callback] = [history]
     if callback is not None:
-        callbacks.append(_UserCallback(callback, history))
+        callbacks.append(StopByCallback(callback, history))
     done = optimizer.n_updates
     start = None
     if done:
@@ -107,19 +107,6 @@ def minimize(
     frame = pd.DataFrame(history.rows).fillna(value=math.nan)
     extra = [c for c in frame.columns if c not in HISTORY_COLUMNS]
     return frame[[*HISTORY_COLUMNS, *extra]].astype({c: float for c in HISTORY_COLUMNS[2:]})
-
-
-class _UserCallback(Callback):
-    """``callback(optimizer, row)`` after each row; True stops ("callback")."""
-
-    def __init__(self, fn: Callable[[AskTell, dict[str, Any]], bool | None], history: History):
-        self.fn, self.history, self.stopped = fn, history, False
-
-    def on_step(self, optimizer: AskTell, step: Step) -> None:
-        self.stopped = bool(self.fn(optimizer, dict(self.history.rows[-1])))
-
-    def stop(self, optimizer: AskTell, step: Step) -> str | None:
-        return "callback" if self.stopped else None
 
 
 def _parts_columns(step: Step) -> dict[str, float]:

@@ -6,7 +6,6 @@ The update rules are pure functions (:func:`pibb_weights`, :func:`pibb_update`),
 
 from __future__ import annotations
 
-import numbers
 from typing import Any, Literal
 
 import numpy as np
@@ -17,6 +16,7 @@ from optimizers.base import (
     RepairedMode,
     Seed,
     as_vector,
+    is_number,
     positive_vector,
     register,
 )
@@ -158,10 +158,6 @@ def pibb_update(
     return new_mean, new_cov
 
 
-def _is_number(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
 def _cov_sqrt(cov: NDArray[np.float64]) -> NDArray[np.float64]:
     """A matrix A with A A^T = cov: Cholesky, or a symmetric root if cov is only semi-definite."""
     try:
@@ -226,11 +222,11 @@ class PIBB(Optimizer):
             raise OptimizerError(
                 f"covariance must be one of {', '.join(COVARIANCE_UPDATES)}; got {covariance!r}"
             )
-        if not (_is_number(eliteness) and np.isfinite(eliteness) and eliteness > 0):
+        if not (is_number(eliteness) and eliteness > 0):
             raise OptimizerError(f"eliteness must be a finite number > 0, got {eliteness!r}")
-        if not (_is_number(decay) and 0 < decay <= 1):
+        if not (is_number(decay) and 0 < decay <= 1):
             raise OptimizerError(f"decay must be a number in (0, 1], got {decay!r}")
-        if not (_is_number(learning_rate) and 0 < learning_rate <= 1):
+        if not (is_number(learning_rate) and 0 < learning_rate <= 1):
             raise OptimizerError(f"learning_rate must be a number in (0, 1], got {learning_rate!r}")
         if covariance == "decay" and learning_rate != 1:
             raise OptimizerError(

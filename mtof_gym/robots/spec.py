@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from mtof_gym.errors import RobotError
+from mtof_gym.validation import check_keys
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -267,19 +268,6 @@ def _package_root(
 
 
 # ---------------------------------------------------------------------- validation helpers
-def _check_keys(table: Mapping, required: set[str], optional: set[str], where: str) -> None:
-    if not isinstance(table, Mapping):
-        raise RobotError(f"{where} must be a table with keys {sorted(required | optional)}")
-    unknown = sorted(set(table) - required - optional)
-    if unknown:
-        raise RobotError(
-            f"{where}: unknown key(s) {unknown}; valid keys: {sorted(required | optional)}"
-        )
-    missing = sorted(required - set(table))
-    if missing:
-        raise RobotError(f"{where}: missing key(s) {missing}; required keys: {sorted(required)}")
-
-
 def _name(value, key: str) -> str:
     if not isinstance(value, str) or not value:
         raise RobotError(f"{key} = {value!r}: expected a non-empty name")
@@ -330,16 +318,18 @@ def parse_robot(data: Mapping, source: str | None = None) -> RobotSpec:
         RobotError: a missing, unknown or invalid key (the message names it and the choices).
     """
     where = source or "robot file"
-    _check_keys(data, _TOP, _TOP_OPTIONAL, where)
+    check_keys(data, _TOP, _TOP_OPTIONAL, where, RobotError)
     name = _name(data["name"], f"{where}: name")
 
     distribution, directory, extra = _model(data["model"], where, source)
     model = data["model"]
 
     base = data["base"]
-    _check_keys(base, {"link", "yaw"}, {"initial_sink"}, f"{where}: [base]")
+    check_keys(base, {"link", "yaw"}, {"initial_sink"}, f"{where}: [base]", RobotError)
     frames = data["frames"]
-    _check_keys(frames, {"left_hand", "right_hand"}, set(_EXTRA_FRAMES), f"{where}: [frames]")
+    check_keys(
+        frames, {"left_hand", "right_hand"}, set(_EXTRA_FRAMES), f"{where}: [frames]", RobotError
+    )
     hand_frames = {s: _name(frames[f"{s}_hand"], f"{where}: frames.{s}_hand") for s in SIDES}
     extra_frames = {
         role: _name(frames[role], f"{where}: frames.{role}")
@@ -353,7 +343,7 @@ def parse_robot(data: Mapping, source: str | None = None) -> RobotSpec:
         raise RobotError(f"{where}: base, frames and contact frames must differ, got {named}")
 
     standing = data["standing"]
-    _check_keys(standing, {"pose", "lean"}, set(), f"{where}: [standing]")
+    check_keys(standing, {"pose", "lean"}, set(), f"{where}: [standing]", RobotError)
     lean = _joint_table(standing["lean"], f"{where}: standing.lean")
     if not lean or not any(lean.values()):
         raise RobotError(f"{where}: standing.lean must give at least one non-zero coefficient")
@@ -399,7 +389,9 @@ def parse_robot(data: Mapping, source: str | None = None) -> RobotSpec:
 
 def _model(model, where: str, source: str | None) -> tuple[str | None, str | None, str | None]:
     """The ``[model]`` table: (distribution, directory made absolute, extra), checked."""
-    _check_keys(model, {"urdf"}, {"distribution", "directory", "extra"}, f"{where}: [model]")
+    check_keys(
+        model, {"urdf"}, {"distribution", "directory", "extra"}, f"{where}: [model]", RobotError
+    )
     if ("distribution" in model) == ("directory" in model):
         raise RobotError(
             f"{where}: [model] needs exactly one of 'distribution' (an installed package) and "
@@ -425,10 +417,10 @@ def _model(model, where: str, source: str | None) -> tuple[str | None, str | Non
 
 
 def _feet(table, where: str) -> tuple[dict[str, FootSpec], str | SoleRectangle]:
-    _check_keys(table, {"sole", *SIDES}, set(), where)
+    check_keys(table, {"sole", *SIDES}, set(), where, RobotError)
     raw = table["sole"]
     if isinstance(raw, Mapping):
-        _check_keys(raw, {"x", "y", "bottom", "thickness"}, set(), f"{where}.sole")
+        check_keys(raw, {"x", "y", "bottom", "thickness"}, set(), f"{where}.sole", RobotError)
         sole: str | SoleRectangle = SoleRectangle(
             x=_pair(raw["x"], f"{where}.sole.x"),
             y=_pair(raw["y"], f"{where}.sole.y"),
@@ -447,7 +439,7 @@ def _feet(table, where: str) -> tuple[dict[str, FootSpec], str | SoleRectangle]:
         key = f"{where}.{side}"
         foot = table[side]
         optional = {"orientation"} if sole == "urdf_box" else set()
-        _check_keys(foot, {"link", "contact_frame"}, optional, key)
+        check_keys(foot, {"link", "contact_frame"}, optional, key, RobotError)
         feet[side] = FootSpec(
             link=_name(foot["link"], f"{key}.link"),
             contact_frame=_name(foot["contact_frame"], f"{key}.contact_frame"),
@@ -459,11 +451,11 @@ def _feet(table, where: str) -> tuple[dict[str, FootSpec], str | SoleRectangle]:
 
 
 def _reach(table, where: str) -> dict[str, PalmReach]:
-    _check_keys(table, set(), set(SIDES), where)
+    check_keys(table, set(), set(SIDES), where, RobotError)
     out = {}
     for side, entry in table.items():
         key = f"{where}.{side}"
-        _check_keys(entry, {"radius", "standing"}, set(), key)
+        check_keys(entry, {"radius", "standing"}, set(), key, RobotError)
         point = entry["standing"]
         if not isinstance(point, list) or len(point) != 3:
             raise RobotError(f"{key}.standing = {point!r}: expected 3 numbers [m] (x, y, z)")

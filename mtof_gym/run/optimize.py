@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import inspect
 import json
-import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -59,7 +58,8 @@ from mtof_gym.run.rundir import (
     load_params,
     plain_json,
 )
-from optimizers import Callback, History, Optimizer, Step, StopAtCost, StopWhenAny
+from optimizers import Callback, History, Optimizer, Step, StopAtCost, StopByCallback, StopWhenAny
+from optimizers.base import is_number
 
 __all__ = [
     "BACKENDS",
@@ -365,7 +365,7 @@ def _optimise(
     with _ProgressBar(updates, opt, scenario.id, progress) as bar:
         callbacks.append(bar)
         if callback is not None:
-            callbacks.append(_UserCallback(callback, history.rows))
+            callbacks.append(StopByCallback(lambda opt, row, fn=callback: fn(row), history))
         if run.threshold is not None:
             callbacks.append(StopAtCost(run.threshold))
         if stop_on_success:
@@ -397,9 +397,9 @@ def _settings(
     for name, value, low in (("updates", updates, 0), ("popsize", popsize, 1), ("seed", seed, 0)):
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
             raise OptimizationError(f"{name} must be an integer >= {low}, got {value!r}")
-    if not (threshold is None or threshold == "auto" or _is_number(threshold)):
+    if not (threshold is None or threshold == "auto" or is_number(threshold)):
         raise OptimizationError(f"threshold must be None, 'auto' or a number, got {threshold!r}")
-    if not (_is_number(threshold_margin) and threshold_margin >= 0):
+    if not (is_number(threshold_margin) and threshold_margin >= 0):
         raise OptimizationError(
             f"threshold margin must be a finite number >= 0, got {threshold_margin!r}"
         )
@@ -548,27 +548,6 @@ class _ProgressBar(Callback):
         )
         if step.update > 0:
             self.bar.update(1)
-
-
-class _UserCallback(Callback):
-    """``callback(row)`` with the history row of each step; True stops the run ("callback")."""
-
-    def __init__(self, fn: Callable[[dict[str, Any]], bool | None], rows: list) -> None:
-        self.fn, self.rows, self.stopped = fn, rows, False
-
-    def on_step(self, optimizer: Optimizer, step: Step) -> None:
-        self.stopped = bool(self.fn(dict(self.rows[-1])))
-
-    def stop(self, optimizer: Optimizer, step: Step) -> str | None:
-        return "callback" if self.stopped else None
-
-
-def _is_number(value: Any) -> bool:
-    return (
-        isinstance(value, int | float | np.number)
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-    )
 
 
 def _check_same_settings(saved: dict, settings: dict, out: Path) -> None:

@@ -42,6 +42,7 @@ from mtof_gym.cost import DEFAULT_COST, check_cost
 from mtof_gym.errors import ReachWarning, RobotError, ScenarioError
 from mtof_gym.robots.spec import COM_KEY, DEFAULT_ROBOT, SIDES, RobotSpec, load_robot, robot_files
 from mtof_gym.scenarios.success import RULES, SETTLE_WINDOW
+from mtof_gym.validation import check_keys
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -247,16 +248,6 @@ def _vec3(value, key: str) -> tuple[float, float, float]:
     return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
-def _check_keys(table: dict, required: set[str], optional: set[str], where: str) -> None:
-    valid = sorted(required | optional)
-    unknown = sorted(set(table) - required - optional)
-    if unknown:
-        raise ScenarioError(f"{where}: unknown key(s) {unknown}; valid keys: {valid}")
-    missing = sorted(required - set(table))
-    if missing:
-        raise ScenarioError(f"{where}: missing key(s) {missing}; required keys: {sorted(required)}")
-
-
 def _positive(value, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{key} = {value!r}: expected a number")
@@ -333,7 +324,7 @@ def parse_scenario(data: dict, source: str | None = None) -> Scenario:
 
 def _parse(data: dict, source: str | None) -> Scenario:
     where = source or "scenario"
-    _check_keys(
+    check_keys(
         data,
         {"id", "tasks"},
         {
@@ -348,6 +339,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
             "instances",
         },
         where,
+        ScenarioError,
     )
     robot = _robot(data.get("robot", DEFAULT_ROBOT), where)
     raw_tasks = data["tasks"]
@@ -358,7 +350,13 @@ def _parse(data: dict, source: str | None) -> Scenario:
         key = f"{where}: tasks[{i}]"
         if not isinstance(raw, dict):
             raise ScenarioError(f"{key} must be a table")
-        _check_keys(raw, {"name", "goal", "duration"}, {"kind", "frame", "start", "optimised"}, key)
+        check_keys(
+            raw,
+            {"name", "goal", "duration"},
+            {"kind", "frame", "start", "optimised"},
+            key,
+            ScenarioError,
+        )
         kind, frame, task_key = _kind_and_frame(raw, robot, key)
         optimised = raw.get("optimised", True)
         if not isinstance(optimised, bool):
@@ -465,7 +463,7 @@ def _success(table, names: list[str], where: str) -> dict:
     key = f"{where}: [success]"
     if not isinstance(table, dict):
         raise ScenarioError(f"{key} must be a table with keys goals, at")
-    _check_keys(table, set(), {"goals", "at"}, key)
+    check_keys(table, set(), {"goals", "at"}, key, ScenarioError)
     at = table.get("at", "end")
     if at not in SUCCESS_AT:
         raise ScenarioError(f"{key}.at = {at!r}; valid choices: {', '.join(SUCCESS_AT)}")
@@ -484,7 +482,7 @@ def _instances(table, where: str) -> float:
     key = f"{where}: [instances]"
     if not isinstance(table, dict):
         raise ScenarioError(f"{key} must be a table with key radius")
-    _check_keys(table, set(), {"radius"}, key)
+    check_keys(table, set(), {"radius"}, key, ScenarioError)
     radius = table.get("radius", INSTANCE_RADIUS)
     if isinstance(radius, bool) or not isinstance(radius, int | float) or not 0 <= radius < 1:
         raise ScenarioError(f"{key}.radius = {radius!r}: expected a distance in [0, 1) [m]")

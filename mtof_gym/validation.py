@@ -1,0 +1,27 @@
+"""Checks shared by the data files' readers (scenarios and robots): one-line errors naming the
+file's place, the bad key or value, and what is expected."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+__all__ = ["check_keys"]
+
+
+def check_keys(
+    table, required: set[str], optional: set[str], where: str, error: type[ValueError]
+) -> None:
+    """``table`` is a mapping with every ``required`` key and no key outside ``optional``.
+
+    Raises:
+        error: not a table, an unknown key (the message lists the valid ones) or a missing one.
+    """
+    valid = sorted(required | optional)
+    if not isinstance(table, Mapping):
+        raise error(f"{where} must be a table with keys {valid}")
+    unknown = sorted(set(table) - required - optional)
+    if unknown:
+        raise error(f"{where}: unknown key(s) {unknown}; valid keys: {valid}")
+    missing = sorted(required - set(table))
+    if missing:
+        raise error(f"{where}: missing key(s) {missing}; required keys: {sorted(required)}")
