@@ -262,6 +262,41 @@ def test_bad_deactivation_flag(value):
     raises({**ok_data(), "deactivation": value}, "deactivation", "true or false")
 
 
+@pytest.mark.parametrize("value", [5, 1.5, 0, -0.1, float("nan"), "0.1", True])
+def test_recommended_sigma_must_lie_in_0_1(value):
+    message = raises(
+        {**ok_data(), "recommended_sigma": value}, "recommended_sigma", repr(value), "(0, 1]"
+    )
+    assert "\n" not in message
+
+
+def test_recommended_sigma_of_1_allowed():
+    assert parse_scenario({**ok_data(), "recommended_sigma": 1}).recommended_sigma == 1.0
+
+
+@pytest.mark.parametrize("value", ["not a gym id!", "MTOF-Test", "MTOF-Test-v", "-v0", 5, ""])
+def test_id_must_be_a_gymnasium_id_with_a_version(value):
+    message = raises({**ok_data(), "id": value}, "id = " + repr(value), "Name-v<k>")
+    assert "\n" not in message
+
+
+@pytest.mark.parametrize("value", ["MTOF-Test-v12", "my_ns/Reach.Far-v0", "a:b-v3"])
+def test_gymnasium_ids_allowed(value):
+    assert parse_scenario({**ok_data(), "id": value}).id == value
+
+
+@pytest.mark.parametrize("value", [5, 1.5, True, ["left"]])
+def test_task_name_must_be_a_string(value):
+    data = ok_data()
+    data["tasks"][0]["name"] = value
+    raises(data, "tasks[0].name = " + repr(value), "expected a string")
+
+
+@pytest.mark.parametrize("value", [5, False, ["a line"]])
+def test_description_must_be_a_string(value):
+    raises({**ok_data(), "description": value}, "description = " + repr(value), "a string")
+
+
 @pytest.mark.parametrize("frame", ["l_foot", "L_HAND", "left", ""])
 def test_unknown_frame_lists_valid_frames(frame):
     data = ok_data()

@@ -29,6 +29,7 @@ Example (``envs/configuration.toml``, installed as ``mtof_gym/envs/``)::
 
 from __future__ import annotations
 
+import re
 import sys
 import warnings
 import zlib
@@ -64,6 +65,11 @@ __all__ = [
 
 #: How far a seeded instance moves each optimised goal at most, unless the file says [m].
 INSTANCE_RADIUS = 0.03
+
+#: A scenario id: Gymnasium's id pattern (``gymnasium.envs.registration.ENV_ID_RE``: an optional
+#: ``namespace/``, a name of word characters, ``:``, ``.`` and ``-``) with its version suffix
+#: ``-v<k>`` required, since scenarios are versioned like Gymnasium's envs.
+SCENARIO_ID_RE = re.compile(r"^(?:[\w:-]+/)?[\w:.-]+?-v\d+$")
 
 #: The kinds of task a scenario may declare (a ``[[tasks]]`` table's ``kind``; docs/model.md,
 #: "Task kinds"): the position of a named frame, or the centre of mass.
@@ -265,6 +271,31 @@ def _positive(value, key: str) -> float:
     return float(value)
 
 
+def _text(value, key: str) -> str:
+    if not isinstance(value, str):
+        raise ScenarioError(f"{key} = {value!r}: expected a string (in quotes)")
+    return value
+
+
+def _scenario_id(value, where: str) -> str:
+    if not isinstance(value, str) or not SCENARIO_ID_RE.match(value):
+        raise ScenarioError(
+            f"{where}: id = {value!r}: expected a Gymnasium id with a version, "
+            "[namespace/]Name-v<k> (letters, digits, '_', '-', '.', ':'), e.g. 'MTOF-MyTask-v0'"
+        )
+    return value
+
+
+def _sigma(value, where: str) -> float:
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    if not (number and 0 < value <= 1):
+        raise ScenarioError(
+            f"{where}: recommended_sigma = {value!r}: expected a number in (0, 1] (a step in "
+            "action units; the action box is [-1, 1])"
+        )
+    return float(value)
+
+
 def _fmt_point(point: tuple[float, float, float] | np.ndarray) -> str:
     return "(" + ", ".join(f"{float(v):.2f}" for v in point) + ")"
 
@@ -368,7 +399,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
             start = _vec3(start, f"{key}.start")
         tasks.append(
             TaskSpec(
-                name=str(raw["name"]),
+                name=_text(raw["name"], f"{key}.name"),
                 frame=frame,
                 goal=_vec3(raw["goal"], f"{key}.goal"),
                 duration=_positive(raw["duration"], f"{key}.duration"),
@@ -394,8 +425,8 @@ def _parse(data: dict, source: str | None) -> Scenario:
     if not isinstance(deactivation, bool):
         raise ScenarioError(f"{where}: deactivation = {deactivation!r}: expected true or false")
     return Scenario(
-        id=str(data["id"]),
-        description=str(data.get("description", "")),
+        id=_scenario_id(data["id"], where),
+        description=_text(data.get("description", ""), f"{where}: description"),
         tasks=tuple(tasks),
         robot=robot.name,
         hold=float(hold),
@@ -403,9 +434,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
         deactivation_margin=_positive(
             data.get("deactivation_margin", 0.02), f"{where}: deactivation_margin"
         ),
-        recommended_sigma=_positive(
-            data.get("recommended_sigma", 0.05), f"{where}: recommended_sigma"
-        ),
+        recommended_sigma=_sigma(data.get("recommended_sigma", 0.05), where),
         cost=_cost(data.get("cost", DEFAULT_COST), where),
         **_success(data.get("success", {}), names, where),
         instance_radius=_instances(data.get("instances", {}), where),
