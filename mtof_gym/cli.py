@@ -33,7 +33,7 @@ import numpy as np
 
 import optimizers
 from mtof_gym.defaults import BACKENDS, DEFAULT_MARGIN, DEFAULT_N_BASIS, DEFAULT_TOLERANCE
-from mtof_gym.errors import RenderUnavailable, WorkerError
+from mtof_gym.errors import RenderUnavailable, VideoUnavailable, WorkerError
 from mtof_gym.registration import ENV_ID_CHOICES
 
 __all__ = ["main"]
@@ -419,12 +419,18 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
+    from mtof_gym.render import check_video_encoder
     from mtof_gym.run.render import render_run
 
+    video = not args.no_video
+    if video:
+        try:
+            check_video_encoder()
+        except VideoUnavailable as exc:  # the PNG all the same
+            print(f"video skipped: {_one_line(exc)}")
+            video = False
     try:
-        for path in render_run(
-            args.dir, args.out, frames=args.frames, size=args.size, video=not args.no_video
-        ):
+        for path in render_run(args.dir, args.out, frames=args.frames, size=args.size, video=video):
             print(path)
     except RenderUnavailable as exc:
         print(f"render skipped: {exc}")
@@ -621,7 +627,11 @@ def _add_outputs(sub) -> None:
     p.add_argument("--out", metavar="PNG", help="output image (default: DIR/render.png)")
     p.add_argument("--frames", type=_positive_int, default=5, help="frames per row")
     p.add_argument("--size", type=_size, default=(320, 240), help="frame size WxH")
-    p.add_argument("--no-video", action="store_true", help="skip the mp4")
+    p.add_argument(
+        "--no-video",
+        action="store_true",
+        help="skip the mp4 (written with the video extra: pip install 'mtof-gym[video]')",
+    )
     p.set_defaults(func=_cmd_render)
 
     p = sub.add_parser("restore", help="put back the tasks whose optimised changes buy no cost")

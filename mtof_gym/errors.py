@@ -11,6 +11,7 @@ __all__ = [
     "RobotError",
     "RunDirectoryBusy",
     "ScenarioError",
+    "VideoUnavailable",
     "WorkerError",
 ]
 
@@ -46,6 +47,10 @@ class ReachWarning(UserWarning):
 
 class RenderUnavailable(RuntimeError):
     """Offscreen rendering does not work here (the message says what to install or set)."""
+
+
+class VideoUnavailable(RenderUnavailable):
+    """No mp4 encoder: the ``video`` extra (imageio, imageio-ffmpeg) is not installed."""
 
 
 class OutdatedScenarioWarning(FutureWarning):

@@ -4,25 +4,32 @@ The physics model has no visual meshes (they cost load time and do not change th
 renders use a second MuJoCo model built from the same URDF with the meshes kept, and replay the
 recorded configurations on it. Offscreen OpenGL: the user's ``MUJOCO_GL`` if set, else EGL or
 OSMesa, chosen when the first renderer is built (Debian packages ``libegl1`` or ``libosmesa6``).
+Videos are encoded by the ffmpeg that the ``imageio-ffmpeg`` wheel bundles, through ``imageio``
+(the ``video`` extra, ``pip install 'mtof-gym[video]'``), never by a system ffmpeg.
 """
 
 from __future__ import annotations
 
 import functools
 import os
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from mtof_gym.errors import RenderUnavailable
+from mtof_gym.errors import RenderUnavailable, VideoUnavailable
 from mtof_gym.robots.assets import build_mujoco_model, clean_urdf
 from mtof_gym.robots.spec import load_robot
 
-__all__ = ["RenderUnavailable", "Renderer", "timelapse", "write_video"]
+__all__ = [
+    "RenderUnavailable",
+    "Renderer",
+    "VideoUnavailable",
+    "check_video_encoder",
+    "timelapse",
+    "write_video",
+]
 
 
 @functools.lru_cache(maxsize=2)
@@ -135,33 +142,65 @@ def timelapse(renderer: Renderer, qpos: np.ndarray, n_frames: int = 4) -> np.nda
     return np.concatenate([renderer.frame(qpos[i]) for i in idx], axis=1)
 
 
-def write_video(renderer: Renderer, qpos: np.ndarray, t: np.ndarray, path: Path, fps: int = 30):
-    """Write an mp4 of a recording with ffmpeg; returns the path or None if ffmpeg is missing."""
-    ffmpeg = shutil.which("ffmpeg")
-    if ffmpeg is None:
-        return None
-    ticks = np.searchsorted(t, np.arange(t[0], t[-1], 1.0 / fps))
-    with tempfile.TemporaryDirectory() as tmp:
-        from PIL import Image
+def _imageio() -> Any:
+    """``imageio.v2`` with its ffmpeg plugin's encoder present, else :class:`VideoUnavailable`."""
+    try:
+        import imageio.v2 as imageio
+        import imageio_ffmpeg
 
-        for n, i in enumerate(ticks):
-            Image.fromarray(renderer.frame(qpos[i])).save(f"{tmp}/{n:05d}.png")
-        subprocess.run(
-            [
-                ffmpeg,
-                "-y",
-                "-loglevel",
-                "error",
-                "-framerate",
-                str(fps),
-                "-i",
-                f"{tmp}/%05d.png",
-                "-pix_fmt",
-                "yuv420p",
-                "-vf",
-                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-                str(path),
-            ],
-            check=True,
-        )
-    return path
+        imageio_ffmpeg.get_ffmpeg_exe()  # the bundled binary (raises if this platform has none)
+    except (ImportError, RuntimeError) as exc:
+        raise VideoUnavailable(
+            f"no mp4 encoder ({exc}): install the video extra, pip install 'mtof-gym[video]' "
+            "(imageio, imageio-ffmpeg)"
+        ) from None
+    return imageio
+
+
+def check_video_encoder() -> None:
+    """Check that :func:`write_video` can encode, before anything is rendered.
+
+    Raises:
+        VideoUnavailable: imageio or imageio-ffmpeg is not installed (the message says how to).
+    """
+    _imageio()
+
+
+def _even(frame: np.ndarray) -> np.ndarray:
+    """The frame padded (edge pixels repeated) to an even width and height, as yuv420p needs."""
+    rows, cols = frame.shape[0] % 2, frame.shape[1] % 2
+    return np.pad(frame, ((0, rows), (0, cols), (0, 0)), mode="edge") if rows or cols else frame
+
+
+def write_video(
+    renderer: Renderer, qpos: np.ndarray, t: np.ndarray, path: str | os.PathLike, fps: int = 30
+) -> Path:
+    """Write an H.264 mp4 of a recording, ``fps`` frames per second of simulated time.
+
+    Args:
+        renderer: the renderer of the recording's robot.
+        qpos: recorded configurations  # (n_ticks, nq)
+        t: their times [s]  # (n_ticks,)
+        path: the mp4 to write.
+        fps: frames per second.
+
+    Returns:
+        ``path``.
+
+    Raises:
+        VideoUnavailable: the video extra (imageio, imageio-ffmpeg) is not installed.
+    """
+    imageio = _imageio()
+    ticks = np.searchsorted(t, np.arange(t[0], t[-1], 1.0 / fps))
+    with imageio.get_writer(
+        str(path),
+        format="FFMPEG",
+        fps=fps,
+        codec="libx264",
+        pixelformat="yuv420p",
+        macro_block_size=1,  # frames are padded to even sizes here, not rescaled by imageio
+        ffmpeg_log_level="error",
+    ) as writer:
+        for i in ticks:
+            writer.append_data(_even(renderer.frame(qpos[i])))
+    return Path(path)

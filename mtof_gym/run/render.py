@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from mtof_gym.errors import OptimizationError
-from mtof_gym.render import Renderer, timelapse, write_video
+from mtof_gym.render import Renderer, check_video_encoder, timelapse, write_video
 from mtof_gym.run.evaluators import EnvSpec
 from mtof_gym.run.optimize import check_env_id, check_env_kwargs
 from mtof_gym.run.rundir import load_params
@@ -29,21 +29,22 @@ def render_run(
 
     Replays both episodes with recording on, draws ``frames`` evenly spaced configurations of the
     motion (after the settle) side by side, the fitted tasks above the optimised ones, with the
-    goals as markers; with ``video`` and ffmpeg on the PATH also an mp4 of the optimised one.
+    goals as markers; with ``video`` also an mp4 of the optimised one (the ``video`` extra).
 
     Args:
         run: run directory (or its checkpoint / params JSON).
         png: output image (default ``render.png`` in the run directory).
         frames: configurations per row.
         size: (width, height) of one frame [px].
-        video: also write ``render.mp4`` (skipped without ffmpeg).
+        video: also write ``render.mp4`` (needs the ``video`` extra: imageio, imageio-ffmpeg).
         after_label: title of the second row.
 
     Returns:
         The files written.
 
     Raises:
-        RenderUnavailable: no offscreen OpenGL.
+        RenderUnavailable: no offscreen OpenGL; its subclass VideoUnavailable (raised before
+            anything is rendered) for ``video`` without the encoder.
         OptimizationError: no parameters in ``run``.
     """
     import matplotlib
@@ -51,6 +52,8 @@ def render_run(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if video:
+        check_video_encoder()
     action, meta = load_params(run)
     if "env_id" not in meta:
         raise OptimizationError(f"{run}: the parameters do not say which env they are for")
@@ -93,9 +96,7 @@ def render_run(
         written.append(out)
         if video:
             rec = rows[-1][1]["recording"]
-            mp4 = write_video(renderer, rec.qpos, rec.t, out.with_suffix(".mp4"))
-            if mp4 is not None:
-                written.append(Path(mp4))
+            written.append(write_video(renderer, rec.qpos, rec.t, out.with_suffix(".mp4")))
         renderer.close()
         return written
     finally:
