@@ -175,6 +175,83 @@ def test_resume_refuses_other_settings(serial_run, tiny_kwargs):
         )
 
 
+def test_run_records_keep_the_scenario_content_and_versions(serial_run, tiny_scenario_file):
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+
+    content = tomllib.loads(Path(tiny_scenario_file).read_text())
+    for name in (CHECKPOINT, PARAMS):
+        data = json.loads((serial_run.out / name).read_text())
+        assert data["scenario_content"] == content, name  # the file's content, not its path
+        versions = data["versions"]
+        for key in ("mtof-gym", "mujoco", "placo", "numpy", "cma", "python", "cpu", "machine"):
+            assert isinstance(versions[key], str) and versions[key], (name, key)
+        assert versions["mujoco"].startswith("4.0.")
+        assert versions.get("nevergrad") == _installed("nevergrad")
+    assert load_checkpoint(serial_run.out)["version"] == 3
+    assert json.loads((serial_run.out / CHECKPOINT).read_text())["earlier_versions"] == []
+
+
+def _installed(name: str) -> str | None:
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def test_a_run_whose_scenario_file_changed_is_refused(tiny_scenario_file, tmp_path, capsys):
+    scenario = tmp_path / "tiny.toml"
+    original = Path(tiny_scenario_file).read_text()
+    scenario.write_text(original)
+    out = tmp_path / "run"
+    kw = dict(
+        env_kwargs={"scenario": str(scenario), "settle": 0.1}, popsize=2, backend="serial",
+        out=out, progress=False,
+    )  # fmt: skip
+    run_optimization(ID, updates=1, **kw)
+    scenario.write_text(original.replace("[0.30, 0.10, 0.70]", "[0.32, 0.10, 0.70]"))
+    change = r"tasks\[0\]\.goal: \[0\.3, 0\.1, 0\.7\] -> \[0\.32, 0\.1, 0\.7\]"
+    with pytest.raises(OptimizationError, match=rf"^cannot resume {out}: its scenario .*{change}"):
+        run_optimization(ID, updates=2, resume=True, **kw)
+    with pytest.raises(OptimizationError, match=change):
+        load_params(out)
+    for params in (out, out / PARAMS, out / CHECKPOINT):
+        from mtof_gym.cli import main
+
+        assert main(["evaluate", ID, "--params", str(params)]) == 1
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "0.3, 0.1, 0.7] -> [0.32, 0.1, 0.7]" in err
+    action, _ = load_params(out, check_scenario=False)  # read anyway, knowingly
+    assert action.shape == (120,)
+    # Put back, the run resumes; another key changed is named as well.
+    scenario.write_text(original.replace("hold = 0.2", "hold = 0.2\nrecommended_sigma = 0.1"))
+    with pytest.raises(OptimizationError, match=r"recommended_sigma added \(0\.1\)"):
+        run_optimization(ID, updates=2, resume=True, **kw)
+    scenario.write_text(original)
+    assert run_optimization(ID, updates=2, resume=True, **kw).updates == 2
+
+
+def test_version_2_checkpoints_are_read_but_not_resumed(tiny_kwargs, tmp_path):
+    out = tmp_path / "run"
+    kw = dict(env_kwargs=tiny_kwargs, popsize=2, backend="serial", out=out, progress=False)
+    run_optimization(ID, updates=1, **kw)
+    data = json.loads((out / CHECKPOINT).read_text())
+    for key in ("scenario_content", "versions", "earlier_versions"):
+        del data[key]
+    (out / CHECKPOINT).write_text(json.dumps({**data, "version": 2}))
+    assert load_checkpoint(out)["update"] == 1  # readers of old runs still read them
+    assert load_params(out)[0].shape == (120,)
+    with pytest.raises(OptimizationError, match=r"checkpoint is version 2, .*start a new run"):
+        run_optimization(ID, updates=2, resume=True, **kw)
+    (out / CHECKPOINT).write_text(json.dumps({**data, "version": 1}))
+    with pytest.raises(OptimizationError, match="checkpoint version 1, expected 2 or 3"):
+        load_checkpoint(out)
+
+
 def test_process_backend_gives_the_serial_costs(tiny_kwargs):
     spec = EnvSpec(ID, tiny_kwargs)
     actions = np.random.default_rng(1).uniform(-0.1, 0.1, (4, 120))

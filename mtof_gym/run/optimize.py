@@ -49,8 +49,10 @@ from mtof_gym.run.evaluators import (
     evaluate_action,
     make_evaluator,
 )
+from mtof_gym.run.provenance import check_scenario_unchanged, scenario_source
 from mtof_gym.run.rundir import (
     CHECKPOINT,
+    FORMAT_VERSION,
     PARAMS,
     RESULTS,
     RunDirectory,
@@ -59,6 +61,7 @@ from mtof_gym.run.rundir import (
     load_params,
     plain_json,
 )
+from mtof_gym.scenarios.scenario import scenario_data
 from optimizers import Callback, History, Optimizer, Step, StopAtCost
 
 __all__ = [
@@ -280,7 +283,8 @@ def run_optimization(
         backend: "serial", "process" or "ray".
         out: run directory (None: :func:`default_out`); one with a checkpoint needs ``resume``.
         resume: continue ``out`` from its checkpoint (or start it): the settings must equal the
-            checkpoint's, but for ``updates``, ``workers``, ``backend``, ``progress``, ... .
+            checkpoint's, but for ``updates``, ``workers``, ``backend``, ``progress``, ..., and
+            the scenario's content the one the checkpoint recorded.
         threshold: None (run the budget), a cost, or "auto" (:func:`compatibility_threshold`);
             the run stops once the cost of the mean is <= the threshold.
         threshold_margin: margin of the "auto" threshold.
@@ -314,7 +318,8 @@ def run_optimization(
     # The default start scale is the env's own, the same for every entry (docs/controller.md).
     start_sigma = base.recommended_sigma if sigma is None else sigma
     sigma_vec = sigma_vector(base.parameters.labels, start_sigma)
-    run = RunDirectory(out, settings, base.base_scenario.id)
+    source = scenario_source(env_id, settings["env_kwargs"])
+    run = RunDirectory(out, settings, base.base_scenario.id, scenario_data(source))
     run.acquire()
     try:
         checkpoint = _checkpoint_to_resume(run, resume)
@@ -437,7 +442,19 @@ def _checkpoint_to_resume(run: RunDirectory, resume: bool) -> dict[str, Any] | N
             "choose another output directory"
         )
     checkpoint = load_checkpoint(run.out)
+    if checkpoint["version"] != FORMAT_VERSION:
+        raise OptimizationError(
+            f"cannot resume {run.out}: its checkpoint is version {checkpoint['version']}, "
+            f"written before checkpoints kept the scenario's content and the versions (version "
+            f"{FORMAT_VERSION}) that a resume checks; start a new run in another directory"
+        )
     _check_same_settings(checkpoint["settings"], run.settings, run.out)
+    source = scenario_source(run.settings["env_id"], run.settings["env_kwargs"])
+    check_scenario_unchanged(checkpoint["scenario_content"], source, f"cannot resume {run.out}")
+    # The versions of the processes that ran it before, where they differ from this one's.
+    for seen in [*checkpoint["earlier_versions"], checkpoint["versions"]]:
+        if seen != run.versions and seen not in run.earlier_versions:
+            run.earlier_versions.append(seen)
     return checkpoint
 
 

@@ -184,16 +184,20 @@ def restore_run(
 
     Returns:
         The restoration and the file written: ``env_id``, ``env_kwargs``, ``update``, ``cost``,
-        ``action`` (as ``params.json``, so ``mtof evaluate --params`` and ``mtof render`` read it),
-        plus ``initial_cost``, ``optimised_action``, ``restored``, ``tolerance``, ``trials`` and
-        ``record`` (the evaluation record of the restored action).
+        ``action``, ``scenario_content``, ``versions`` (as ``params.json``, so
+        ``mtof evaluate --params`` and ``mtof render`` read it), plus ``initial_cost``,
+        ``optimised_action``, ``restored``, ``tolerance``, ``trials`` and ``record`` (the
+        evaluation record of the restored action).
 
     Raises:
-        OptimizationError: unreadable parameters or parameters that do not name their env.
+        OptimizationError: unreadable parameters, parameters that do not name their env, or
+            whose scenario changed since the run (see :func:`~mtof_gym.run.rundir.load_params`).
     """
     from mtof_gym.run.evaluators import EnvSpec, make_evaluator
     from mtof_gym.run.optimize import check_env_kwargs
+    from mtof_gym.run.provenance import scenario_source, versions
     from mtof_gym.run.rundir import load_params, write_json_atomic
+    from mtof_gym.scenarios.scenario import scenario_data
 
     action, meta = load_params(run)
     if "env_id" not in meta:
@@ -223,6 +227,8 @@ def restore_run(
             "tolerance": result.tolerance,
             "trials": list(result.trials),
             "record": result.record,
+            "scenario_content": scenario_data(scenario_source(spec.env_id, spec.kwargs)),
+            "versions": versions(),
         },
     )
     return result, path

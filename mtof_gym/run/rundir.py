@@ -6,6 +6,10 @@
   update; it records the size of ``results.csv`` it covers, so a resume cuts the rows of a
   half-finished update off and continues bit-identically to an uninterrupted run.
 - ``params.json``: the final mean, written when a run stops.
+
+Both JSON files hold the scenario's full content (``scenario_content``) and the ``versions`` of
+the software and machine that wrote them (:mod:`mtof_gym.run.provenance`); reading a run's
+parameters (:func:`load_params`) refuses a scenario whose content changed since.
 - ``.lock``: held (``flock``) by the one process that runs or resumes the directory; the kernel
   drops it when that process ends, however it ends, so a killed run never blocks a resume.
 """
@@ -24,6 +28,7 @@ import numpy as np
 
 from mtof_gym.episode import flatten_record
 from mtof_gym.errors import OptimizationError, RunDirectoryBusy
+from mtof_gym.run.provenance import check_scenario_unchanged, scenario_source, versions
 from optimizers import Callback, Optimizer, Step
 
 __all__ = [
@@ -32,6 +37,7 @@ __all__ = [
     "FORMAT_VERSION",
     "LOCK",
     "PARAMS",
+    "READABLE_VERSIONS",
     "RESULTS",
     "RUN_COLUMNS",
     "RunDirectory",
@@ -48,8 +54,16 @@ CHECKPOINT = "checkpoint.json"
 PARAMS = "params.json"
 LOCK = ".lock"
 FORMAT = "mtof-gym-run"
-FORMAT_VERSION = 2
-"""Version 2: ``results.csv`` columns are the flattened episode record (``final_errors.<task>``)."""
+FORMAT_VERSION = 3
+"""The checkpoint format this version writes.
+
+- 2: ``results.csv`` columns are the flattened episode record (``final_errors.<task>``).
+- 3: ``scenario_content`` (the scenario's full content) and ``versions`` (software and machine),
+  and ``earlier_versions`` (those of the processes that ran the run before, if they differ);
+  a resume checks that the scenario's content is the recorded one.
+"""
+READABLE_VERSIONS = (2, 3)
+"""The checkpoint versions :func:`load_checkpoint` reads; a resume needs :data:`FORMAT_VERSION`."""
 
 RUN_COLUMNS = (
     "scenario",
@@ -102,8 +116,11 @@ def read_json(file: Path) -> Any:
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     """Read a run's checkpoint (``path`` is the run directory or the checkpoint file).
 
+    Returns:
+        The checkpoint's data, of any of :data:`READABLE_VERSIONS` (its ``version``).
+
     Raises:
-        OptimizationError: no checkpoint there, or not a checkpoint of this format.
+        OptimizationError: no checkpoint there, or not a checkpoint of a readable format.
     """
     path = Path(path)
     file = path / CHECKPOINT if path.is_dir() else path
@@ -114,16 +131,28 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     data = read_json(file)
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise OptimizationError(f"{file}: not an mtof-gym run checkpoint")
-    if data.get("version") != FORMAT_VERSION:
+    if data.get("version") not in READABLE_VERSIONS:
+        readable = " or ".join(map(str, READABLE_VERSIONS))
         raise OptimizationError(
-            f"{file}: checkpoint version {data.get('version')!r}, expected {FORMAT_VERSION} "
+            f"{file}: checkpoint version {data.get('version')!r}, expected {readable} "
             "(written by another version of mtof-gym; start a new run)"
         )
     return data
 
 
+def _check_recorded_scenario(path: Path, data: Any) -> None:
+    """Refuse parameters whose scenario changed since a run recorded its content (files written
+    before version 3, and hand-written ones, do not keep it: nothing to check)."""
+    if not isinstance(data, dict) or "scenario_content" not in data:
+        return
+    where = data.get("settings", {}) if data.get("format") == FORMAT else data
+    if "env_id" in where:
+        source = scenario_source(where["env_id"], where.get("env_kwargs") or {})
+        check_scenario_unchanged(data["scenario_content"], source, str(path))
+
+
 def load_params(
-    path: str | os.PathLike, solution: str = "mean"
+    path: str | os.PathLike, solution: str = "mean", *, check_scenario: bool = True
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """The action of a run: ``path`` is a run directory, its ``checkpoint.json`` or ``params.json``
     (or any JSON file with an ``"action"`` list).
@@ -132,6 +161,8 @@ def load_params(
         path: the run directory or file.
         solution: "mean" (the final mean, the run's result) or "best" (the best sample told,
             by the cost the run optimised; only a checkpoint has it).
+        check_scenario: refuse a file whose recorded scenario content (``scenario_content``)
+            differs from the scenario's current content (same id or file).
 
     Returns:
         (action (dim,), metadata: ``env_id`` and ``env_kwargs`` when the file has them, ``update``;
@@ -139,20 +170,24 @@ def load_params(
 
     Raises:
         OptimizationError: missing or unreadable file, no action in it, an unknown ``solution``,
-            or "best" from a file without a best sample.
+            "best" from a file without a best sample, or (``check_scenario``) a scenario whose
+            content changed since the run (the message names the changes).
     """
     if solution not in ("mean", "best"):
         raise OptimizationError(f"solution={solution!r}: expected 'mean' or 'best'")
     path = Path(path)
     if path.is_dir():
         has_checkpoint = (path / CHECKPOINT).is_file()
-        return load_params(path / (CHECKPOINT if has_checkpoint else PARAMS), solution)
+        file = path / (CHECKPOINT if has_checkpoint else PARAMS)
+        return load_params(file, solution, check_scenario=check_scenario)
     if not path.is_file():
         raise OptimizationError(
             f"{path}: no such file or directory (expected a run directory, {CHECKPOINT} or "
             f"{PARAMS})"
         )
     data = read_json(path)
+    if check_scenario:
+        _check_recorded_scenario(path, data)
     if isinstance(data, dict) and data.get("format") == FORMAT:
         settings = data["settings"]
         meta = {"env_id": settings["env_id"], "env_kwargs": settings["env_kwargs"]}
@@ -195,12 +230,28 @@ class RunDirectory:
         out: the directory (created by :meth:`acquire`).
         settings: the run's settings (JSON data), recorded in the checkpoint and in every row.
         scenario_id: the scenario's id, first column of every row.
+        scenario_content: the scenario's full content
+            (:func:`~mtof_gym.scenarios.scenario.scenario_data`), kept in the checkpoint and
+            ``params.json`` with the :func:`~mtof_gym.run.provenance.versions` of this process.
+
+    Attributes:
+        earlier_versions: the versions of the processes that ran the run before this one, when
+            they differ from this one's (set by a resume).
     """
 
-    def __init__(self, out: Path, settings: dict[str, Any], scenario_id: str) -> None:
+    def __init__(
+        self,
+        out: Path,
+        settings: dict[str, Any],
+        scenario_id: str,
+        scenario_content: Mapping[str, Any] | None = None,
+    ) -> None:
         self.out = out
         self.settings = settings
         self.scenario_id = scenario_id
+        self.scenario_content = dict(scenario_content or {})
+        self.versions = versions()
+        self.earlier_versions: list[dict[str, Any]] = []
         self.settings_json = json.dumps(
             {k: v for k, v in settings.items() if k != "updates"}, sort_keys=True
         )
@@ -296,6 +347,9 @@ class RunDirectory:
                 "version": FORMAT_VERSION,
                 "settings": self.settings,
                 "scenario": self.scenario_id,
+                "scenario_content": self.scenario_content,
+                "versions": self.versions,
+                "earlier_versions": self.earlier_versions,
                 "update": optimizer.n_updates,
                 "evaluations": step.evaluations,
                 "results_bytes": self.results.stat().st_size,
@@ -313,7 +367,7 @@ class RunDirectory:
         )
 
     def write_params(self, env_id: str, env_kwargs: Mapping, optimizer: Optimizer, cost: float):
-        """``params.json``: the final mean and its cost."""
+        """``params.json``: the final mean and its cost, the scenario's content and versions."""
         write_json_atomic(
             self.out / PARAMS,
             {
@@ -322,6 +376,8 @@ class RunDirectory:
                 "update": optimizer.n_updates,
                 "cost": cost if math.isfinite(cost) else None,
                 "action": optimizer.mean.tolist(),
+                "scenario_content": self.scenario_content,
+                "versions": self.versions,
             },
         )
 

@@ -7,6 +7,7 @@ from mtof_gym.scenarios.scenario import (
     TaskSpec,
     load_scenario,
     parse_scenario,
+    scenario_data,
     scenario_files,
 )
 
@@ -17,5 +18,6 @@ __all__ = [
     "TaskSpec",
     "load_scenario",
     "parse_scenario",
+    "scenario_data",
     "scenario_files",
 ]

@@ -29,6 +29,9 @@ Example (``envs/configuration.toml``, installed as ``mtof_gym/envs/``)::
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import os
 import re
 import sys
 import warnings
@@ -59,6 +62,7 @@ __all__ = [
     "check_reach",
     "load_scenario",
     "parse_scenario",
+    "scenario_data",
     "scenario_files",
 ]
 
@@ -542,6 +546,46 @@ def scenario_files() -> dict[str, Path]:
     return dict(sorted(out.items()))
 
 
+def _scenario_path(path_or_id: str | os.PathLike) -> Path:
+    """The file of a shipped scenario's id, or the file named."""
+    shipped = scenario_files()
+    key = str(path_or_id)
+    if key in shipped:
+        return shipped[key]
+    path = Path(path_or_id)
+    if not path.is_file():
+        raise ScenarioError(
+            f"scenario {key!r} is neither a shipped id ({sorted(shipped)}) nor a file"
+        )
+    return path
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+
+
+def scenario_data(scenario: str | os.PathLike | Scenario) -> dict:
+    """A scenario's full content, as JSON data (what a run records to be reproduced).
+
+    Args:
+        scenario: a shipped scenario's id or a TOML file (its parsed TOML data: what the file
+            says, defaults left out), or a :class:`Scenario` (its fields, but ``source``, which
+            says where it was read from, not what it is).
+
+    Raises:
+        ScenarioError: unknown id, unreadable file or invalid TOML.
+    """
+    if isinstance(scenario, Scenario):
+        data = {k: v for k, v in dataclasses.asdict(scenario).items() if k != "source"}
+    else:
+        data = _read_toml(_scenario_path(scenario))
+    return json.loads(json.dumps(data, default=str))  # tuples become lists
+
+
 def load_scenario(path_or_id: str | Path) -> Scenario:
     """Load a scenario from a TOML file, or by the id of a shipped scenario.
 
@@ -553,21 +597,7 @@ def load_scenario(path_or_id: str | Path) -> Scenario:
         ReachWarning: a task's goal or explicit start lies beyond its palm's reach
             (:func:`check_reach`).
     """
-    shipped = scenario_files()
-    key = str(path_or_id)
-    if key in shipped:
-        path = shipped[key]
-    else:
-        path = Path(path_or_id)
-        if not path.is_file():
-            raise ScenarioError(
-                f"scenario {key!r} is neither a shipped id ({sorted(shipped)}) nor a file"
-            )
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    scenario = _parse(data, source=str(path))
+    path = _scenario_path(path_or_id)
+    scenario = _parse(_read_toml(path), source=str(path))
     _warn_unreachable(scenario)
     return scenario
