@@ -15,6 +15,11 @@ A usage error (unknown id, option or value) prints one line naming the valid cho
 with status 2; a failure while running (a bad scenario file, a run directory in use, workers that
 keep dying) prints one line and exits with status 1. Set ``MTOF_DEBUG=1`` for the traceback.
 ``--json`` (list, evaluate, diagnose, robot) prints JSON for scripts.
+
+Stopping: SIGINT (Ctrl-C) exits with status 130, SIGTERM with 143 (128 + the signal's number,
+as a shell reports a process the signal killed). Both take the same way out: the workers a
+command started (processes or Ray actors) are ended, a run's last checkpoint is kept as it was
+written (``--resume`` continues it) and nothing is left running.
 """
 
 from __future__ import annotations
@@ -23,7 +28,9 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -659,14 +666,37 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, to leave by the way of an interrupt."""
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    # One clean-up: a second SIGTERM while the workers are being ended is ignored.
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise _Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``mtof`` command; returns the exit status: 0, 2 for a usage error (unknown id,
-    option or value), 1 for a failure while running, 130 when interrupted."""
+    option or value), 1 for a failure while running, 130 when interrupted (SIGINT), 143 when
+    terminated (SIGTERM)."""
     parser = _parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help / --version (0) or a usage error (2)
         return int(exc.code or 0)
+    # Signal handlers can only be set from the main thread (main() may run in another).
+    handle = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if handle else None
+    try:
+        return _run(args)
+    finally:
+        if handle:  # None: a handler not set from Python, which cannot be put back
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command of ``args`` and its exit status (see :func:`main`)."""
     try:
         return int(args.func(args))
     except _UsageError as exc:
@@ -677,9 +707,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"mtof {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"mtof {args.command}: interrupted (continue a run with --resume)", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        how, status = ("terminated", 143) if isinstance(exc, _Terminated) else ("interrupted", 130)
+        print(f"mtof {args.command}: {how} (continue a run with --resume)", file=sys.stderr)
+        return status
 
 
 def _one_line(exc: BaseException) -> str:

@@ -193,3 +193,62 @@ def test_list_shows_every_id_with_robot_tasks_dim_and_success(capsys):
     for env_id in ENV_ID_CHOICES:
         assert env_id in out
     assert "iCubGazeboV2_5" in out and "120" in out and "reached at the end" in out
+
+
+def _ended(procs: list, timeout: float) -> list:
+    """The processes of ``procs`` still running after ``timeout`` s (zombies count as ended:
+    an orphan's exit status waits for a reaper that a container may not have)."""
+    import psutil
+
+    _, alive = psutil.wait_procs(procs, timeout=timeout)
+    running = []
+    for proc in alive:
+        try:
+            if proc.status() != psutil.STATUS_ZOMBIE:
+                running.append(proc)
+        except psutil.NoSuchProcess:
+            pass
+    return running
+
+
+@pytest.mark.parametrize(("sig", "status"), [("SIGTERM", 143), ("SIGINT", 130)])
+def test_a_stopped_run_ends_its_workers_and_keeps_its_checkpoint(tmp_path, scenario, sig, status):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import psutil
+
+    from mtof_gym.run.rundir import load_checkpoint
+
+    out = tmp_path / "run"
+    argv = ["optimize", "MTOF-Scenario-v0", "--scenario", scenario, "--env", "settle=0.1"]
+    argv += ["--backend", "process", "--workers", "2", "--popsize", "4", "--updates", "100"]
+    argv += ["--out", str(out), "--quiet", "--no-render", "--no-restore"]
+    code = "import sys; from mtof_gym.cli import main; sys.exit(main())"
+    # Output to files, not pipes: a surviving worker holding a pipe open cannot hang the test.
+    with open(tmp_path / "stdout", "w") as stdout, open(tmp_path / "stderr", "w") as stderr:
+        proc = subprocess.Popen([sys.executable, "-c", code, *argv], stdout=stdout, stderr=stderr)
+    try:
+        deadline = time.monotonic() + 180
+        while not (out / "checkpoint.json").is_file():  # update 0 is in: the workers are busy
+            assert proc.poll() is None, (tmp_path / "stderr").read_text()
+            assert time.monotonic() < deadline, "no checkpoint within 180 s"
+            time.sleep(0.1)
+        children = psutil.Process(proc.pid).children(recursive=True)
+        workers = [c for c in children if "spawn_main" in " ".join(c.cmdline())]
+        assert len(workers) == 2, [c.cmdline() for c in children]
+        proc.send_signal(getattr(signal, sig))
+        assert proc.wait(timeout=60) == status
+    finally:
+        if proc.poll() is None:  # pragma: no cover (the test failed: leave nothing behind)
+            proc.kill()
+            proc.wait()
+    # The workers and multiprocessing's resource tracker end with it, and leak nothing.
+    assert not _ended(children, timeout=10)
+    err = (tmp_path / "stderr").read_text()
+    word = "terminated" if sig == "SIGTERM" else "interrupted"
+    assert err.strip() == f"mtof optimize: {word} (continue a run with --resume)", err
+    checkpoint = load_checkpoint(out)  # valid JSON, of the current format
+    assert checkpoint["update"] >= 0 and checkpoint["scenario_content"]["id"] == "Tiny-v0"

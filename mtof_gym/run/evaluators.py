@@ -11,14 +11,23 @@ once, with seed 0, when it is built), so results do not depend on the backend or
 
 A worker that dies during an evaluation (killed, segfault) is replaced and the lost evaluations are
 rerun, so no update is lost or counted twice.
+
+An evaluator left by an exception (an interrupt: Ctrl-C, or the SIGTERM that ``mtof`` turns into
+one) is terminated (:meth:`~Evaluator.terminate`): queued evaluations are cancelled and the
+workers (processes or Ray actors) ended at once, so a stopped run leaves no worker behind.
+Workers ignore SIGINT (a terminal sends it to the whole process group): the process that owns
+them decides, and ends them. A process worker whose parent is gone (killed outright) exits by
+itself within a second.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import sys
 import threading
+import time
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
@@ -172,13 +181,21 @@ class Evaluator(ABC):
         """Evaluate jobs that may use other envs (e.g. the tasks alone); records in order."""
 
     def close(self) -> None:  # noqa: B027 (optional)
-        """Release the workers."""
+        """Release the workers (after the evaluations under way)."""
+
+    def terminate(self) -> None:
+        """End the workers now, evaluations under way or not (an interrupted run)."""
+        self.close()
 
     def __enter__(self) -> Evaluator:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, exc, tb) -> None:
+        # Left by an exception (KeyboardInterrupt included): nothing waits for the evaluations.
+        if exc_type is None:
+            self.close()
+        else:
+            self.terminate()
 
 
 class SerialEvaluator(Evaluator):
@@ -209,7 +226,17 @@ class SerialEvaluator(Evaluator):
 _WORKER: dict[str, Any] = {}
 
 
+def _exit_with(parent: int) -> None:
+    """Exit once ``parent`` is gone: a worker outlives no parent killed without clean-up."""
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(1)
+
+
 def _worker_init(spec: EnvSpec, episode: Episode, barrier) -> None:
+    # The parent owns the interrupt (a terminal's Ctrl-C reaches the whole process group).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_with, args=(os.getppid(),), daemon=True).start()
     cache = _EnvCache()
     cache.get(spec)
     _WORKER.update(cache=cache, spec=spec, episode=episode, barrier=barrier)
@@ -268,7 +295,11 @@ class ProcessEvaluator(Evaluator):
         self._context = multiprocessing.get_context(start_method)
         self._pool: ProcessPoolExecutor | None = None
         self.pids: list[int] = []
-        self._start()
+        try:
+            self._start()
+        except BaseException:  # interrupted while the workers start: none is left behind
+            self.terminate()
+            raise
 
     def _start(self) -> None:
         # One math-library thread per worker: with the default (one per core) the workers'
@@ -323,6 +354,31 @@ class ProcessEvaluator(Evaluator):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def terminate(self) -> None:
+        """Cancel the queued evaluations and end every worker now (SIGTERM, then SIGKILL)."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        # The executor's own processes (a private attribute, stable since Python 3.2), else
+        # the pids the workers reported.
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        if processes:
+            for process in processes:
+                process.terminate()
+            for process in processes:
+                process.join(timeout=5.0)
+                if process.exitcode is None:
+                    process.kill()
+                    process.join()
+        else:
+            for pid in self.pids:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+        pool.shutdown(wait=True)  # joins the executor's manager thread
 
 
 def _import_ray():
@@ -396,7 +452,13 @@ class RayEvaluator(Evaluator):
         super().__init__(spec, _check_workers(workers), episode)
         self.max_restarts = int(max_restarts)
         self._actor_class = ray.remote(num_cpus=1, max_restarts=0)(_RayWorker)
-        self._actors = [self._new_actor() for _ in range(self.workers)]
+        self._actors: list[Any] = []
+        try:
+            for _ in range(self.workers):
+                self._actors.append(self._new_actor())
+        except BaseException:  # interrupted while the actors start: none is left behind
+            self.close()
+            raise
 
     def _new_actor(self):
         return self._actor_class.remote(self.spec, self.episode)
@@ -431,11 +493,18 @@ class RayEvaluator(Evaluator):
         return results  # type: ignore[return-value]
 
     def close(self) -> None:
-        for actor in self._actors:
-            self._ray.kill(actor)
-        self._actors = []
-        if self._owns_ray:
-            self._ray.shutdown()
+        """Kill the actors (evaluations under way end with them) and shut down the Ray this
+        evaluator started; also what :meth:`terminate` does."""
+        actors, self._actors = self._actors, []
+        try:
+            for actor in actors:
+                try:
+                    self._ray.kill(actor)
+                except Exception:  # already dead, or Ray going down
+                    pass
+        finally:
+            if self._owns_ray and self._ray.is_initialized():
+                self._ray.shutdown()
 
 
 def _unknown_backend(backend: Any) -> str:
