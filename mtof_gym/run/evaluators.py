@@ -22,6 +22,7 @@ itself within a second.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
@@ -30,7 +31,7 @@ import threading
 import time
 from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -391,6 +392,19 @@ def _import_ray():
     return ray
 
 
+@contextlib.contextmanager
+def _keeping_sigterm_handler() -> Iterator[None]:
+    """Put back a SIGTERM handler of the caller's that the block replaced (``ray.init`` sets one
+    that exits with status 15), so that ``mtof``'s way out (status 143) stays the one taken."""
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGTERM) if main else None
+    try:
+        yield
+    finally:
+        if callable(previous) and signal.getsignal(signal.SIGTERM) is not previous:
+            signal.signal(signal.SIGTERM, previous)
+
+
 class _RayWorker:
     """Body of a Ray actor: one env, built once."""
 
@@ -436,17 +450,18 @@ class RayEvaluator(Evaluator):
         self._ray = ray
         self._owns_ray = not ray.is_initialized()
         if self._owns_ray:
-            if address is None:
-                # A local instance: the actors see this process's import path, as spawned
-                # process workers do, so an episode function from the caller's modules loads.
-                path = os.pathsep.join(p for p in sys.path if p)
-                ray.init(
-                    include_dashboard=False,
-                    log_to_driver=False,
-                    runtime_env={"env_vars": {"PYTHONPATH": path}},
-                )
-            else:
-                ray.init(address=address, log_to_driver=False)
+            with _keeping_sigterm_handler():
+                if address is None:
+                    # A local instance: the actors see this process's import path, as spawned
+                    # process workers do, so an episode function from the caller's modules loads.
+                    path = os.pathsep.join(p for p in sys.path if p)
+                    ray.init(
+                        include_dashboard=False,
+                        log_to_driver=False,
+                        runtime_env={"env_vars": {"PYTHONPATH": path}},
+                    )
+                else:
+                    ray.init(address=address, log_to_driver=False)
         if workers is None:
             workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
         super().__init__(spec, _check_workers(workers), episode)
