@@ -24,6 +24,7 @@ from mtof_gym.scenarios.scenario import (
     check_reach,
     load_scenario,
     parse_scenario,
+    scenario_data,
     scenario_files,
 )
 
@@ -171,6 +172,22 @@ def test_invalid_file_content_names_the_file(tmp_path, to_toml):
     with pytest.raises(ScenarioError) as err:
         load_scenario(path)
     assert str(path) in str(err.value) and "tasks[1].frame" in str(err.value)
+
+
+def test_scenario_data_is_the_file_or_the_fields(tmp_path, to_toml):
+    path = tmp_path / "s.toml"
+    path.write_text(to_toml(ok_data()))
+    assert scenario_data(path) == scenario_data(str(path)) == ok_data()  # the file, as written
+    shipped = scenario_data("MTOF-Configuration-v1")
+    assert shipped["id"] == "MTOF-Configuration-v1" and "success" in shipped
+    fields = scenario_data(load_scenario(path))  # an object: every field but its source
+    assert "source" not in fields and fields["hold"] == 1.0 and fields["success_at"] == "end"
+    assert fields["tasks"][0] == {
+        "name": "left_hand", "frame": "l_hand", "goal": [0.3, 0.15, 0.7], "duration": 1.0,
+        "start": None, "optimised": True, "key": "left_hand", "kind": "position",
+    }  # fmt: skip
+    with pytest.raises(ScenarioError, match="neither a shipped id"):
+        scenario_data(tmp_path / "missing.toml")
 
 
 def test_scenario_error_is_value_error():
