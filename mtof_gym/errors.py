@@ -11,6 +11,7 @@ __all__ = [
     "RobotError",
     "RunDirectoryBusy",
     "ScenarioError",
+    "UncheckedScenarioWarning",
     "VideoUnavailable",
     "WorkerError",
 ]
@@ -51,6 +52,11 @@ class RenderUnavailable(RuntimeError):
 
 class VideoUnavailable(RenderUnavailable):
     """No mp4 encoder: the ``video`` extra (imageio, imageio-ffmpeg) is not installed."""
+
+
+class UncheckedScenarioWarning(UserWarning):
+    """A run resumed from a checkpoint too old to hold its scenario's content: nothing could check
+    that the scenario is still the one the run started with."""
 
 
 class OutdatedScenarioWarning(FutureWarning):

@@ -235,7 +235,9 @@ def test_a_run_whose_scenario_file_changed_is_refused(tiny_scenario_file, tmp_pa
     assert run_optimization(ID, updates=2, resume=True, **kw).updates == 2
 
 
-def test_version_2_checkpoints_are_read_but_not_resumed(tiny_kwargs, tmp_path):
+def test_version_2_checkpoints_are_read_and_resumed_with_a_warning(tiny_kwargs, tmp_path):
+    from mtof_gym.errors import UncheckedScenarioWarning
+
     out = tmp_path / "run"
     kw = dict(env_kwargs=tiny_kwargs, popsize=2, backend="serial", out=out, progress=False)
     run_optimization(ID, updates=1, **kw)
@@ -244,9 +246,13 @@ def test_version_2_checkpoints_are_read_but_not_resumed(tiny_kwargs, tmp_path):
         del data[key]
     (out / CHECKPOINT).write_text(json.dumps({**data, "version": 2}))
     assert load_checkpoint(out)["update"] == 1  # readers of old runs still read them
-    assert load_params(out)[0].shape == (120,)
-    with pytest.raises(OptimizationError, match=r"checkpoint is version 2, .*start a new run"):
-        run_optimization(ID, updates=2, resume=True, **kw)
+    assert load_params(out / CHECKPOINT)[0].shape == (120,)
+    # The benchmarks resume their committed runs of format 2: they go on, unchecked, warned.
+    with pytest.warns(UncheckedScenarioWarning, match=r"checkpoint is version 2, .*without check"):
+        assert run_optimization(ID, updates=2, resume=True, **kw).updates == 2
+    upgraded = load_checkpoint(out)
+    assert upgraded["version"] == 3 and upgraded["scenario_content"]["id"] == "Tiny-v0"
+    assert upgraded["earlier_versions"] == [{"format": 2}]  # what ran update 1 is unknown
     (out / CHECKPOINT).write_text(json.dumps({**data, "version": 1}))
     with pytest.raises(OptimizationError, match="checkpoint version 1, expected 2 or 3"):
         load_checkpoint(out)

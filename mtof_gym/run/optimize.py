@@ -26,6 +26,7 @@ import json
 import math
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,13 @@ import numpy as np
 import pandas as pd
 
 import optimizers
-from mtof_gym.errors import BackendUnavailable, OptimizationError, RunDirectoryBusy, WorkerError
+from mtof_gym.errors import (
+    BackendUnavailable,
+    OptimizationError,
+    RunDirectoryBusy,
+    UncheckedScenarioWarning,
+    WorkerError,
+)
 from mtof_gym.run.compatibility import DEFAULT_MARGIN, compatibility_threshold, interference_table
 from mtof_gym.run.evaluators import (
     BACKENDS,
@@ -80,6 +87,7 @@ __all__ = [
     "RunDirectoryBusy",
     "RunResult",
     "SerialEvaluator",
+    "UncheckedScenarioWarning",
     "WorkerError",
     "check_env_id",
     "check_env_kwargs",
@@ -284,7 +292,8 @@ def run_optimization(
         out: run directory (None: :func:`default_out`); one with a checkpoint needs ``resume``.
         resume: continue ``out`` from its checkpoint (or start it): the settings must equal the
             checkpoint's, but for ``updates``, ``workers``, ``backend``, ``progress``, ..., and
-            the scenario's content the one the checkpoint recorded.
+            the scenario's content the one the checkpoint recorded (a checkpoint of format 2,
+            which recorded none, resumes with an :class:`UncheckedScenarioWarning`).
         threshold: None (run the budget), a cost, or "auto" (:func:`compatibility_threshold`);
             the run stops once the cost of the mean is <= the threshold.
         threshold_margin: margin of the "auto" threshold.
@@ -442,13 +451,19 @@ def _checkpoint_to_resume(run: RunDirectory, resume: bool) -> dict[str, Any] | N
             "choose another output directory"
         )
     checkpoint = load_checkpoint(run.out)
-    if checkpoint["version"] != FORMAT_VERSION:
-        raise OptimizationError(
-            f"cannot resume {run.out}: its checkpoint is version {checkpoint['version']}, "
-            f"written before checkpoints kept the scenario's content and the versions (version "
-            f"{FORMAT_VERSION}) that a resume checks; start a new run in another directory"
-        )
     _check_same_settings(checkpoint["settings"], run.settings, run.out)
+    if checkpoint["version"] < FORMAT_VERSION:
+        # The benchmarks resume their committed (finished) runs to read them: an old run goes
+        # on, and its checkpoint records the scenario's content from its next update on.
+        warnings.warn(
+            f"{run.out}: its checkpoint is version {checkpoint['version']}, from before "
+            f"checkpoints kept the scenario's content (version {FORMAT_VERSION}): resumed "
+            "without checking that the scenario is the one it started with",
+            UncheckedScenarioWarning,
+            stacklevel=3,
+        )
+        run.earlier_versions = [{"format": checkpoint["version"]}]  # what ran it is unknown
+        return checkpoint
     source = scenario_source(run.settings["env_id"], run.settings["env_kwargs"])
     check_scenario_unchanged(checkpoint["scenario_content"], source, f"cannot resume {run.out}")
     # The versions of the processes that ran it before, where they differ from this one's.

@@ -59,8 +59,11 @@ FORMAT_VERSION = 3
 
 - 2: ``results.csv`` columns are the flattened episode record (``final_errors.<task>``).
 - 3: ``scenario_content`` (the scenario's full content) and ``versions`` (software and machine),
-  and ``earlier_versions`` (those of the processes that ran the run before, if they differ);
-  a resume checks that the scenario's content is the recorded one.
+  and ``earlier_versions`` (those of the processes that ran the run before, if they differ;
+  ``{"format": 2}`` for a part run by a version 2 checkpoint's, which are unknown);
+  a resume checks that the scenario's content is the recorded one. A version 2 checkpoint is
+  still read and resumed (with a warning: nothing to check against), and written as version 3
+  at its next update.
 """
 READABLE_VERSIONS = (2, 3)
 """The checkpoint versions :func:`load_checkpoint` reads; a resume needs :data:`FORMAT_VERSION`."""
@@ -367,7 +370,8 @@ class RunDirectory:
         )
 
     def write_params(self, env_id: str, env_kwargs: Mapping, optimizer: Optimizer, cost: float):
-        """``params.json``: the final mean and its cost, the scenario's content and versions."""
+        """``params.json``: the final mean and its cost, the scenario's content and the versions
+        (this process's and those of earlier ones, as in the checkpoint)."""
         write_json_atomic(
             self.out / PARAMS,
             {
@@ -378,6 +382,7 @@ class RunDirectory:
                 "action": optimizer.mean.tolist(),
                 "scenario_content": self.scenario_content,
                 "versions": self.versions,
+                "earlier_versions": self.earlier_versions,
             },
         )
 
