@@ -361,24 +361,19 @@ class ProcessEvaluator(Evaluator):
         pool, self._pool = self._pool, None
         if pool is None:
             return
-        # The executor's own processes (a private attribute, stable since Python 3.2), else
-        # the pids the workers reported.
-        processes = list((getattr(pool, "_processes", None) or {}).values())
+        # This pool's live workers, as child processes of this one (never a pid reused since):
+        # those that reported, and those the executor started (its private table of them, for
+        # a pool interrupted before its workers reported).
+        pids = {*self.pids, *(getattr(pool, "_processes", None) or {})}
+        processes = [p for p in multiprocessing.active_children() if p.pid in pids]
         pool.shutdown(wait=False, cancel_futures=True)
-        if processes:
-            for process in processes:
-                process.terminate()
-            for process in processes:
-                process.join(timeout=5.0)
-                if process.exitcode is None:
-                    process.kill()
-                    process.join()
-        else:
-            for pid in self.pids:
-                try:
-                    os.kill(pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.join(timeout=5.0)
+            if process.exitcode is None:
+                process.kill()
+                process.join()
         pool.shutdown(wait=True)  # joins the executor's manager thread
 
 
