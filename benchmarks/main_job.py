@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from mtof_gym.run.provenance import provenance
+from mtof_gym.run.provenance import versions
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "main_job"
@@ -59,7 +59,8 @@ def main(argv: list[str] | None = None) -> int:
         "fitted": {k: result["before"][k] for k in KEEP},
         "final_mean": {k: result["after"][k] for k in KEEP},
         "restored_mean": {k: restored[k] for k in KEEP},
-        **provenance(),
+        "versions": versions(),
+        "cpu": versions()["cpu"],
     }
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(json.dumps({k: summary[k] for k in ("wall_s", "final_mean")}, indent=1))

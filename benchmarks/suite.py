@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from mtof_gym.run.provenance import provenance
+from mtof_gym.run.provenance import versions
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "suite"
@@ -345,7 +345,7 @@ def report(args, evaluations: pd.DataFrame) -> dict:
 
     import mtof_gym  # noqa: F401
 
-    meta = provenance()
+    meta = {"versions": versions(), "cpu": versions()["cpu"]}
     budget = 1 + updates_for(args.budget) * (POPSIZE + 1)
     runs = runs_table(evaluations, budget)
     tiers = tiers_of(sorted(set(runs["scenario"])))

@@ -11,6 +11,8 @@ __all__ = [
     "RobotError",
     "RunDirectoryBusy",
     "ScenarioError",
+    "UncheckedScenarioWarning",
+    "VideoUnavailable",
     "WorkerError",
 ]
 
@@ -46,6 +48,15 @@ class ReachWarning(UserWarning):
 
 class RenderUnavailable(RuntimeError):
     """Offscreen rendering does not work here (the message says what to install or set)."""
+
+
+class VideoUnavailable(RenderUnavailable):
+    """No mp4 encoder: the ``video`` extra (imageio, imageio-ffmpeg) is not installed."""
+
+
+class UncheckedScenarioWarning(UserWarning):
+    """A run resumed from a checkpoint too old to hold its scenario's content: nothing could check
+    that the scenario is still the one the run started with."""
 
 
 class OutdatedScenarioWarning(FutureWarning):

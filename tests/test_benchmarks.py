@@ -190,11 +190,10 @@ def test_suite_runtimes_ecdf_ert_and_tests_on_known_runs():
 
 def test_suite_csvs_carry_versions_and_read_back(tmp_path):
     suite = load_script("suite")
-    from mtof_gym.run.provenance import provenance
+    from mtof_gym.run.provenance import versions
 
-    meta = provenance()
-    assert {"mtof-gym", "mujoco", "placo", "numpy", "cma", "nevergrad"} <= set(meta["versions"])
-    assert meta["cpu"]
+    meta = {"versions": versions()}
+    assert {"mtof-gym", "mujoco", "placo", "numpy", "cma", "nevergrad", "cpu"} <= set(meta["versions"])
     frame = _evaluations({("a", 0): 2})
     suite.write_csv(frame, tmp_path / "e.csv", meta)
     assert json.loads((tmp_path / "e.csv").read_text().splitlines()[0][2:]) == meta

@@ -24,6 +24,7 @@ from mtof_gym.scenarios.scenario import (
     check_reach,
     load_scenario,
     parse_scenario,
+    scenario_data,
     scenario_files,
 )
 
@@ -173,6 +174,22 @@ def test_invalid_file_content_names_the_file(tmp_path, to_toml):
     assert str(path) in str(err.value) and "tasks[1].frame" in str(err.value)
 
 
+def test_scenario_data_is_the_file_or_the_fields(tmp_path, to_toml):
+    path = tmp_path / "s.toml"
+    path.write_text(to_toml(ok_data()))
+    assert scenario_data(path) == scenario_data(str(path)) == ok_data()  # the file, as written
+    shipped = scenario_data("MTOF-Configuration-v1")
+    assert shipped["id"] == "MTOF-Configuration-v1" and "success" in shipped
+    fields = scenario_data(load_scenario(path))  # an object: every field but its source
+    assert "source" not in fields and fields["hold"] == 1.0 and fields["success_at"] == "end"
+    assert fields["tasks"][0] == {
+        "name": "left_hand", "frame": "l_hand", "goal": [0.3, 0.15, 0.7], "duration": 1.0,
+        "start": None, "optimised": True, "key": "left_hand", "kind": "position",
+    }  # fmt: skip
+    with pytest.raises(ScenarioError, match="neither a shipped id"):
+        scenario_data(tmp_path / "missing.toml")
+
+
 def test_scenario_error_is_value_error():
     assert issubclass(ScenarioError, ValueError)
     assert mtof_gym.ScenarioError is ScenarioError
@@ -260,6 +277,41 @@ def test_bad_deactivation_margin(value):
 @pytest.mark.parametrize("value", [1, "true", 0])
 def test_bad_deactivation_flag(value):
     raises({**ok_data(), "deactivation": value}, "deactivation", "true or false")
+
+
+@pytest.mark.parametrize("value", [5, 1.5, 0, -0.1, float("nan"), "0.1", True])
+def test_recommended_sigma_must_lie_in_0_1(value):
+    message = raises(
+        {**ok_data(), "recommended_sigma": value}, "recommended_sigma", repr(value), "(0, 1]"
+    )
+    assert "\n" not in message
+
+
+def test_recommended_sigma_of_1_allowed():
+    assert parse_scenario({**ok_data(), "recommended_sigma": 1}).recommended_sigma == 1.0
+
+
+@pytest.mark.parametrize("value", ["not a gym id!", "MTOF-Test", "MTOF-Test-v", "-v0", 5, ""])
+def test_id_must_be_a_gymnasium_id_with_a_version(value):
+    message = raises({**ok_data(), "id": value}, "id = " + repr(value), "Name-v<k>")
+    assert "\n" not in message
+
+
+@pytest.mark.parametrize("value", ["MTOF-Test-v12", "my_ns/Reach.Far-v0", "a:b-v3"])
+def test_gymnasium_ids_allowed(value):
+    assert parse_scenario({**ok_data(), "id": value}).id == value
+
+
+@pytest.mark.parametrize("value", [5, 1.5, True, ["left"]])
+def test_task_name_must_be_a_string(value):
+    data = ok_data()
+    data["tasks"][0]["name"] = value
+    raises(data, "tasks[0].name = " + repr(value), "expected a string")
+
+
+@pytest.mark.parametrize("value", [5, False, ["a line"]])
+def test_description_must_be_a_string(value):
+    raises({**ok_data(), "description": value}, "description = " + repr(value), "a string")
 
 
 @pytest.mark.parametrize("frame", ["l_foot", "L_HAND", "left", ""])

@@ -25,6 +25,7 @@ import inspect
 import json
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +35,13 @@ import numpy as np
 import pandas as pd
 
 import optimizers
-from mtof_gym.errors import BackendUnavailable, OptimizationError, RunDirectoryBusy, WorkerError
+from mtof_gym.errors import (
+    BackendUnavailable,
+    OptimizationError,
+    RunDirectoryBusy,
+    UncheckedScenarioWarning,
+    WorkerError,
+)
 from mtof_gym.run.compatibility import DEFAULT_MARGIN, compatibility_threshold, interference_table
 from mtof_gym.run.evaluators import (
     BACKENDS,
@@ -48,8 +55,10 @@ from mtof_gym.run.evaluators import (
     evaluate_action,
     make_evaluator,
 )
+from mtof_gym.run.provenance import check_scenario_unchanged, scenario_source
 from mtof_gym.run.rundir import (
     CHECKPOINT,
+    FORMAT_VERSION,
     PARAMS,
     RESULTS,
     RunDirectory,
@@ -58,6 +67,7 @@ from mtof_gym.run.rundir import (
     load_params,
     plain_json,
 )
+from mtof_gym.scenarios.scenario import scenario_data
 from optimizers import Callback, History, Optimizer, Step, StopAtCost, StopByCallback, StopWhenAny
 from optimizers.base import is_number
 
@@ -77,6 +87,7 @@ __all__ = [
     "RunDirectoryBusy",
     "RunResult",
     "SerialEvaluator",
+    "UncheckedScenarioWarning",
     "WorkerError",
     "check_env_id",
     "check_env_kwargs",
@@ -281,7 +292,9 @@ def run_optimization(
         backend: "serial", "process" or "ray".
         out: run directory (None: :func:`default_out`); one with a checkpoint needs ``resume``.
         resume: continue ``out`` from its checkpoint (or start it): the settings must equal the
-            checkpoint's, but for ``updates``, ``workers``, ``backend``, ``progress``, ... .
+            checkpoint's, but for ``updates``, ``workers``, ``backend``, ``progress``, ..., and
+            the scenario's content the one the checkpoint recorded (a checkpoint of format 2,
+            which recorded none, resumes with an :class:`UncheckedScenarioWarning`).
         threshold: None (run the budget), a cost, or "auto" (:func:`compatibility_threshold`);
             the run stops once the cost of the mean is <= the threshold.
         threshold_margin: margin of the "auto" threshold.
@@ -318,7 +331,8 @@ def run_optimization(
     # The default start scale is the env's own, the same for every entry (docs/controller.md).
     start_sigma = base.recommended_sigma if sigma is None else sigma
     sigma_vec = sigma_vector(base.parameters.labels, start_sigma)
-    run = RunDirectory(out, settings, base.base_scenario.id)
+    source = scenario_source(env_id, settings["env_kwargs"])
+    run = RunDirectory(out, settings, base.base_scenario.id, scenario_data(source))
     run.acquire()
     try:
         checkpoint = _checkpoint_to_resume(run, resume)
@@ -439,6 +453,24 @@ def _checkpoint_to_resume(run: RunDirectory, resume: bool) -> dict[str, Any] | N
         )
     checkpoint = load_checkpoint(run.out)
     _check_same_settings(checkpoint["settings"], run.settings, run.out)
+    if checkpoint["version"] < FORMAT_VERSION:
+        # The benchmarks resume their committed (finished) runs to read them: an old run goes
+        # on, and its checkpoint records the scenario's content from its next update on.
+        warnings.warn(
+            f"{run.out}: its checkpoint is version {checkpoint['version']}, from before "
+            f"checkpoints kept the scenario's content (version {FORMAT_VERSION}): resumed "
+            "without checking that the scenario is the one it started with",
+            UncheckedScenarioWarning,
+            stacklevel=3,
+        )
+        run.earlier_versions = [{"format": checkpoint["version"]}]  # what ran it is unknown
+        return checkpoint
+    source = scenario_source(run.settings["env_id"], run.settings["env_kwargs"])
+    check_scenario_unchanged(checkpoint["scenario_content"], source, f"cannot resume {run.out}")
+    # The versions of the processes that ran it before, where they differ from this one's.
+    for seen in [*checkpoint["earlier_versions"], checkpoint["versions"]]:
+        if seen != run.versions and seen not in run.earlier_versions:
+            run.earlier_versions.append(seen)
     return checkpoint
 
 

@@ -29,6 +29,10 @@ Example (``envs/configuration.toml``, installed as ``mtof_gym/envs/``)::
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import os
+import re
 import sys
 import warnings
 import zlib
@@ -59,12 +63,18 @@ __all__ = [
     "check_reach",
     "load_scenario",
     "parse_scenario",
+    "scenario_data",
     "scenario_files",
 ]
 
 
 #: How far a seeded instance moves each optimised goal at most, unless the file says [m].
 INSTANCE_RADIUS = 0.03
+
+#: A scenario id: Gymnasium's id pattern (``gymnasium.envs.registration.ENV_ID_RE``: an optional
+#: ``namespace/``, a name of word characters, ``:``, ``.`` and ``-``) with its version suffix
+#: ``-v<k>`` required, since scenarios are versioned like Gymnasium's envs.
+SCENARIO_ID_RE = re.compile(r"^(?:[\w:-]+/)?[\w:.-]+?-v\d+$")
 
 #: The kinds of task a scenario may declare (a ``[[tasks]]`` table's ``kind``; docs/model.md,
 #: "Task kinds"): the position of a named frame, or the centre of mass.
@@ -256,6 +266,31 @@ def _positive(value, key: str) -> float:
     return float(value)
 
 
+def _text(value, key: str) -> str:
+    if not isinstance(value, str):
+        raise ScenarioError(f"{key} = {value!r}: expected a string (in quotes)")
+    return value
+
+
+def _scenario_id(value, where: str) -> str:
+    if not isinstance(value, str) or not SCENARIO_ID_RE.match(value):
+        raise ScenarioError(
+            f"{where}: id = {value!r}: expected a Gymnasium id with a version, "
+            "[namespace/]Name-v<k> (letters, digits, '_', '-', '.', ':'), e.g. 'MTOF-MyTask-v0'"
+        )
+    return value
+
+
+def _sigma(value, where: str) -> float:
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    if not (number and 0 < value <= 1):
+        raise ScenarioError(
+            f"{where}: recommended_sigma = {value!r}: expected a number in (0, 1] (a step in "
+            "action units; the action box is [-1, 1])"
+        )
+    return float(value)
+
+
 def _fmt_point(point: tuple[float, float, float] | np.ndarray) -> str:
     return "(" + ", ".join(f"{float(v):.2f}" for v in point) + ")"
 
@@ -366,7 +401,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
             start = _vec3(start, f"{key}.start")
         tasks.append(
             TaskSpec(
-                name=str(raw["name"]),
+                name=_text(raw["name"], f"{key}.name"),
                 frame=frame,
                 goal=_vec3(raw["goal"], f"{key}.goal"),
                 duration=_positive(raw["duration"], f"{key}.duration"),
@@ -392,8 +427,8 @@ def _parse(data: dict, source: str | None) -> Scenario:
     if not isinstance(deactivation, bool):
         raise ScenarioError(f"{where}: deactivation = {deactivation!r}: expected true or false")
     return Scenario(
-        id=str(data["id"]),
-        description=str(data.get("description", "")),
+        id=_scenario_id(data["id"], where),
+        description=_text(data.get("description", ""), f"{where}: description"),
         tasks=tuple(tasks),
         robot=robot.name,
         hold=float(hold),
@@ -401,9 +436,7 @@ def _parse(data: dict, source: str | None) -> Scenario:
         deactivation_margin=_positive(
             data.get("deactivation_margin", 0.02), f"{where}: deactivation_margin"
         ),
-        recommended_sigma=_positive(
-            data.get("recommended_sigma", 0.05), f"{where}: recommended_sigma"
-        ),
+        recommended_sigma=_sigma(data.get("recommended_sigma", 0.05), where),
         cost=_cost(data.get("cost", DEFAULT_COST), where),
         **_success(data.get("success", {}), names, where),
         instance_radius=_instances(data.get("instances", {}), where),
@@ -511,6 +544,46 @@ def scenario_files() -> dict[str, Path]:
     return dict(sorted(out.items()))
 
 
+def _scenario_path(path_or_id: str | os.PathLike) -> Path:
+    """The file of a shipped scenario's id, or the file named."""
+    shipped = scenario_files()
+    key = str(path_or_id)
+    if key in shipped:
+        return shipped[key]
+    path = Path(path_or_id)
+    if not path.is_file():
+        raise ScenarioError(
+            f"scenario {key!r} is neither a shipped id ({sorted(shipped)}) nor a file"
+        )
+    return path
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+
+
+def scenario_data(scenario: str | os.PathLike | Scenario) -> dict:
+    """A scenario's full content, as JSON data (what a run records to be reproduced).
+
+    Args:
+        scenario: a shipped scenario's id or a TOML file (its parsed TOML data: what the file
+            says, defaults left out), or a :class:`Scenario` (its fields, but ``source``, which
+            says where it was read from, not what it is).
+
+    Raises:
+        ScenarioError: unknown id, unreadable file or invalid TOML.
+    """
+    if isinstance(scenario, Scenario):
+        data = {k: v for k, v in dataclasses.asdict(scenario).items() if k != "source"}
+    else:
+        data = _read_toml(_scenario_path(scenario))
+    return json.loads(json.dumps(data, default=str))  # tuples become lists
+
+
 def load_scenario(path_or_id: str | Path) -> Scenario:
     """Load a scenario from a TOML file, or by the id of a shipped scenario.
 
@@ -522,21 +595,7 @@ def load_scenario(path_or_id: str | Path) -> Scenario:
         ReachWarning: a task's goal or explicit start lies beyond its palm's reach
             (:func:`check_reach`).
     """
-    shipped = scenario_files()
-    key = str(path_or_id)
-    if key in shipped:
-        path = shipped[key]
-    else:
-        path = Path(path_or_id)
-        if not path.is_file():
-            raise ScenarioError(
-                f"scenario {key!r} is neither a shipped id ({sorted(shipped)}) nor a file"
-            )
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    scenario = _parse(data, source=str(path))
+    path = _scenario_path(path_or_id)
+    scenario = _parse(_read_toml(path), source=str(path))
     _warn_unreachable(scenario)
     return scenario
