@@ -3,8 +3,10 @@
 For each scenario id (default: every current id, then every legacy id), in order:
 
 1. action 0 is evaluated (a scenario whose action 0 already succeeds is a tutorial);
-2. every committed optimised solution of that id (``benchmarks/results/**/params.json``) is
-   replayed on the id's own env;
+2. every committed optimised solution of that id (``benchmarks/results/**/params.json``, and
+   for a legacy id those of ``--legacy-rev``, the last revision before its results were re-run
+   at v1) is replayed on the id's own env (with the cost it was optimised on, its own env
+   otherwise: the success rule and the margins do not depend on the cost);
 3. if none is a witness (current ids only; legacy ids get steps 1 and 2):
    a. PI^BB (popsize 8, the scenario's recommended sigma, seed 0; the paper's optimiser) from
       action 0 on the scenario's own cost, its samples and its mean after each update evaluated,
@@ -68,12 +70,38 @@ def _witness(env_id, action, record, found_by, action0_success) -> dict:
     )
 
 
-def _committed(env_id: str) -> list[tuple[str, np.ndarray]]:
+#: The revision whose committed results are the v0 ids' optimised solutions.
+LEGACY_REV = "b38e701"
+
+
+def _committed(env_id: str, rev: str | None) -> list[tuple[str, np.ndarray]]:
+    """(where, action) of every committed solution of ``env_id``: the working tree's, and with
+    ``rev`` that revision's (``git show``)."""
+    import subprocess
+    import tempfile
+
     out = []
     for params in sorted((ROOT / "benchmarks" / "results").rglob("params.json")):
-        action, meta = load_params(params)
+        action, meta = load_params(params, check_scenario=False)
         if meta.get("env_id") == env_id:
             out.append((str(params.relative_to(ROOT)), action))
+    if rev is None:
+        return out
+    names = subprocess.run(
+        ["git", "-C", str(ROOT), "ls-tree", "-r", "--name-only", rev, "benchmarks/results"],
+        capture_output=True, text=True, check=True,
+    ).stdout.split()  # fmt: skip
+    for name in (n for n in names if n.endswith("params.json")):
+        text = subprocess.run(
+            ["git", "-C", str(ROOT), "show", f"{rev}:{name}"],
+            capture_output=True, text=True, check=True,
+        ).stdout  # fmt: skip
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "params.json"
+            path.write_text(text)
+            action, meta = load_params(path, check_scenario=False)
+        if meta.get("env_id") == env_id:
+            out.append((f"{name} at {rev}", action))
     return out
 
 
@@ -132,7 +160,7 @@ class _Own:
         return self.evaluator.map(actions)
 
 
-def find(env_id: str, budget: int, workers: int, search: bool) -> dict | None:
+def find(env_id: str, budget: int, workers: int, search: bool, rev: str | None) -> dict | None:
     from mtof_gym.scenarios.witness import meets_margin
 
     needed = _needed(env_id)
@@ -141,7 +169,7 @@ def find(env_id: str, budget: int, workers: int, search: bool) -> dict | None:
     found_by: dict = {"command": "python benchmarks/witnesses.py --ids " + env_id}
     if not meets_margin(zero, needed):
         return _witness(env_id, np.zeros(own.spec_dim), zero, {**found_by, "how": "action 0"}, True)
-    for source, action in _committed(env_id):
+    for source, action in _committed(env_id, rev):
         record = own.map([action])[0]
         if not meets_margin(record, needed):
             how = {**found_by, "how": f"committed solution {source}"}
@@ -175,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--budget", type=int, default=400, help="search rollouts per id")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--force", action="store_true", help="search again where one exists")
+    parser.add_argument(
+        "--legacy-rev", default=LEGACY_REV, help="the revision of the legacy ids' solutions"
+    )
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
     for env_id in args.ids:
@@ -182,7 +213,9 @@ def main(argv: list[str] | None = None) -> int:
         if path.is_file() and not args.force:
             print(f"{env_id}: has a witness ({path.name})")
             continue
-        witness = find(env_id, args.budget, args.workers, env_id in mtof_gym.CURRENT_IDS)
+        current = env_id in mtof_gym.CURRENT_IDS
+        rev = None if current else args.legacy_rev
+        witness = find(env_id, args.budget, args.workers, current, rev)
         if witness is None:
             print(f"{env_id}: open")
             continue

@@ -1,7 +1,7 @@
 """An outside client: PI^BB on an env through the plain Gymnasium API, nothing of the CLI.
 
-Two worker processes (``gymnasium.vector.AsyncVectorEnv``, same-step autoreset, since every
-episode is one step), the project's PI^BB started at the env's own ``recommended_sigma`` with
+Two worker processes (``gymnasium.make_vec(..., vectorization="async")``: every vector step is a
+whole episode in each env), the project's PI^BB started at the env's own ``recommended_sigma`` with
 bounds (-1, 1), popsize 8, 40 updates. Prints the cost of the mean before and after, and whether
 both goals are reached at the end.
 
@@ -34,10 +34,7 @@ def main(argv=None) -> int:
     probe = gym.make(args.env)
     sigma = probe.unwrapped.recommended_sigma
     dim = probe.action_space.shape[0]
-    vec = gym.vector.AsyncVectorEnv(
-        [lambda: gym.make(args.env)] * args.workers,
-        autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
-    )
+    vec = gym.make_vec(args.env, num_envs=args.workers, vectorization="async")
     vec.reset(seed=args.seed)
 
     def evaluate(actions: np.ndarray) -> tuple[np.ndarray, list[dict]]:

@@ -193,7 +193,8 @@ def test_suite_csvs_carry_versions_and_read_back(tmp_path):
     from mtof_gym.run.provenance import versions
 
     meta = {"versions": versions()}
-    assert {"mtof-gym", "mujoco", "placo", "numpy", "cma", "nevergrad", "cpu"} <= set(meta["versions"])
+    expected = {"mtof-gym", "mujoco", "placo", "numpy", "cma", "nevergrad", "cpu"}
+    assert expected <= set(meta["versions"])
     frame = _evaluations({("a", 0): 2})
     suite.write_csv(frame, tmp_path / "e.csv", meta)
     assert json.loads((tmp_path / "e.csv").read_text().splitlines()[0][2:]) == meta

@@ -187,12 +187,19 @@ def test_diagnose_reports_a_task_that_fails_alone(tmp_path, tiny_scenario_file, 
     assert "x the sum alone" not in out and "compatible" not in out
 
 
-def test_list_shows_every_id_with_robot_tasks_dim_and_success(capsys):
+def test_list_shows_every_id_with_robot_tasks_dim_and_status(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     for env_id in ENV_ID_CHOICES:
         assert env_id in out
-    assert "iCubGazeboV2_5" in out and "120" in out and "reached at the end" in out
+    assert "iCubGazeboV2_5" in out and "120" in out and "legacy" in out and "current" in out
+    assert main(["list", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    by_id = {r["id"]: r for r in rows}
+    assert set(by_id) == set(ENV_ID_CHOICES[:-1])
+    assert by_id["MTOF-Configuration-v1"]["success"].startswith("left_hand, right_hand reached")
+    assert by_id["MTOF-Configuration-v0"]["version"] == "legacy"
+    assert {r["status"] for r in rows} <= {"graded", "tutorial", "open"}
 
 
 def _ended(procs: list, timeout: float) -> list:

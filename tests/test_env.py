@@ -579,9 +579,10 @@ def test_render_large_frame(short_kwargs):
 
 
 def test_default_cost_is_eq10_alone_to_the_last_bit():
+    """Without a [cost] table (test case 2's files), the cost is eq. 10."""
     from mtof_gym.cost import compatibility_cost
 
-    env = gym.make("MTOF-Configuration-v1", record=True)
+    env = gym.make("MTOF-Workspace-v1", record=True)
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(env.action_space.shape))
     names = {t.key: t.name for t in env.unwrapped.scenario.tasks}
@@ -783,3 +784,23 @@ def test_vector_envs_step_a_whole_episode_in_every_env(short_kwargs):
             assert terminated.all() and not truncated.any() and np.all(reward < 0), mode
             assert list(info["final_info"]["is_success"]) == [True, True]
         vec.close()
+
+
+def test_stable_baselines3_monitor_reports_is_success(tmp_path, short_kwargs):
+    """SB3's Monitor logs the key its callbacks read (``EvalCallback`` counts successes by it)."""
+    pytest.importorskip("stable_baselines3", reason="the rl extra: pip install mtof-gym[rl]")
+    from stable_baselines3.common.monitor import Monitor
+
+    env = Monitor(
+        gym.make("MTOF-Scenario-v0", compatibility=False, **short_kwargs),
+        str(tmp_path / "run"),
+        info_keywords=("is_success",),
+    )
+    env.reset(seed=0)
+    *_, info = env.step(np.zeros(env.action_space.shape))
+    env.close()
+    assert info["episode"]["l"] == 1 and info["is_success"] is True
+    import pandas as pd
+
+    logged = pd.read_csv(tmp_path / "run.monitor.csv", skiprows=1)
+    assert list(logged["is_success"]) == [True]

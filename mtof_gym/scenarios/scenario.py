@@ -377,49 +377,8 @@ def _parse(data: dict, source: str | None) -> Scenario:
         ScenarioError,
     )
     robot = _robot(data.get("robot", DEFAULT_ROBOT), where)
-    raw_tasks = data["tasks"]
-    if not isinstance(raw_tasks, list) or not raw_tasks:
-        raise ScenarioError(f"{where}: 'tasks' must be a non-empty list of [[tasks]] tables")
-    tasks = []
-    for i, raw in enumerate(raw_tasks):
-        key = f"{where}: tasks[{i}]"
-        if not isinstance(raw, dict):
-            raise ScenarioError(f"{key} must be a table")
-        check_keys(
-            raw,
-            {"name", "goal", "duration"},
-            {"kind", "frame", "start", "optimised"},
-            key,
-            ScenarioError,
-        )
-        kind, frame, task_key = _kind_and_frame(raw, robot, key)
-        optimised = raw.get("optimised", True)
-        if not isinstance(optimised, bool):
-            raise ScenarioError(f"{key}.optimised = {optimised!r}: expected true or false")
-        start = raw.get("start", "initial")
-        if start != "initial":
-            start = _vec3(start, f"{key}.start")
-        tasks.append(
-            TaskSpec(
-                name=_text(raw["name"], f"{key}.name"),
-                frame=frame,
-                goal=_vec3(raw["goal"], f"{key}.goal"),
-                duration=_positive(raw["duration"], f"{key}.duration"),
-                start=None if start == "initial" else start,
-                optimised=optimised,
-                key=task_key,
-                kind=kind,
-            )
-        )
+    tasks = _tasks(data["tasks"], robot, where)
     names = [t.name for t in tasks]
-    if len(set(names)) != len(names):
-        raise ScenarioError(f"{where}: task names must be unique, got {names}")
-    keys = [t.key for t in tasks]
-    if len(set(keys)) != len(keys):
-        targets = [t.frame or f"({COM_KEY})" for t in tasks]
-        raise ScenarioError(
-            f"{where}: one task per frame and at most one {COM_KEY!r} task, got {targets}"
-        )
     hold = data.get("hold", 1.0)
     if isinstance(hold, bool) or not isinstance(hold, (int, float)) or not 0 <= hold < np.inf:
         raise ScenarioError(f"{where}: hold = {hold!r}: expected a number >= 0 [s]")
@@ -441,6 +400,47 @@ def _parse(data: dict, source: str | None) -> Scenario:
         **_success(data.get("success", {}), names, where),
         instance_radius=_instances(data.get("instances", {}), where),
         source=source,
+    )
+
+
+def _tasks(raw_tasks, robot: RobotSpec, where: str) -> list[TaskSpec]:
+    """The ``[[tasks]]`` tables, checked: one task per frame, unique names."""
+    if not isinstance(raw_tasks, list) or not raw_tasks:
+        raise ScenarioError(f"{where}: 'tasks' must be a non-empty list of [[tasks]] tables")
+    tasks = [_task(raw, robot, f"{where}: tasks[{i}]") for i, raw in enumerate(raw_tasks)]
+    names = [t.name for t in tasks]
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"{where}: task names must be unique, got {names}")
+    keys = [t.key for t in tasks]
+    if len(set(keys)) != len(keys):
+        targets = [t.frame or f"({COM_KEY})" for t in tasks]
+        raise ScenarioError(
+            f"{where}: one task per frame and at most one {COM_KEY!r} task, got {targets}"
+        )
+    return tasks
+
+
+def _task(raw, robot: RobotSpec, key: str) -> TaskSpec:
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{key} must be a table")
+    check_keys(
+        raw, {"name", "goal", "duration"}, {"kind", "frame", "start", "optimised"}, key,
+        ScenarioError,
+    )  # fmt: skip
+    kind, frame, task_key = _kind_and_frame(raw, robot, key)
+    optimised = raw.get("optimised", True)
+    if not isinstance(optimised, bool):
+        raise ScenarioError(f"{key}.optimised = {optimised!r}: expected true or false")
+    start = raw.get("start", "initial")
+    return TaskSpec(
+        name=_text(raw["name"], f"{key}.name"),
+        frame=frame,
+        goal=_vec3(raw["goal"], f"{key}.goal"),
+        duration=_positive(raw["duration"], f"{key}.duration"),
+        start=None if start == "initial" else _vec3(start, f"{key}.start"),
+        optimised=optimised,
+        key=task_key,
+        kind=kind,
     )
 
 
