@@ -22,6 +22,10 @@ id's own env (needed goals within 1.5 cm where the rule looks, no failed QP, cen
 found; an id without one stays open. Existing witnesses are replayed, not searched again
 (``--force`` to redo).
 
+Options for a harder scenario: ``--stages cmaes --search-sigma 0.15 --start-from RUN`` runs
+stage b alone, at another sigma, from a committed run's final mean (e.g. the paper reproduction's
+eq. 10 run of test case 1), with ``--budget`` rollouts.
+
 (A first version searched with CMA-ES at popsize 8 on ``eq10 + punctuality + 0.02 balance``,
 whose best sample did not improve in 104 rollouts on MTOF-Configuration-v1; a second with PI^BB
 alone on that cost stalled at 261 rollouts.)
@@ -114,13 +118,15 @@ def witness_measure(record: dict, needed: list[str]) -> float:
     return float(errors + early + max(0.0, 0.01 - max(support, -1.0)))
 
 
-def _search(stage: str, evaluator, own, start, budget: int, needed: list[str], log: str):
+def _search(
+    stage: str, evaluator, own, start, budget: int, needed: list[str], log: str, sigma: float
+):
     """One stage; returns (action, record, rollouts, best action) of the first witness found
     (action None if none)."""
     from mtof_gym.scenarios.witness import meets_margin
 
     opt = optimizers.make(
-        stage, mean=np.asarray(start, float), sigma=own.sigma, popsize=POPSIZES[stage], seed=0,
+        stage, mean=np.asarray(start, float), sigma=sigma, popsize=POPSIZES[stage], seed=0,
         bounds=(-1.0, 1.0),
     )  # fmt: skip
     used, best, best_x = 0, np.inf, np.asarray(start, float)
@@ -160,13 +166,15 @@ class _Own:
         return self.evaluator.map(actions)
 
 
-def find(env_id: str, budget: int, workers: int, search: bool, rev: str | None) -> dict | None:
+def find(
+    env_id: str, budget: int, workers: int, search: bool, rev: str | None, args
+) -> dict | None:
     from mtof_gym.scenarios.witness import meets_margin
 
     needed = _needed(env_id)
     own = _Own(env_id)
     zero = own.map([np.zeros(own.spec_dim)])[0]
-    found_by: dict = {"command": "python benchmarks/witnesses.py --ids " + env_id}
+    found_by: dict = {"command": "python benchmarks/witnesses.py " + " ".join(sys.argv[1:])}
     if not meets_margin(zero, needed):
         return _witness(env_id, np.zeros(own.spec_dim), zero, {**found_by, "how": "action 0"}, True)
     for source, action in _committed(env_id, rev):
@@ -178,17 +186,22 @@ def find(env_id: str, budget: int, workers: int, search: bool, rev: str | None) 
         return None
     spec = EnvSpec(env_id, {"compatibility": False})
     start, used = np.zeros(own.spec_dim), 0
+    if args.start_from is not None:
+        start, _ = load_params(args.start_from)
+    sigma = own.sigma if args.search_sigma is None else args.search_sigma
     with make_evaluator("process", spec, workers=workers) as evaluator:
-        for stage in ("pibb", "cmaes"):
+        for stage in args.stages:
+            share = budget // len(args.stages)
             action, record, n, start = _search(
-                stage, evaluator, own, start, budget // 2, needed, env_id
+                stage, evaluator, own, start, share, needed, env_id, sigma
             )
             used += n
             if action is not None:
                 how = {
-                    **found_by, "how": "search", "stage": stage, "seed": 0,
-                    "popsize": POPSIZES[stage], "sigma": own.sigma, "budget": budget,
+                    **found_by, "how": "search", "stage": stage, "stages": list(args.stages),
+                    "seed": 0, "popsize": POPSIZES[stage], "sigma": sigma, "budget": budget,
                     "rollouts": used,
+                    "start_from": None if args.start_from is None else str(args.start_from),
                 }  # fmt: skip
                 return _witness(env_id, action, record, how, zero["success"])
     print(f"{env_id}: no witness in {used} rollouts: open", file=sys.stderr)
@@ -206,6 +219,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--legacy-rev", default=LEGACY_REV, help="the revision of the legacy ids' solutions"
     )
+    parser.add_argument("--stages", nargs="+", choices=list(POPSIZES), default=["pibb", "cmaes"])
+    parser.add_argument("--search-sigma", type=float, default=None, help="default: the scenario's")
+    parser.add_argument("--start-from", type=Path, default=None, help="a run to start from")
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
     for env_id in args.ids:
@@ -215,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         current = env_id in mtof_gym.CURRENT_IDS
         rev = None if current else args.legacy_rev
-        witness = find(env_id, args.budget, args.workers, current, rev)
+        witness = find(env_id, args.budget, args.workers, current, rev, args)
         if witness is None:
             print(f"{env_id}: open")
             continue
