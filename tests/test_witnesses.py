@@ -1,0 +1,51 @@
+"""Every witness replays: its action, on its id's own env, meets the scenario's success rule.
+
+A witness was accepted with a margin (needed goals within 1.5 cm where the rule looks, centre of
+pressure 1 cm inside the feet), so a replay on another CPU, whose floats differ in their last
+digits, still succeeds. An id without a witness is reported open, and one whose action 0
+succeeds is a tutorial.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mtof_gym
+from mtof_gym.scenarios.witness import MARGIN_SUPPORT, load_witness, meets_margin, status
+
+WITNESSED = [i for i in mtof_gym.SCENARIO_IDS if load_witness(i) is not None]
+
+
+def test_every_id_has_a_status():
+    for env_id in mtof_gym.SCENARIO_IDS:
+        witness = load_witness(env_id)
+        expected = (
+            "open" if witness is None else ("tutorial" if witness["action0_success"] else "graded")
+        )
+        assert status(env_id) == expected
+
+
+@pytest.mark.parametrize("env_id", WITNESSED)
+def test_the_witness_replays(env_id):
+    from helpers import robot_or_skip
+
+    robot_or_skip(mtof_gym.load_scenario(env_id).robot)
+    witness = load_witness(env_id)
+    assert witness["id"] == env_id and witness["found_by"]["how"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mtof_gym.OutdatedScenarioWarning)
+        env = gym.make(env_id, compatibility=False)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.asarray(witness["action"], dtype=float))
+    env.close()
+    assert info["success"], info["rule_errors"]
+    assert info["termination_reason"] is None and info["support_margin"] >= MARGIN_SUPPORT / 2
+    needed = mtof_gym.load_scenario(env_id).success_goals
+    # Its record on this machine: the margins it was accepted with, to within a millimetre.
+    assert all(info["rule_errors"][n] <= 0.016 for n in needed)
+    assert info["cost"] == pytest.approx(witness["record"]["cost"], rel=1e-3)
+    assert meets_margin(witness["record"], list(needed)) == []
