@@ -16,6 +16,10 @@ For each scenario id (default: every current id, then every legacy id), in order
       summed, plus 0.5 for an episode that ends early and the shortfall of the centre of
       pressure's margin under 1 cm, for the other half.
 
+An id left open gets its closest action (by the measure of stage b) kept in
+``benchmarks/results/witness_search/<id>.json``, from which a longer search can start
+(``--start-from``): nothing a search computed is lost.
+
 The first evaluated action that meets :func:`mtof_gym.scenarios.witness.meets_margin` on the
 id's own env (needed goals within 1.5 cm where the rule looks, no failed QP, centre of pressure
 1 cm inside the feet) is written to ``envs/witnesses/<id>.json`` with its record and how it was
@@ -48,6 +52,7 @@ from mtof_gym.run.rundir import load_params, plain_json
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "envs" / "witnesses"
+CLOSEST = ROOT / "benchmarks" / "results" / "witness_search"
 POPSIZES = {"pibb": 8, "cmaes": 16}
 KEEP = (
     "cost", "success", "termination_reason", "qp_failures", "support_margin", "final_errors",
@@ -204,6 +209,23 @@ def find(
                     "start_from": None if args.start_from is None else str(args.start_from),
                 }  # fmt: skip
                 return _witness(env_id, action, record, how, zero["success"])
+    CLOSEST.mkdir(parents=True, exist_ok=True)
+    closest = own.map([start])[0]
+    (CLOSEST / f"{env_id}.json").write_text(
+        json.dumps(
+            plain_json(
+                {
+                    "env_id": env_id,
+                    "action": [float(x) for x in start],
+                    "measure": witness_measure(closest, needed),
+                    "record": {k: closest[k] for k in KEEP if k in closest},
+                    "found_by": {**found_by, "rollouts": used, "sigma": sigma},
+                }
+            ),
+            indent=1,
+        )
+        + "\n"
+    )
     print(f"{env_id}: no witness in {used} rollouts: open", file=sys.stderr)
     return None
 
