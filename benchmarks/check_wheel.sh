@@ -26,12 +26,16 @@ for env_id in mtof_gym.ENV_IDS:
     print(f"{env_id}: reward {reward:.4f}, final errors {info['final_errors']}")
 # The robot files ship too; the G1's scenario loads without its model (example-robot-data).
 assert set(mtof_gym.robot_files()) == {"iCubGazeboV2_5", "g1"}, mtof_gym.robot_files()
-assert s.load_scenario("MTOF-G1-Reach-v0").robot == "g1"
+assert s.load_scenario("MTOF-G1-Reach-v1").robot == "g1"
 # Every registered scenario's file is in the wheel.
 assert set(s.scenario_files()) == set(mtof_gym.SCENARIO_IDS), sorted(s.scenario_files())
 for sid in mtof_gym.SCENARIO_IDS:
     s.load_scenario(sid)
-print(f"{len(mtof_gym.SCENARIO_IDS)} scenario files load from the wheel")
-env = gym.make("mtof_gym:MTOF-Configuration-v0")  # no explicit import needed
-print("ok: all ids made and stepped from", s.scenario_files()["MTOF-Configuration-v0"])
+print(f"{len(mtof_gym.SCENARIO_IDS)} scenario files load from the wheel (v1 and v0)")
+# The witnesses ship too, as data of the package.
+from mtof_gym.scenarios.witness import load_witness, status
+witnessed = [i for i in mtof_gym.SCENARIO_IDS if load_witness(i) is not None]
+print(f"{len(witnessed)} witnesses in the wheel:", {i: status(i) for i in witnessed})
+env = gym.make("mtof_gym:MTOF-Configuration-v1")  # no explicit import needed
+print("ok: all ids made and stepped from", s.scenario_files()["MTOF-Configuration-v1"])
 PY
