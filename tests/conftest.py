@@ -87,31 +87,11 @@ def to_toml():
 
 #: Two 1 s reaches with a 0.2 s hold: the cheapest real scenario, for the optimisation and CLI
 #: tests (use it through ``gym.make("MTOF-Scenario-v0", scenario=...)``).
-TINY_SCENARIO = """\
-id = "Tiny-v0"
-description = "two short reaches (tests)"
-hold = 0.2
-
-[[tasks]]
-name = "left_hand"
-frame = "l_hand"
-goal = [0.30, 0.10, 0.70]
-duration = 1.0
-
-[[tasks]]
-name = "right_hand"
-frame = "r_hand"
-goal = [0.30, -0.10, 0.70]
-duration = 1.0
-"""
-
-
 @pytest.fixture(scope="session")
-def tiny_scenario_file(tmp_path_factory) -> str:
-    """:data:`TINY_SCENARIO` written as a TOML file (its path as a string)."""
-    path = tmp_path_factory.mktemp("scenario") / "tiny.toml"
-    path.write_text(TINY_SCENARIO)
-    return str(path)
+def tiny_scenario_file(short_scenario_file) -> str:
+    """The tests' one toy scenario, :data:`SHORT_SCENARIO`, as a path string (the form the run
+    options record)."""
+    return str(short_scenario_file)
 
 
 @pytest.fixture(autouse=True)

@@ -174,9 +174,7 @@ def test_optimize_checks_its_options_before_the_run_directory(capsys):
 def test_diagnose_reports_a_task_that_fails_alone(tmp_path, tiny_scenario_file, capsys):
     # The right goal is 60 cm to the right of the palm's start: within the loose reach bound
     # (no warning), beyond what the palm can do.
-    text = (
-        Path(tiny_scenario_file).read_text().replace("[0.30, -0.10, 0.70]", "[0.25, -0.75, 0.70]")
-    )
+    text = Path(tiny_scenario_file).read_text().replace("[0.25, -0.2, 0.68]", "[0.25, -0.75, 0.7]")
     scenario = tmp_path / "far_right.toml"
     scenario.write_text(text)
     argv = ["diagnose", "MTOF-Scenario-v0", "--scenario", str(scenario), "--env", "settle=0.1"]
@@ -258,4 +256,4 @@ def test_a_stopped_run_ends_its_workers_and_keeps_its_checkpoint(tmp_path, scena
     word = "terminated" if sig == "SIGTERM" else "interrupted"
     assert err.strip() == f"mtof optimize: {word} (continue a run with --resume)", err
     checkpoint = load_checkpoint(out)  # valid JSON, of the current format
-    assert checkpoint["update"] >= 0 and checkpoint["scenario_content"]["id"] == "Tiny-v0"
+    assert checkpoint["update"] >= 0 and checkpoint["scenario_content"]["id"] == "MTOF-Short-v0"

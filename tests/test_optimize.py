@@ -84,7 +84,7 @@ def test_tiny_run_records_costs_and_files(serial_run):
     for task in ("left_hand", "right_hand"):
         assert df[f"goals_reached.{task}"].dtype == bool
         assert (df[f"final_errors.{task}"] >= 0).all()
-    assert set(df["scenario"]) == {"Tiny-v0"} and set(df["optimizer"]) == {"pibb"}
+    assert set(df["scenario"]) == {"MTOF-Short-v0"} and set(df["optimizer"]) == {"pibb"}
     settings = json.loads(df["settings"].iloc[0])
     assert settings["popsize"] == 3 and settings["env_kwargs"]["settle"] == 0.1
     # The mean rows are the cost of the mean the history reports.
@@ -129,7 +129,7 @@ def test_resume_is_bit_identical_and_drops_half_finished_update(serial_run, tiny
     assert first.updates == 1
     # An interrupted second update: some of its rows were written, its checkpoint was not.
     with open(out / RESULTS, "a") as fh:
-        fh.write("Tiny-v0,pibb,0,{},,2,6,0,False,0.5,0.1\n")
+        fh.write("MTOF-Short-v0,pibb,0,{},,2,6,0,False,0.5,0.1\n")
     with pytest.raises(OptimizationError, match="resume"):
         run_optimization(ID, updates=2, **kw)
     resumed = run_optimization(ID, updates=2, resume=True, **kw)
@@ -213,8 +213,8 @@ def test_a_run_whose_scenario_file_changed_is_refused(tiny_scenario_file, tmp_pa
         out=out, progress=False,
     )  # fmt: skip
     run_optimization(ID, updates=1, **kw)
-    scenario.write_text(original.replace("[0.30, 0.10, 0.70]", "[0.32, 0.10, 0.70]"))
-    change = r"tasks\[0\]\.goal: \[0\.3, 0\.1, 0\.7\] -> \[0\.32, 0\.1, 0\.7\]"
+    scenario.write_text(original.replace("[0.26, 0.2, 0.7]", "[0.28, 0.2, 0.7]"))
+    change = r"tasks\[0\]\.goal: \[0\.26, 0\.2, 0\.7\] -> \[0\.28, 0\.2, 0\.7\]"
     with pytest.raises(OptimizationError, match=rf"^cannot resume {out}: its scenario .*{change}"):
         run_optimization(ID, updates=2, resume=True, **kw)
     with pytest.raises(OptimizationError, match=change):
@@ -224,7 +224,7 @@ def test_a_run_whose_scenario_file_changed_is_refused(tiny_scenario_file, tmp_pa
 
         assert main(["evaluate", ID, "--params", str(params)]) == 1
         err = capsys.readouterr().err.strip()
-        assert len(err.splitlines()) == 1 and "0.3, 0.1, 0.7] -> [0.32, 0.1, 0.7]" in err
+        assert len(err.splitlines()) == 1 and "0.26, 0.2, 0.7] -> [0.28, 0.2, 0.7]" in err
     action, _ = load_params(out, check_scenario=False)  # read anyway, knowingly
     assert action.shape == (120,)
     # Put back, the run resumes; another key changed is named as well.
@@ -251,7 +251,7 @@ def test_version_2_checkpoints_are_read_and_resumed_with_a_warning(tiny_kwargs, 
     with pytest.warns(UncheckedScenarioWarning, match=r"checkpoint is version 2, .*without check"):
         assert run_optimization(ID, updates=2, resume=True, **kw).updates == 2
     upgraded = load_checkpoint(out)
-    assert upgraded["version"] == 3 and upgraded["scenario_content"]["id"] == "Tiny-v0"
+    assert upgraded["version"] == 3 and upgraded["scenario_content"]["id"] == "MTOF-Short-v0"
     assert upgraded["earlier_versions"] == [{"format": 2}]  # what ran update 1 is unknown
     (out / CHECKPOINT).write_text(json.dumps({**data, "version": 1}))
     with pytest.raises(OptimizationError, match="checkpoint version 1, expected 2 or 3"):

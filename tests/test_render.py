@@ -45,8 +45,8 @@ def test_render_writes_an_mp4(params_file, capsys):
 
     with imageio.get_reader(str(mp4)) as reader:
         frames = [np.asarray(f) for f in reader]
-    # The tiny scenario's 1.2 s of motion (and 0.1 s of settle) at 30 frames per second.
-    assert len(frames) >= 30 and frames[0].shape == (50, 66, 3)
+    # The toy scenario's 0.8 s of motion (and 0.1 s of settle) at 30 frames per second.
+    assert len(frames) >= 25 and frames[0].shape == (50, 66, 3)
 
 
 def test_render_without_the_encoder_writes_the_png_and_says_so(params_file, capsys, monkeypatch):
