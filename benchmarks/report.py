@@ -38,6 +38,11 @@ def _cm(value) -> str:
     return "-" if value is None else f"{100 * float(value):.2f}"
 
 
+def _per_task(values: dict, fmt=lambda v: f"{v:.2f}") -> str:
+    """``left_hand 4.21, right_hand -`` from a per-task dict (None shown as -)."""
+    return ", ".join(f"{n} {'-' if v is None else fmt(v)}" for n, v in values.items())
+
+
 def _missing(path: Path, command: str) -> str:
     return f"Not run yet: `{command}` writes `{path.relative_to(ROOT)}`.\n"
 
@@ -92,7 +97,7 @@ def witnesses() -> str:
         if how == "search":
             f = w["found_by"]
             how = f"search ({f['stage']} stage), {f['rollouts']} rollouts, seed {f['seed']}"
-        errors = ", ".join(f"{n} {_cm(e)}" for n, e in r["rule_errors"].items())
+        errors = _per_task(r["rule_errors"], _cm)
         lines.append(f"| `{env_id}` | {how} | {errors} | {_cm(r['support_margin'])} |")
     return "\n".join(lines) + "\n\n*Files: `envs/witnesses/<id>.json`.*\n"
 
@@ -156,10 +161,7 @@ def main_job() -> str:
     for label, key in (("fitted tasks", "fitted"), ("final mean (the result)", "final_mean"),
                        ("final mean + restore", "restored_mean")):  # fmt: skip
         r = s[key]
-        ttr = ", ".join(
-            f"{n} {'-' if v is None else f'{v:.2f}'}" for n, v in r["time_to_reach"].items()
-        )
-        errors = ", ".join(f"{n} {_cm(v)}" for n, v in r["final_errors"].items())
+        ttr, errors = _per_task(r["time_to_reach"]), _per_task(r["final_errors"], _cm)
         lines.append(
             f"| {label} | {r['cost']:.4g} | {'yes' if r['success'] else 'no'} | {ttr} | {errors} |"
         )
@@ -182,11 +184,9 @@ def paper() -> str:
             r = cases.get(case)
             if r is None:
                 continue
-            ttr = ", ".join(
-                f"{n} {'-' if v is None else f'{v:.2f}'}" for n, v in r["time_to_reach"].items()
-            )
-            at_end = ", ".join(f"{n} {_cm(v)}" for n, v in r["errors_at_end_time"].items())
-            final = ", ".join(f"{n} {_cm(v)}" for n, v in r["final_errors"].items())
+            ttr = _per_task(r["time_to_reach"])
+            at_end = _per_task(r["errors_at_end_time"], _cm)
+            final = _per_task(r["final_errors"], _cm)
             label = {"optimised": "final mean (the result)", "restored": "mean + restore"}.get(
                 case, case.replace("_", " ")
             )

@@ -49,6 +49,7 @@ from optimizers.protocol import AskTell, Best
 __all__ = [
     "REPAIRED_MODES",
     "Best",
+    "Counters",
     "Optimizer",
     "RepairSummary",
     "RepairedMode",
@@ -261,7 +262,38 @@ def _bound_from_json(values: list[float | None], fill: float) -> NDArray[np.floa
 # ----------------------------------------------------------------------------------------------
 
 
-class Optimizer(ABC):
+class Counters:
+    """The counters every optimiser of the protocol exposes, read from ``_dim``, ``_popsize``,
+    ``_n_updates`` and ``_n_evaluations`` (the :class:`Optimizer` base and the adapters share
+    them)."""
+
+    _dim: int
+    _popsize: int
+    _n_updates: int
+    _n_evaluations: int
+
+    @property
+    def dim(self) -> int:
+        """Number of parameters."""
+        return self._dim
+
+    @property
+    def popsize(self) -> int:
+        """Number of samples per ``ask``."""
+        return self._popsize
+
+    @property
+    def n_updates(self) -> int:
+        """Number of completed ``tell`` calls (those of a run it was restored from included)."""
+        return self._n_updates
+
+    @property
+    def n_evaluations(self) -> int:
+        """Number of samples told."""
+        return self._n_evaluations
+
+
+class Optimizer(Counters, ABC):
     """Base class: the public ask/tell protocol over a subclass's sampling and update.
 
     Args:
@@ -429,30 +461,10 @@ class Optimizer(ABC):
         """Subclass-specific state as plain data (lists, floats, ints, str)."""
         return {}
 
-    def _load_algorithm_state(self, state: dict[str, Any]) -> None:  # noqa: B027 (optional hook)
+    def _load_algorithm_state(self, state: dict[str, Any]) -> None:
         """Inverse of :meth:`_algorithm_state`, called with the RNG at the saved state."""
 
     # --- public protocol -----------------------------------------------------------------------
-
-    @property
-    def dim(self) -> int:
-        """Number of parameters."""
-        return self._dim
-
-    @property
-    def popsize(self) -> int:
-        """Number of samples per :meth:`ask`."""
-        return self._popsize
-
-    @property
-    def n_updates(self) -> int:
-        """Number of completed :meth:`tell` calls."""
-        return self._n_updates
-
-    @property
-    def n_evaluations(self) -> int:
-        """Number of samples told so far (``n_updates * popsize``)."""
-        return self._n_evaluations
 
     @property
     def mean(self) -> NDArray[np.float64]:

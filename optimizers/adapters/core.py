@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from optimizers.adapters.rng import PrivateGlobalRNG, loads, preserved_global_rng
 from optimizers.base import (
     Best,
+    Counters,
     RepairSummary,
     as_vector,
     check_finite_costs,
@@ -98,7 +99,7 @@ def check_start(
     return x0, sigma_vec, (lower, upper)
 
 
-class Adapter(ABC):
+class Adapter(Counters, ABC):
     """An outside optimiser behind the package's ask/tell protocol (build one with
     :func:`optimizers.adapt`).
 
@@ -203,26 +204,6 @@ class Adapter(ABC):
     def wrapped(self) -> Any:
         """The outside optimiser, to inspect only (asking or telling it breaks the adapter)."""
         return self._wrapped
-
-    @property
-    def dim(self) -> int:
-        """Number of parameters."""
-        return self._dim
-
-    @property
-    def popsize(self) -> int:
-        """Number of samples per :meth:`ask`."""
-        return self._popsize
-
-    @property
-    def n_updates(self) -> int:
-        """Number of :meth:`tell` calls made through this adapter (and those it was saved from)."""
-        return self._n_updates
-
-    @property
-    def n_evaluations(self) -> int:
-        """Number of samples told through this adapter."""
-        return self._n_evaluations
 
     @property
     def mean(self) -> NDArray[np.float64]:
