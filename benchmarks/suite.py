@@ -14,8 +14,8 @@ a mean); a run without one is unsolved at its budget. Every evaluation is record
 Written to ``benchmarks/results/suite/`` (every CSV starts with a ``#`` line of the software
 versions and the CPU; read them with ``pandas.read_csv(path, comment="#")``):
 
-- ``evaluations.csv``: one row per rollout (scenario, instance, optimizer, seed, rollouts, cost,
-  success, is_mean, update);
+- ``suite.csv``: every evaluation, one row per rollout (scenario, instance, optimizer, seed,
+  rollouts, cost, success, is_mean, update);
 - ``runs.csv``: one row per run (runtime to success or empty, rollouts used, best cost);
 - ``instances.csv``: per graded scenario and instance, its goals, whether its tasks interfere
   (each alone and together, action 0: ``mtof diagnose``'s verdict) and whether a witness is
@@ -349,7 +349,7 @@ def report(args, evaluations: pd.DataFrame) -> dict:
     budget = 1 + updates_for(args.budget) * (POPSIZE + 1)
     runs = runs_table(evaluations, budget)
     tiers = tiers_of(sorted(set(runs["scenario"])))
-    write_csv(evaluations, args.out / "evaluations.csv", meta)
+    write_csv(evaluations, args.out / "suite.csv", meta)
     write_csv(runs, args.out / "runs.csv", meta)
     write_csv(ert(runs), args.out / "ert.csv", meta)
     write_csv(
