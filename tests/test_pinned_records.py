@@ -79,59 +79,16 @@ PINNED = {
         False,
         {"left_hand": False, "right_hand": False},
     ),
-    "MTOF-Workspace-v0": (
-        0.0824743,
-        {"left_hand": 0.06309, "right_hand": 0.06234},
-        False,
-        {"left_hand": False, "right_hand": False},
-    ),
-    "MTOF-WorkspaceDeactivation-v0": (
-        0.0824743,
-        {"left_hand": 0.06309, "right_hand": 0.06234},
-        False,
-        {"left_hand": False, "right_hand": False},
-    ),
-    "MTOF-G1-CoMShift-v0": (
-        3.43067e-07,
-        {"com": 7e-05, "right_hand": 6e-05},
-        True,
-        {"com": True, "right_hand": True},
-    ),
-    "MTOF-G1-Configuration-v0": (
-        0.0337414,
-        {"left_hand": 0.01459, "right_hand": 0.05509},
-        False,
-        {"left_hand": True, "right_hand": False},
-    ),
-    "MTOF-G1-HeadAndPalms-v0": (
-        0.00531319,
-        {"left_hand": 0.00528, "right_hand": 0.00673, "head": 0.02075},
-        False,
-        {"left_hand": True, "right_hand": True, "head": False},
-    ),
-    "MTOF-G1-Reach-v0": (
-        6.95127e-08,
-        {"left_hand": 4e-05, "right_hand": 3e-05},
-        True,
-        {"left_hand": True, "right_hand": True},
-    ),
-    "MTOF-G1-WorkspaceDeactivation-v0": (
-        0.100826,
-        {"left_hand": 0.07138, "right_hand": 0.06693},
-        False,
-        {"left_hand": False, "right_hand": False},
-    ),
-    "MTOF-HeadAndPalms-v0": (
-        0.0406539,
-        {"left_hand": 0.03539, "right_hand": 0.04438, "head": 0.02481},
-        False,
-        {"left_hand": False, "right_hand": False, "head": False},
-    ),
 }
+#: The v0 ids whose action-0 record is their v1's, pinned once (test case 1's v1 moved its goals
+#: and declared its cost); each is still run on its own below.
+V0_AS_V1 = [i for i in mtof_gym.SCENARIO_IDS if i.endswith("-v0") and i != "MTOF-Configuration-v0"]
+PINNED.update({i: PINNED[i[:-1] + "1"] for i in V0_AS_V1})
 
 
 def test_every_shipped_id_is_pinned():
     assert set(PINNED) == set(mtof_gym.SCENARIO_IDS)
+    assert set(PINNED) - set(V0_AS_V1) == set(mtof_gym.CURRENT_IDS) | {"MTOF-Configuration-v0"}
 
 
 @pytest.mark.parametrize("env_id", sorted(PINNED))
