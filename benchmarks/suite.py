@@ -39,6 +39,13 @@ McNemar test (binomial test of the triples one solves and the other does not).
 
 ``--quick`` (a laptop check: one instance, two seeds, PI^BB, CMA-ES and random search, 60
 rollouts) writes to ``benchmarks/results/suite_quick/``.
+
+Resumable: the runs go seed by seed, instance by instance (every optimiser on a triple before the
+next triple), each checkpointed in ``runs/``; run the same command again to go on. ``--report-only``
+runs nothing and reports the finished runs: ``summary.json`` says how many of the planned runs
+are finished (``runs_planned``, ``runs_finished``); the ECDFs, their areas, the solved fractions and
+the tests use the triples every optimiser finished (``complete_triples``), the ERT table and
+``runs.csv`` every finished run.
 """
 
 from __future__ import annotations
@@ -89,24 +96,31 @@ def run_dir(out: Path, job: tuple) -> Path:
     return out / "runs" / f"{env_id}-i{instance}-{optimizer.replace(':', '-')}-s{seed}"
 
 
-def run_one(args: tuple) -> pd.DataFrame:
-    """One resumable run (serial, in a pool process); its evaluations, labelled."""
-    job, out, budget = args
-    env_id, instance, optimizer, seed = job
-    from mtof_gym.run.optimize import run_optimization
+def finished(path: Path, budget: int) -> bool:
+    """The run in ``path`` is over: its budget spent, or a success found."""
     from mtof_gym.run.rundir import CHECKPOINT, load_checkpoint
 
+    if not (path / CHECKPOINT).is_file():
+        return False
+    done = pd.read_csv(path / "results.csv")
+    return load_checkpoint(path)["update"] >= updates_for(budget) or _truthy(done["success"]).any()
+
+
+def run_one(args: tuple) -> pd.DataFrame | None:
+    """One resumable run (serial, in a pool process); its evaluations, labelled. With ``run``
+    False, only a finished run's evaluations (None for one not over)."""
+    job, out, budget, run = args
+    env_id, instance, optimizer, seed = job
     path = run_dir(out, job)
-    updates = updates_for(budget)
-    finished = False
-    if (path / CHECKPOINT).is_file():
-        done = pd.read_csv(path / "results.csv")
-        finished = load_checkpoint(path)["update"] >= updates or _truthy(done["success"]).any()
-    if not finished:
+    if not finished(path, budget):
+        if not run:
+            return None
+        from mtof_gym.run.optimize import run_optimization
+
         run_optimization(
-            env_id, optimizer=optimizer, updates=updates, popsize=POPSIZE, seed=seed,
-            backend="serial", out=path, resume=True, progress=False, stop_on_success=True,
-            env_kwargs={"instance": instance, "compatibility": False},
+            env_id, optimizer=optimizer, updates=updates_for(budget), popsize=POPSIZE,
+            seed=seed, backend="serial", out=path, resume=True, progress=False,
+            stop_on_success=True, env_kwargs={"instance": instance, "compatibility": False},
         )  # fmt: skip
     df = pd.read_csv(path / "results.csv")
     return pd.DataFrame(
@@ -180,13 +194,15 @@ def pairwise_tests(runs: pd.DataFrame, budgets: list[int]) -> list[dict]:
     from scipy import stats
 
     triple = ["scenario", "instance", "seed"]
-    wide = runs.pivot_table(index=triple, columns="optimizer", values="runtime", aggfunc="first")
     cap = 2 * int(runs["budget"].max())  # an unsolved run ranks after every solved one
+    ranked = runs.assign(runtime=runs["runtime"].astype(float).fillna(cap))
+    wide = ranked.pivot_table(index=triple, columns="optimizer", values="runtime", aggfunc="first")
     out = []
     for a, b in itertools.combinations(list(wide.columns), 2):
-        ra, rb = wide[a].fillna(cap), wide[b].fillna(cap)
+        both = wide[[a, b]].dropna()  # the triples both have finished
+        ra, rb = both[a], both[b]
         differ = ra != rb
-        entry = {"a": a, "b": b, "triples": len(wide)}
+        entry = {"a": a, "b": b, "triples": len(both)}
         if differ.sum() >= 1:
             entry["wilcoxon_p"] = float(stats.wilcoxon(ra[differ], rb[differ]).pvalue)
         else:
@@ -217,6 +233,8 @@ def plot_ecdf(runs: pd.DataFrame, tiers: dict, budget: int, png: Path) -> None:
     groups = [("all graded scenarios", runs)]
     groups += [(t, runs[runs["scenario"].map(tiers) == t]) for t in TIERS]
     groups = [(name, g) for name, g in groups if len(g)]
+    if not groups:
+        return
     grid = np.unique(np.round(np.logspace(0, math.log10(budget), 200)))
     fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 3.4), squeeze=False)
     for ax, (name, g) in zip(axes[0], groups, strict=True):
@@ -286,11 +304,23 @@ def instance_table(scenarios: list[str], instances: list[int], runs: pd.DataFram
 
 
 def _jobs(args) -> list[tuple]:
-    return list(itertools.product(args.scenarios, args.instances, args.optimizers, args.seeds))
+    """Every (scenario, instance, optimizer, seed), seed by seed and instance by instance: a suite
+    stopped early has every optimiser's runs on the same triples."""
+    grid = itertools.product(args.seeds, args.instances, args.scenarios, args.optimizers)
+    return [(env_id, k, opt, seed) for seed, k, env_id, opt in grid]
+
+
+def complete_triples(runs: pd.DataFrame, optimizers: list[str]) -> pd.DataFrame:
+    """The runs of the (scenario, instance, seed) triples every optimiser has finished."""
+    triple = ["scenario", "instance", "seed"]
+    count = runs.groupby(triple)["optimizer"].transform("nunique")
+    return runs[count == len(optimizers)].reset_index(drop=True)
 
 
 def _run_all(args, jobs: list[tuple]) -> list[pd.DataFrame]:
-    work = [(job, args.out, args.budget) for job in jobs]
+    work = [(job, args.out, args.budget, not args.report_only) for job in jobs]
+    if args.report_only:
+        return [f for f in map(run_one, work) if f is not None]
     if args.ray_address:
         import ray
 
@@ -318,6 +348,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2, help="runs in parallel")
     parser.add_argument("--ray-address", default=None, help="run the runs on a Ray cluster")
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument(
+        "--report-only", action="store_true",
+        help="run nothing: report the finished runs (a suite stopped early, to resume later)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     if args.quick:
         args.instances, args.seeds, args.budget = [1], [0, 1], 60
@@ -325,8 +359,12 @@ def main(argv: list[str] | None = None) -> int:
     args.out = args.out or (OUT.with_name("suite_quick") if args.quick else OUT)
     args.scenarios = args.scenarios or graded()
     args.out.mkdir(parents=True, exist_ok=True)
-    frames = _run_all(args, _jobs(args))
-    report(args, pd.concat(frames, ignore_index=True))
+    jobs = _jobs(args)
+    frames = _run_all(args, jobs)
+    if not frames:
+        print("no finished run to report", file=sys.stderr)
+        return 1
+    report(args, pd.concat(frames, ignore_index=True), planned=len(jobs))
     return 0
 
 
@@ -339,21 +377,23 @@ def _aucs(runs: pd.DataFrame, tiers: dict, budget: int) -> dict[str, float]:
     return out
 
 
-def report(args, evaluations: pd.DataFrame) -> dict:
-    """Every results file of the suite from its evaluations."""
+def report(args, evaluations: pd.DataFrame, planned: int) -> dict:
+    """Every results file of the suite from its finished runs' evaluations. The ECDFs, their
+    areas, the solved fractions and the tests use the triples every optimiser finished."""
     import gymnasium as gym
 
     import mtof_gym  # noqa: F401
 
     meta = {"versions": versions(), "cpu": versions()["cpu"]}
     budget = 1 + updates_for(args.budget) * (POPSIZE + 1)
-    runs = runs_table(evaluations, budget)
-    tiers = tiers_of(sorted(set(runs["scenario"])))
+    all_runs = runs_table(evaluations, budget)
+    runs = complete_triples(all_runs, args.optimizers)
+    tiers = tiers_of(sorted(set(all_runs["scenario"])))
     write_csv(evaluations, args.out / "suite.csv", meta)
-    write_csv(runs, args.out / "runs.csv", meta)
-    write_csv(ert(runs), args.out / "ert.csv", meta)
+    write_csv(all_runs, args.out / "runs.csv", meta)
+    write_csv(ert(all_runs), args.out / "ert.csv", meta)
     write_csv(
-        instance_table(args.scenarios, args.instances, runs), args.out / "instances.csv", meta
+        instance_table(args.scenarios, args.instances, all_runs), args.out / "instances.csv", meta
     )
     plot_ecdf(runs, tiers, budget, args.out / "ecdf.png")
     dims = {}
@@ -366,6 +406,9 @@ def report(args, evaluations: pd.DataFrame) -> dict:
         **meta,
         "settings": {k: getattr(args, k) for k in ("instances", "optimizers", "seeds", "budget")},
         "budget_rollouts": budget,
+        "runs_planned": planned,
+        "runs_finished": len(all_runs),
+        "complete_triples": int(runs[["scenario", "instance", "seed"]].drop_duplicates().shape[0]),
         # The episodes' own wall time: what the suite costs on one core, resumes included.
         "cpu_hours": float(evaluations["wall_time"].sum() / 3600),
         "scenarios": {s: tiers[s] for s in tiers},

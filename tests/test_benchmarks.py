@@ -10,6 +10,7 @@ README for their commands). The shared analysis (criteria, static IK) is tested 
 
 from __future__ import annotations
 
+import argparse
 import ast
 import functools
 import importlib.util
@@ -186,6 +187,23 @@ def test_suite_runtimes_ecdf_ert_and_tests_on_known_runs():
     assert test["at_5"] == {"only_a": 3, "only_b": 0, "mcnemar_p": pytest.approx(0.25)}
     assert 0 < test["wilcoxon_p"] <= 0.25
     assert suite.updates_for(300) == 34 and 1 + 34 * 9 >= 300
+
+
+def test_suite_orders_runs_by_triple_and_tests_only_finished_pairs():
+    suite = load_script("suite")
+    args = argparse.Namespace(scenarios=["S-v1", "T-v1"], instances=[1, 2],
+                              optimizers=["a", "b"], seeds=[0, 1])  # fmt: skip
+    jobs = suite._jobs(args)
+    assert len(jobs) == 16 and jobs[:3] == [("S-v1", 1, "a", 0), ("S-v1", 1, "b", 0),
+                                            ("T-v1", 1, "a", 0)]  # fmt: skip
+    assert {j[3] for j in jobs[:8]} == {0}  # seed 0's triples first
+    # b's seed-2 run has not finished: that triple is left out of the paired tests and the ECDFs.
+    runs = suite.runs_table(_evaluations({("a", 0): 2, ("a", 1): 4, ("a", 2): 3, ("b", 0): 8,
+                                          ("b", 1): None}), budget=10)  # fmt: skip
+    (test,) = suite.pairwise_tests(runs, [10])
+    assert test["triples"] == 2 and test["at_10"]["only_a"] == 1
+    complete = suite.complete_triples(runs, ["a", "b"])
+    assert sorted(complete["seed"].unique()) == [0, 1] and len(complete) == 4
 
 
 def test_suite_csvs_carry_versions_and_read_back(tmp_path):
