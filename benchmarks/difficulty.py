@@ -150,7 +150,10 @@ def main(argv: list[str] | None = None) -> int:
         sigma_of[s], _ = recommended(store.rows[store.rows.scenario == s])
     _run(store, [(s, i, sigma_of[s]) for s in args.scenarios for i in range(args.n)], args.workers)
     out = {"rules": __doc__.split("THE RULES")[1].split("The actions of")[0].strip()}
-    for s in args.scenarios:
+    # Every scenario with episodes on record, so a pass 2 run for a few scenarios keeps the others'
+    # figures (their n says how far their pass 2 got).
+    reported = [s for s in mtof_gym.CURRENT_IDS if s in set(store.rows.scenario)]
+    for s in reported:
         rows = store.rows[store.rows.scenario == s]
         sigma, rates = recommended(rows)
         sel = rows[(rows.sigma == sigma) & (rows.i >= 0) & (rows.i < args.n)]
@@ -169,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
             "tier": tier(bool(zero.success), p),
         }
     (args.out / "difficulty.json").write_text(json.dumps(out, indent=1) + "\n")
-    for s in args.scenarios:
+    for s in reported:
         r = out[s]
         print(
             f"{s}: sigma {r['sigma']:g}, {r['successes']}/{r['n']} succeed "
