@@ -149,24 +149,40 @@ def speed() -> str:
     return "\n".join(lines) + "\n\n" + _source(path, SPEED)
 
 
+MAIN_JOBS = (
+    ("Test case 1", "main_job", "python benchmarks/main_job.py"),
+    (
+        "Test case 2 without deactivation",
+        "main_job/workspace",
+        "python benchmarks/main_job.py --id MTOF-Workspace-v1 "
+        "--out benchmarks/results/main_job/workspace",
+    ),
+)
+
+
 def main_job() -> str:
-    path = RESULTS / "main_job" / "summary.json"
-    s = _load(path)
-    if s is None:
-        return _missing(path, "python benchmarks/main_job.py")
-    lines = [
-        "| solution | cost | success | time to reach [s] | final errors [cm] |",
-        "|---|---|---|---|---|",
-    ]
-    for label, key in (("fitted tasks", "fitted"), ("final mean (the result)", "final_mean"),
-                       ("final mean + restore", "restored_mean")):  # fmt: skip
-        r = s[key]
-        ttr, errors = _per_task(r["time_to_reach"]), _per_task(r["final_errors"], _cm)
-        lines.append(
-            f"| {label} | {r['cost']:.4g} | {'yes' if r['success'] else 'no'} | {ttr} | {errors} |"
-        )
-    text = f"`{s['command']}`: {s['wall_s']:.0f} s on this machine ({s['cpu']}).\n\n"
-    return text + "\n".join(lines) + "\n\n" + _source(path, "python benchmarks/main_job.py")
+    parts = []
+    for title, folder, command in MAIN_JOBS:
+        path = RESULTS / folder / "summary.json"
+        s = _load(path)
+        if s is None:
+            parts.append(f"{title}: " + _missing(path, command))
+            continue
+        lines = [
+            "| solution | cost | success | time to reach [s] | final errors [cm] |",
+            "|---|---|---|---|---|",
+        ]
+        for label, key in (("fitted tasks", "fitted"), ("final mean (the result)", "final_mean"),
+                           ("final mean + restore", "restored_mean")):  # fmt: skip
+            r = s[key]
+            ttr, errors = _per_task(r["time_to_reach"]), _per_task(r["final_errors"], _cm)
+            lines.append(
+                f"| {label} | {r['cost']:.4g} | {'yes' if r['success'] else 'no'} | {ttr} "
+                f"| {errors} |"
+            )
+        text = f"{title}: `{s['command']}`, {s['wall_s']:.0f} s on this machine ({s['cpu']}).\n\n"
+        parts.append(text + "\n".join(lines) + "\n\n" + _source(path, command))
+    return "\n".join(parts)
 
 
 def paper() -> str:
@@ -240,7 +256,26 @@ def suite() -> str:
                 f"| `{r['scenario']}` | {r['optimizer']} | {r['successes']}/{r['runs']} | {e} |"
             )
         text += "\n".join(table) + "\n\n"
-    text += f"CPU hours: {s['cpu_hours']:.1f}; {s['cpu']}; {s['versions']}.\n\n"
+    tests = [
+        "| pair | triples | Wilcoxon p (runtimes) | median runtimes | McNemar p at each budget |",
+        "|---|---|---|---|---|",
+    ]
+    for t in s["tests"]:
+        med = " / ".join(f"{v:.0f}" for v in t["median_runtime"].values())
+        mcn = ", ".join(f"{b}: {t[f'at_{b}']['mcnemar_p']:.2g}" for b in budgets)
+        tests.append(
+            f"| {t['a']} vs {t['b']} | {t['triples']} | {t['wilcoxon_p']:.2g} | {med} | {mcn} |"
+        )
+    text += (
+        "Pairwise tests over the (scenario, instance, seed) triples both optimisers finished (an "
+        "unsolved run ranks after every solved one; median runtimes at twice the budget mean "
+        "unsolved):\n\n" + "\n".join(tests) + "\n\n"
+    )
+    text += (
+        f"Runs finished: {s['runs_finished']} of {s['runs_planned']} planned; complete triples "
+        f"(every optimiser finished): {s['complete_triples']}. CPU hours: {s['cpu_hours']:.1f}; "
+        f"{s['cpu']}; {s['versions']}.\n\n"
+    )
     return text + _source(path, "python benchmarks/suite.py")
 
 
