@@ -404,13 +404,7 @@ class Optimizer(Counters, ABC):
             raise OptimizerError(
                 f"lower bound > upper bound at index {i}: {float(lower[i])} > {float(upper[i])}"
             )
-        outside = (mean < lower) | (mean > upper)
-        if outside.any():
-            i = int(np.flatnonzero(outside)[0])
-            raise OptimizerError(
-                f"initial mean[{i}] = {float(mean[i])} lies outside bounds "
-                f"[{float(lower[i])}, {float(upper[i])}]"
-            )
+        check_inside(mean, lower, upper)
         return lower, upper
 
     # --- hooks for subclasses ----------------------------------------------------------------
@@ -772,4 +766,17 @@ def check_finite_costs(costs: NDArray[np.float64]) -> None:
             f"costs[{i}] = {float(costs[i])!r} is not finite. The envs return a finite large "
             "penalty for failed rollouts (falls, simulation errors), so a non-finite cost is a bug "
             "in the cost function."
+        )
+
+
+def check_inside(
+    mean: NDArray[np.float64], lower: NDArray[np.float64], upper: NDArray[np.float64]
+) -> None:
+    """Raise :class:`OptimizerError` naming the first coordinate of ``mean`` outside the box."""
+    outside = (mean < lower) | (mean > upper)
+    if outside.any():
+        i = int(np.flatnonzero(outside)[0])
+        raise OptimizerError(
+            f"initial mean[{i}] = {float(mean[i])} lies outside bounds "
+            f"[{float(lower[i])}, {float(upper[i])}]"
         )

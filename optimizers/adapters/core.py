@@ -32,6 +32,7 @@ from optimizers.base import (
     RepairSummary,
     as_vector,
     check_finite_costs,
+    check_inside,
     positive_vector,
     register_state_loader,
 )
@@ -89,13 +90,7 @@ def check_start(
             f"bounds need lower < upper everywhere; at index {i}: lower {float(lower[i])}, "
             f"upper {float(upper[i])}"
         )
-    outside = (x0 < lower) | (x0 > upper)
-    if outside.any():
-        i = int(np.flatnonzero(outside)[0])
-        raise OptimizerError(
-            f"initial mean[{i}] = {float(x0[i])} lies outside bounds "
-            f"[{float(lower[i])}, {float(upper[i])}]"
-        )
+    check_inside(x0, lower, upper)
     return x0, sigma_vec, (lower, upper)
 
 
