@@ -552,3 +552,22 @@ def test_auto_threshold_with_a_mixed_cost(tiny_kwargs):
     assert single[0]["cost_terms"].keys() == {"eq10", "energy"}
     assert alone["left_hand"] == pytest.approx(single[0]["cost"])
     assert threshold == pytest.approx(1.1 * sum(alone.values()))
+
+
+def test_checkpoint_json_writes_a_non_finite_record_value_as_null(tmp_path):
+    """An episode whose feet gave no support polygon has ``support_margin`` -inf; the run's JSON
+    files must still be written (strict JSON has no inf), with null in its place."""
+    from mtof_gym.run.rundir import write_json_atomic
+
+    data = {
+        "mean_record": {"support_margin": float("-inf"), "cost": 0.5},
+        "rows": [np.float64("nan"), 1.0, (np.inf, 2)],
+        "array": np.array([1.0, -np.inf]),
+    }
+    write_json_atomic(tmp_path / "c.json", data)
+    back = json.loads((tmp_path / "c.json").read_text())
+    assert back == {
+        "mean_record": {"support_margin": None, "cost": 0.5},
+        "rows": [None, 1.0, [None, 2]],
+        "array": [1.0, None],
+    }

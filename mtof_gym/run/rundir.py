@@ -95,11 +95,26 @@ def plain_json(value: Any) -> Any:
     return json.loads(json.dumps(value, default=_json_default))
 
 
+def _finite(value: Any) -> Any:
+    """``value`` with every non-finite number as None: strict JSON has no inf or NaN, and an
+    episode record may hold one (``support_margin`` is -inf where the feet give no polygon)."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _finite(value.tolist())
+    if isinstance(value, float | np.floating) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write_json_atomic(path: Path, data: Any) -> None:
-    """Write JSON to ``path`` through a synced temp file and ``os.replace`` (never half written)."""
+    """Write JSON to ``path`` through a synced temp file and ``os.replace`` (never half written);
+    a non-finite number is written as null."""
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "w") as fh:
-        json.dump(data, fh, indent=1, allow_nan=False, default=_json_default)
+        json.dump(_finite(data), fh, indent=1, allow_nan=False, default=_json_default)
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
