@@ -571,3 +571,22 @@ def test_checkpoint_json_writes_a_non_finite_record_value_as_null(tmp_path):
         "rows": [None, 1.0, [None, 2]],
         "array": [1.0, None],
     }
+
+
+def test_a_shipped_ids_tasks_alone_run_through_the_generic_id_at_its_instance():
+    """``mtof diagnose`` and the "auto" threshold run a shipped id's tasks alone: the shipped id
+    refuses ``scenario=``, so they go through MTOF-Scenario-v0, with the instance applied once."""
+    from mtof_gym.run.compatibility import _restricted
+    from mtof_gym.run.evaluators import EnvSpec
+
+    spec = EnvSpec("MTOF-Workspace-v1", {"instance": 2, "compatibility": False})
+    env = spec.make()
+    scenario = env.unwrapped.base_scenario
+    env.close()
+    alone = _restricted(spec, scenario, ["right_hand"])
+    assert alone.env_id == "MTOF-Scenario-v0" and "instance" not in alone.kwargs
+    restricted = alone.make()
+    (task,) = restricted.unwrapped.base_scenario.optimised_tasks
+    assert task.name == "right_hand"
+    assert task.goal == scenario.task("right_hand").goal  # instance 2's goal, moved once
+    restricted.close()

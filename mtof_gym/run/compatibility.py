@@ -15,6 +15,7 @@ import pandas as pd
 
 from mtof_gym.defaults import DEFAULT_MARGIN
 from mtof_gym.errors import OptimizationError
+from mtof_gym.registration import GENERIC_ID
 from mtof_gym.run.evaluators import EnvSpec, Evaluator
 
 __all__ = [
@@ -30,7 +31,11 @@ INTERFERENCE_RATIO = 1.5
 
 
 def _restricted(spec: EnvSpec, scenario, names: Sequence[str]) -> EnvSpec:
-    return EnvSpec(spec.env_id, {**spec.kwargs, "scenario": scenario.with_tasks(list(names))})
+    """The env of ``scenario`` (the env's own, its instance and overrides applied) with only
+    ``names`` optimised, through the generic id: a shipped id runs its own scenario alone, and
+    the instance is already in ``scenario``'s goals (it is not applied twice)."""
+    kwargs = {k: v for k, v in spec.kwargs.items() if k != "instance"}
+    return EnvSpec(GENERIC_ID, {**kwargs, "scenario": scenario.with_tasks(list(names))})
 
 
 def compatibility_threshold(
