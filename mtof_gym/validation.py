@@ -3,9 +3,25 @@ file's place, the bad key or value, and what is expected."""
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
+from pathlib import Path
 
-__all__ = ["check_keys"]
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["check_keys", "read_toml"]
+
+
+def read_toml(path: Path, error: type[ValueError]) -> dict:
+    """The TOML table of the file ``path``; invalid TOML raises ``error`` naming the file."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML ({exc})") from None
 
 
 def check_keys(

@@ -6,6 +6,7 @@ against the URDF. Each error names the file, the key and the valid choices (or w
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
@@ -108,7 +109,7 @@ def test_icub_file_holds_the_numbers_the_code_had():
         "l_foot_contact",
         "r_foot_contact",
     )
-    assert spec.base_yaw == pytest.approx(3.141592653589793, abs=0) and spec.fall_height == 0.45
+    assert spec.base_yaw == math.pi and spec.fall_height == 0.45
     assert dict(spec.torque_limits) == {
         "torso_": 36.0,
         "neck_": 10.0,

@@ -31,7 +31,6 @@ import difflib
 import functools
 import importlib.metadata
 import os
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -40,12 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from mtof_gym.errors import RobotError
-from mtof_gym.validation import check_keys
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from mtof_gym.validation import check_keys, read_toml
 
 __all__ = [
     "COM_KEY",
@@ -465,14 +459,6 @@ def _reach(table, where: str) -> dict[str, PalmReach]:
 
 
 # ---------------------------------------------------------------------- registry
-def _read(path: Path) -> dict:
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotError(f"{path}: not valid TOML ({exc})") from None
-
-
 def robot_files() -> dict[str, Path]:
     """The robot files shipped with the package (``envs/robots/*.toml``), keyed by robot name."""
     out: dict[str, Path] = {}
@@ -480,7 +466,7 @@ def robot_files() -> dict[str, Path]:
     for entry in folder.iterdir():
         if entry.name.endswith(".toml"):
             path = Path(str(entry))
-            name = _read(path).get("name")
+            name = read_toml(path, RobotError).get("name")
             if name in out:
                 raise RobotError(f"robot name {name!r} declared by both {out[name]} and {path}")
             out[str(name)] = path
@@ -504,4 +490,4 @@ def load_robot(name_or_path: str | os.PathLike) -> RobotSpec:
             raise RobotError(
                 f"unknown robot {key!r}; expected one of {sorted(shipped)} or a robot file (.toml)"
             )
-    return parse_robot(_read(path), source=str(path))
+    return parse_robot(read_toml(path, RobotError), source=str(path))

@@ -46,7 +46,7 @@ from mtof_gym.cost import DEFAULT_COST, check_cost
 from mtof_gym.errors import ReachWarning, RobotError, ScenarioError
 from mtof_gym.robots.spec import COM_KEY, DEFAULT_ROBOT, SIDES, RobotSpec, load_robot, robot_files
 from mtof_gym.scenarios.success import RULES, SETTLE_WINDOW
-from mtof_gym.validation import check_keys
+from mtof_gym.validation import check_keys, read_toml
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -558,14 +558,6 @@ def _scenario_path(path_or_id: str | os.PathLike) -> Path:
     return path
 
 
-def _read_toml(path: Path) -> dict:
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-
-
 def scenario_data(scenario: str | os.PathLike | Scenario) -> dict:
     """A scenario's full content, as JSON data (what a run records to be reproduced).
 
@@ -580,7 +572,7 @@ def scenario_data(scenario: str | os.PathLike | Scenario) -> dict:
     if isinstance(scenario, Scenario):
         data = {k: v for k, v in dataclasses.asdict(scenario).items() if k != "source"}
     else:
-        data = _read_toml(_scenario_path(scenario))
+        data = read_toml(_scenario_path(scenario), ScenarioError)
     return json.loads(json.dumps(data, default=str))  # tuples become lists
 
 
@@ -596,6 +588,6 @@ def load_scenario(path_or_id: str | Path) -> Scenario:
             (:func:`check_reach`).
     """
     path = _scenario_path(path_or_id)
-    scenario = _parse(_read_toml(path), source=str(path))
+    scenario = _parse(read_toml(path, ScenarioError), source=str(path))
     _warn_unreachable(scenario)
     return scenario
