@@ -134,7 +134,8 @@ def _search(
         stage, mean=np.asarray(start, float), sigma=sigma, popsize=POPSIZES[stage], seed=0,
         bounds=(-1.0, 1.0),
     )  # fmt: skip
-    used, best, best_x = 0, np.inf, np.asarray(start, float)
+    best_x = np.asarray(start, float)  # the start is the closest until a sample beats it
+    best, used = witness_measure(evaluator.map([best_x])[0], needed), 1
     while used < budget and not opt.stop():
         samples = opt.ask()
         records = evaluator.map(list(samples))
