@@ -388,24 +388,7 @@ class Optimizer(Counters, ABC):
     def _check_bounds(
         self, bounds: tuple[ArrayLike, ArrayLike], mean: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        dim = self._dim
-        if not isinstance(bounds, tuple | list) or len(bounds) != 2:
-            raise OptimizerError(
-                f"bounds must be a (lower, upper) pair of numbers or arrays of shape ({dim},), "
-                f"got {bounds!r}"
-            )
-        lower = as_vector("bounds[0] (lower)", bounds[0], dim)
-        upper = as_vector("bounds[1] (upper)", bounds[1], dim)
-        for label, arr in (("lower", lower), ("upper", upper)):
-            if np.isnan(arr).any():
-                raise OptimizerError(f"{label} bound contains NaN: {arr.tolist()}")
-        if (lower > upper).any():
-            i = int(np.flatnonzero(lower > upper)[0])
-            raise OptimizerError(
-                f"lower bound > upper bound at index {i}: {float(lower[i])} > {float(upper[i])}"
-            )
-        check_inside(mean, lower, upper)
-        return lower, upper
+        return check_bounds(bounds, mean)
 
     # --- hooks for subclasses ----------------------------------------------------------------
 
@@ -767,6 +750,35 @@ def check_finite_costs(costs: NDArray[np.float64]) -> None:
             "penalty for failed rollouts (falls, simulation errors), so a non-finite cost is a bug "
             "in the cost function."
         )
+
+
+def check_bounds(
+    bounds: tuple[ArrayLike, ArrayLike], mean: NDArray[np.float64], *, strict: bool = False
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Validate a box ``(lower, upper)`` for ``mean`` (dim,): numbers or arrays (dim,), no NaN,
+    lower <= upper (``strict``: lower < upper, for libraries that cannot fix a coordinate), and
+    ``mean`` inside. Returns the two bounds as arrays (dim,); raises :class:`OptimizerError`
+    naming the bad value otherwise."""
+    dim = mean.size
+    if not isinstance(bounds, tuple | list) or len(bounds) != 2:
+        raise OptimizerError(
+            f"bounds must be a (lower, upper) pair of numbers or arrays of shape ({dim},), "
+            f"got {bounds!r}"
+        )
+    lower = as_vector("bounds[0] (lower)", bounds[0], dim)
+    upper = as_vector("bounds[1] (upper)", bounds[1], dim)
+    for label, arr in (("lower", lower), ("upper", upper)):
+        if np.isnan(arr).any():
+            raise OptimizerError(f"{label} bound contains NaN: {arr.tolist()}")
+    bad = ~(lower < upper) if strict else lower > upper
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise OptimizerError(
+            f"bounds need lower {'<' if strict else '<='} upper everywhere; at index {i}: "
+            f"lower {float(lower[i])}, upper {float(upper[i])}"
+        )
+    check_inside(mean, lower, upper)
+    return lower, upper
 
 
 def check_inside(

@@ -126,7 +126,7 @@ def test_sigma_validation_names_value_and_shape(name: str) -> None:
 def test_bounds_validation() -> None:
     with pytest.raises(OptimizerError, match=r"mean\[1\] = 5.0 lies outside bounds \[0.0, 4.0\]"):
         optimizers.PIBB([1.0, 5.0], 1.0, bounds=(0.0, 4.0))
-    with pytest.raises(OptimizerError, match="lower bound > upper bound at index 0"):
+    with pytest.raises(OptimizerError, match="lower <= upper everywhere; at index 0"):
         optimizers.PIBB([1.0, 1.0], 1.0, bounds=([2.0, 0.0], [1.0, 4.0]))
     with pytest.raises(OptimizerError, match=r"bounds\[1\] \(upper\).*shape \(2,\)"):
         optimizers.PIBB([1.0, 1.0], 1.0, bounds=(0.0, [1.0, 2.0, 3.0]))

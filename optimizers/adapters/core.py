@@ -30,9 +30,8 @@ from optimizers.base import (
     Best,
     Counters,
     RepairSummary,
-    as_vector,
+    check_bounds,
     check_finite_costs,
-    check_inside,
     positive_vector,
     register_state_loader,
 )
@@ -76,22 +75,7 @@ def check_start(
     sigma_vec = positive_vector("sigma", sigma, dim)
     if bounds is None:
         return x0, sigma_vec, None
-    if not isinstance(bounds, tuple | list) or len(bounds) != 2:
-        raise OptimizerError(
-            f"bounds must be a (lower, upper) pair of numbers or arrays of shape ({dim},), "
-            f"got {bounds!r}"
-        )
-    lower = as_vector("bounds[0] (lower)", bounds[0], dim)
-    upper = as_vector("bounds[1] (upper)", bounds[1], dim)
-    bad = np.isnan(lower) | np.isnan(upper) | ~(lower < upper)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise OptimizerError(
-            f"bounds need lower < upper everywhere; at index {i}: lower {float(lower[i])}, "
-            f"upper {float(upper[i])}"
-        )
-    check_inside(x0, lower, upper)
-    return x0, sigma_vec, (lower, upper)
+    return x0, sigma_vec, check_bounds(bounds, x0, strict=True)
 
 
 class Adapter(Counters, ABC):
