@@ -156,7 +156,9 @@ def main(argv: list[str] | None = None) -> int:
     for s in reported:
         rows = store.rows[store.rows.scenario == s]
         sigma, rates = recommended(rows)
-        sel = rows[(rows.sigma == sigma) & (rows.i >= 0) & (rows.i < args.n)]
+        # This run's scenarios up to its --n; the others with every episode they have.
+        upto = args.n if s in args.scenarios else len(rows)
+        sel = rows[(rows.sigma == sigma) & (rows.i >= 0) & (rows.i < upto)]
         zero = rows[rows.i < 0].iloc[0]
         successes, n = int(sel.success.sum()), len(sel)
         p = successes / n if n else float("nan")
