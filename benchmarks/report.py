@@ -89,17 +89,37 @@ def witnesses() -> str:
     ]
     for env_id in mtof_gym.SCENARIO_IDS:
         w = load_witness(env_id)
+        needed = mtof_gym.load_scenario(env_id).success_goals
+
+        def _needed(errors: dict, needed=needed) -> str:
+            return _per_task({n: errors[n] for n in needed}, _cm)
+
         if w is None:
-            lines.append(f"| `{env_id}` | open: no witness known | - | - |")
+            closest = RESULTS / "witness_search" / f"{env_id}.json"
+            if not closest.is_file():
+                lines.append(f"| `{env_id}` | open: no witness known | - | - |")
+                continue
+            c = json.loads(closest.read_text())
+            r = c["record"]
+            lines.append(
+                f"| `{env_id}` | open: none in the last search ({c['found_by']['rollouts']} "
+                f"rollouts); its closest action | {_needed(r['rule_errors'])} | "
+                f"{_cm(r['support_margin'])} |"
+            )
             continue
         r = w["record"]
         how = w["found_by"]["how"]
         if how == "search":
             f = w["found_by"]
             how = f"search ({f['stage']} stage), {f['rollouts']} rollouts, seed {f['seed']}"
-        errors = _per_task(r["rule_errors"], _cm)
+        errors = _needed(r["rule_errors"])
         lines.append(f"| `{env_id}` | {how} | {errors} | {_cm(r['support_margin'])} |")
-    return "\n".join(lines) + "\n\n*Files: `envs/witnesses/<id>.json`.*\n"
+    return (
+        "\n".join(lines)
+        + "\n\n*Files: `envs/witnesses/<id>.json`; for an open id, the closest action of its last "
+        "search in `benchmarks/results/witness_search/<id>.json` (a longer search starts from it: "
+        "`python benchmarks/witnesses.py --ids ID --stages cmaes --start-from FILE`).*\n"
+    )
 
 
 def rates() -> str:

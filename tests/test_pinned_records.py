@@ -61,6 +61,12 @@ PINNED = {
         True,
         {"left_hand": True, "right_hand": True},
     ),
+    "MTOF-G1-Workspace-v1": (
+        0.100826,
+        {"left_hand": 0.07138, "right_hand": 0.06693},
+        False,
+        {"left_hand": False, "right_hand": False},
+    ),
     "MTOF-G1-WorkspaceDeactivation-v1": (
         0.100826,
         {"left_hand": 0.07138, "right_hand": 0.06693},

@@ -36,9 +36,12 @@ OTHERS = (
     "MTOF-G1-Configuration-v1",
     "MTOF-G1-HeadAndPalms-v1",
     "MTOF-G1-Reach-v1",
+    "MTOF-G1-Workspace-v1",
     "MTOF-G1-WorkspaceDeactivation-v1",
     "MTOF-HeadAndPalms-v1",
 )
+#: The ids that start at v1 (no v0).
+NEW_IN_V1 = ("MTOF-G1-Workspace-v1",)
 #: The iCub's task frames.
 FRAMES = {"l_hand": "left", "r_hand": "right"}
 TOP_KEYS = ["deactivation", "deactivation_margin", "description", "hold", "id", "robot", "tasks"]
@@ -58,7 +61,7 @@ def ok_data() -> dict:
 # ---------------------------------------------------------------------- shipped files
 def test_shipped_files_are_the_registered_ids():
     files = scenario_files()
-    legacy = tuple(i.replace("-v1", "-v0") for i in SHIPPED + OTHERS)
+    legacy = tuple(i.replace("-v1", "-v0") for i in SHIPPED + OTHERS if i not in NEW_IN_V1)
     assert tuple(files) == tuple(sorted(SHIPPED + OTHERS + legacy))
     assert mtof_gym.ENV_IDS == SHIPPED and mtof_gym.CURRENT_IDS == SHIPPED + OTHERS
     assert mtof_gym.LEGACY_IDS == legacy
@@ -606,4 +609,5 @@ def test_shipped_success_criteria():
 def test_every_v1_scenario_holds_at_most_2_s_and_names_its_rule(env_id):
     sc = load_scenario(env_id)
     assert 0.5 <= sc.hold <= 2.0
-    assert sc.success_at == ("attained" if env_id == "MTOF-Workspace-v1" else "settled")
+    without_deactivation = ("MTOF-Workspace-v1", "MTOF-G1-Workspace-v1")  # paper IV-D 1
+    assert sc.success_at == ("attained" if env_id in without_deactivation else "settled")
