@@ -103,6 +103,33 @@ def tier(action0_success: bool, p: float) -> str:
     return next(name for floor, name in TIERS if p >= floor)
 
 
+def summarise(rows: pd.DataFrame, ids, n_of: dict[str, int]) -> dict:
+    """difficulty.json from the episodes on record: every id of ``ids`` that has episodes, its
+    difficulty from its first ``n_of[id]`` episodes at its recommended sigma (every one it has
+    for an id not in ``n_of``, so a run for a few scenarios keeps the others' figures)."""
+    out: dict = {"rules": __doc__.split("THE RULES")[1].split("The actions of")[0].strip()}
+    for s in [i for i in ids if i in set(rows.scenario)]:
+        mine = rows[rows.scenario == s]
+        sigma, rates = recommended(mine)
+        upto = n_of.get(s, len(mine))
+        sel = mine[(mine.sigma == sigma) & (mine.i >= 0) & (mine.i < upto)]
+        zero = mine[mine.i < 0].iloc[0]
+        successes, n = int(sel.success.sum()), len(sel)
+        p = successes / n if n else float("nan")
+        out[s] = {
+            "completion_by_sigma": rates,
+            "sigma": sigma,
+            "n": n,
+            "successes": successes,
+            "p": p,
+            "ci95": list(wilson(successes, n)),
+            "complete": float(sel.complete.mean()) if n else float("nan"),
+            "action0": {"success": bool(zero.success), "ending": zero.ending, "cost": zero.cost},
+            "tier": tier(bool(zero.success), p),
+        }
+    return out
+
+
 class Store:
     """Episodes on disk, appended as they come (resumable)."""
 
@@ -149,30 +176,8 @@ def main(argv: list[str] | None = None) -> int:
     for s in args.scenarios:
         sigma_of[s], _ = recommended(store.rows[store.rows.scenario == s])
     _run(store, [(s, i, sigma_of[s]) for s in args.scenarios for i in range(args.n)], args.workers)
-    out = {"rules": __doc__.split("THE RULES")[1].split("The actions of")[0].strip()}
-    # Every scenario with episodes on record, so a pass 2 run for a few scenarios keeps the others'
-    # figures (their n says how far their pass 2 got).
-    reported = [s for s in mtof_gym.CURRENT_IDS if s in set(store.rows.scenario)]
-    for s in reported:
-        rows = store.rows[store.rows.scenario == s]
-        sigma, rates = recommended(rows)
-        # This run's scenarios up to its --n; the others with every episode they have.
-        upto = args.n if s in args.scenarios else len(rows)
-        sel = rows[(rows.sigma == sigma) & (rows.i >= 0) & (rows.i < upto)]
-        zero = rows[rows.i < 0].iloc[0]
-        successes, n = int(sel.success.sum()), len(sel)
-        p = successes / n if n else float("nan")
-        out[s] = {
-            "completion_by_sigma": rates,
-            "sigma": sigma,
-            "n": n,
-            "successes": successes,
-            "p": p,
-            "ci95": list(wilson(successes, n)),
-            "complete": float(sel.complete.mean()) if n else float("nan"),
-            "action0": {"success": bool(zero.success), "ending": zero.ending, "cost": zero.cost},
-            "tier": tier(bool(zero.success), p),
-        }
+    out = summarise(store.rows, mtof_gym.CURRENT_IDS, {s: args.n for s in args.scenarios})
+    reported = [s for s in out if s != "rules"]
     (args.out / "difficulty.json").write_text(json.dumps(out, indent=1) + "\n")
     for s in reported:
         r = out[s]

@@ -310,3 +310,29 @@ def test_reproduce_paper_reads_the_recording_columns():
     rec = recording(position, position.copy(), [-0.1, 0.0, 0.1, 0.2], active=active)
     dist = load_script("reproduce_paper")._palm_distance(rec.to_dataframe())
     assert list(dist.index) == [0.0, 0.1] and np.allclose(dist.to_numpy(), 0.5)
+
+
+def test_difficulty_summary_keeps_the_other_scenarios_samples():
+    """A difficulty run for one scenario with a small --n reports that scenario on its first n
+    episodes and every other one on all it has (it once cut the others' 500 to the run's n)."""
+    diff = load_script("difficulty")
+    rows = []
+    for sid, n in (("A-v1", 500), ("B-v1", 60)):
+        rows.append({"scenario": sid, "i": -1, "sigma": 0.0, "complete": True,
+                     "ending": "complete", "success": False, "cost": 1.0})  # fmt: skip
+        for sigma in diff.SIGMAS:  # the start-scale rule's 50 per sigma, all complete
+            for i in range(diff.RULE_SAMPLES):
+                rows.append({"scenario": sid, "i": i, "sigma": sigma, "complete": True,
+                             "ending": "complete", "success": False, "cost": 1.0})  # fmt: skip
+        top = diff.SIGMAS[-1]
+        for i in range(diff.RULE_SAMPLES, n):
+            rows.append({"scenario": sid, "i": i, "sigma": top, "complete": True,
+                         "ending": "complete", "success": i % 10 == 0, "cost": 1.0})  # fmt: skip
+    out = diff.summarise(pd.DataFrame(rows), ("A-v1", "B-v1", "C-v1"), {"B-v1": 55})
+    assert set(out) == {"rules", "A-v1", "B-v1"}
+    assert out["A-v1"]["sigma"] == diff.SIGMAS[-1] and out["A-v1"]["n"] == 500
+    assert out["A-v1"]["successes"] == 45  # i = 50, 60, ..., 490
+    assert out["B-v1"]["n"] == 55 and out["B-v1"]["successes"] == 1  # i = 50
+    assert (
+        out["A-v1"]["tier"] == "medium" and out["A-v1"]["ci95"][0] < 0.09 < out["A-v1"]["ci95"][1]
+    )
