@@ -280,17 +280,36 @@ def suite() -> str:
         "| pair | triples | Wilcoxon p (runtimes) | median runtimes | McNemar p at each budget |",
         "|---|---|---|---|---|",
     ]
+
+    def _p(entry: dict, key: str) -> str:  # raw p, and Holm's over the pairs when recorded
+        holm = entry.get(f"{key}_holm")
+        return f"{entry[key]:.2g}" + ("" if holm is None else f" (Holm {holm:.2g})")
+
     for t in s["tests"]:
         med = " / ".join(f"{v:.0f}" for v in t["median_runtime"].values())
-        mcn = ", ".join(f"{b}: {t[f'at_{b}']['mcnemar_p']:.2g}" for b in budgets)
+        mcn = ", ".join(f"{b}: {_p(t[f'at_{b}'], 'mcnemar_p')}" for b in budgets)
         tests.append(
-            f"| {t['a']} vs {t['b']} | {t['triples']} | {t['wilcoxon_p']:.2g} | {med} | {mcn} |"
+            f"| {t['a']} vs {t['b']} | {t['triples']} | {_p(t, 'wilcoxon_p')} | {med} | {mcn} |"
         )
     text += (
         "Pairwise tests over the (scenario, instance, seed) triples both optimisers finished (an "
         "unsolved run ranks after every solved one; median runtimes at twice the budget mean "
-        "unsolved):\n\n" + "\n".join(tests) + "\n\n"
+        "unsolved; Holm's adjustment is over the optimiser pairs of each test):\n\n"
+        + "\n".join(tests)
+        + "\n\n"
     )
+    spread = s.get("start_spread_over_sigma")
+    if spread:
+        cells = [
+            f"{opt} {min(v.values()):.2f}" + ("" if max(v.values()) - min(v.values()) < 0.005
+                                              else f"-{max(v.values()):.2f}")
+            for opt, v in spread.items()
+        ]  # fmt: skip
+        text += (
+            "The first population's spread (root mean square of its coordinates, seed 0) as a "
+            "multiple of the scenario's recommended sigma, every optimiser given that sigma in "
+            "its library's terms: " + ", ".join(cells) + ".\n\n"
+        )
     text += (
         f"Runs finished: {s['runs_finished']} of {s['runs_planned']} planned; complete triples "
         f"(every optimiser finished): {s['complete_triples']}. CPU hours: {s['cpu_hours']:.1f}; "

@@ -32,7 +32,10 @@ versions and the CPU; read them with ``pandas.read_csv(path, comment="#")``):
 
 Statistics: for each pair of optimisers, a Wilcoxon signed-rank test over the triples of their
 runtimes (an unsolved run ranks after every solved one) and, at each reported budget, an exact
-McNemar test (binomial test of the triples one solves and the other does not).
+McNemar test (binomial test of the triples one solves and the other does not); each test's
+p-values also Holm-adjusted over the optimiser pairs (``*_holm``). ``summary.json`` also gives
+each optimiser's first-population spread as a multiple of the recommended sigma
+(``start_spread_over_sigma``: how far each library takes the scale it is given).
 
     python benchmarks/suite.py [--quick] [--budget 300] [--instances 1 2 3] [--seeds 0 1 2]
         [--optimizers ...] [--scenarios ...] [--workers 2] [--ray-address ADDR]
@@ -54,6 +57,7 @@ import argparse
 import itertools
 import json
 import math
+import shutil
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -214,7 +218,22 @@ def pairwise_tests(runs: pd.DataFrame, budgets: list[int]) -> list[dict]:
             p = stats.binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else 1.0
             entry[f"at_{budget}"] = {"only_a": only_a, "only_b": only_b, "mcnemar_p": float(p)}
         out.append(entry)
+    # Every pair is tested: Holm's step-down adjustment over the pairs, per test.
+    families = [("wilcoxon_p", out)] + [("mcnemar_p", [e[f"at_{b}"] for e in out]) for b in budgets]
+    for field, entries in families:
+        for entry, q in zip(entries, holm([d[field] for d in entries]), strict=True):
+            entry[f"{field}_holm"] = q
     return out
+
+
+def holm(pvalues: list[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (family-wise error over the given tests)."""
+    m, order = len(pvalues), np.argsort(pvalues, kind="stable")
+    adjusted, running = [0.0] * m, 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * pvalues[i]))
+        adjusted[i] = running
+    return adjusted
 
 
 def tiers_of(scenarios: list[str]) -> dict[str, str]:
@@ -257,9 +276,12 @@ def ioh_log(evaluations: pd.DataFrame, folder: Path, dims: dict[str, int]) -> bo
         import ioh
     except ImportError:
         return False
+    # Written anew from every finished run: ioh would add "-1", "-2" folders beside old ones.
+    shutil.rmtree(folder, ignore_errors=True)
     for (opt, env_id, instance), g in evaluations.groupby(["optimizer", "scenario", "instance"]):
         logger = ioh.logger.Analyzer(
-            root=str(folder), folder_name=opt.replace(":", "-"), algorithm_name=opt,
+            root=str(folder), folder_name=f"{opt.replace(':', '-')}_{env_id}_i{instance}",
+            algorithm_name=opt,
             store_positions=False,
         )  # fmt: skip
         for _, run in g.groupby("seed"):
@@ -310,6 +332,36 @@ def _jobs(args) -> list[tuple]:
     return [(env_id, k, opt, seed) for seed, k, env_id, opt in grid]
 
 
+def start_spreads(scenarios: list[str], names: list[str], budget: int) -> dict:
+    """Per optimiser and scenario, the spread of the first population the suite's runs draw
+    (seed 0), as a multiple of the scenario's recommended sigma: the root mean square of the
+    samples' coordinates (the start mean is 0). Every optimiser is given that sigma in its
+    library's own terms (a nevergrad optimiser as its parametrisation's mutation scale), and this
+    shows how far each takes it. No rollout is run."""
+    import gymnasium as gym
+
+    import optimizers
+
+    out: dict = {}
+    for env_id in scenarios:
+        env = gym.make(env_id, compatibility=False)
+        dim, sigma = int(env.action_space.shape[0]), float(env.unwrapped.recommended_sigma)
+        env.close()
+        for name in names:
+            extra = (
+                {"budget": updates_for(budget) * POPSIZE}
+                if "budget" in optimizers.options(name)
+                else {}
+            )
+            opt = optimizers.make(
+                name, mean=np.zeros(dim), sigma=sigma, popsize=POPSIZE, seed=0,
+                bounds=(-1.0, 1.0), **extra,
+            )  # fmt: skip
+            samples = np.asarray(opt.ask(), float)
+            out.setdefault(name, {})[env_id] = float(np.sqrt(np.mean(samples**2)) / sigma)
+    return out
+
+
 def complete_triples(runs: pd.DataFrame, optimizers: list[str]) -> pd.DataFrame:
     """The runs of the (scenario, instance, seed) triples every optimiser has finished."""
     triple = ["scenario", "instance", "seed"]
@@ -333,7 +385,9 @@ def _run_all(args, jobs: list[tuple]) -> list[pd.DataFrame]:
             frames.append(frame)
             solved = frame["success"].any()
             first = int(frame.loc[frame["success"], "rollouts"].min()) if solved else None
-            print(f"[{k}/{len(work)}] {tuple(frame.iloc[0, :4])}: {first}", file=sys.stderr)
+            print(
+                f"[{k}/{len(work)}] {tuple(frame.iloc[0, :4].tolist())}: {first}", file=sys.stderr
+            )
     return frames
 
 
@@ -419,6 +473,7 @@ def report(args, evaluations: pd.DataFrame, planned: int) -> dict:
         },
         "tests": pairwise_tests(runs, budgets),
         "ioh_log": ioh_log(evaluations, args.out / "ioh", dims),
+        "start_spread_over_sigma": start_spreads(sorted(tiers), args.optimizers, args.budget),
     }
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     for opt, value in summary["auc"].items():

@@ -184,7 +184,8 @@ def test_suite_runtimes_ecdf_ert_and_tests_on_known_runs():
     )
     (test,) = suite.pairwise_tests(runs, [5, 10])
     assert (test["a"], test["b"], test["triples"]) == ("a", "b", 3)
-    assert test["at_5"] == {"only_a": 3, "only_b": 0, "mcnemar_p": pytest.approx(0.25)}
+    assert test["at_5"] == {"only_a": 3, "only_b": 0, "mcnemar_p": pytest.approx(0.25),
+                            "mcnemar_p_holm": pytest.approx(0.25)}  # fmt: skip  # one pair
     assert 0 < test["wilcoxon_p"] <= 0.25
     assert suite.updates_for(300) == 34 and 1 + 34 * 9 >= 300
 
@@ -336,3 +337,19 @@ def test_difficulty_summary_keeps_the_other_scenarios_samples():
     assert (
         out["A-v1"]["tier"] == "medium" and out["A-v1"]["ci95"][0] < 0.09 < out["A-v1"]["ci95"][1]
     )
+
+
+def test_suite_holm_adjustment_matches_its_definition():
+    suite = load_script("suite")
+    # Sorted 0.01 < 0.02 < 0.04 < 0.5: 4 x 0.01, max(3 x 0.02, .04), max(2 x 0.04, .06), 0.5.
+    np.testing.assert_allclose(suite.holm([0.04, 0.5, 0.01, 0.02]), [0.08, 0.5, 0.04, 0.06])
+    assert suite.holm([0.6, 0.7]) == [1.0, 1.0] and suite.holm([]) == []
+
+
+def test_suite_start_spreads_name_each_optimisers_scale():
+    """PI^BB, random search and TBPSA start at the sigma they are given; the figure is what the
+    library does with it, measured without a rollout."""
+    suite = load_script("suite")
+    spread = suite.start_spreads(["MTOF-Workspace-v1"], ["pibb", "random", "ng:TBPSA"], 300)
+    for name in ("pibb", "random", "ng:TBPSA"):
+        assert 0.8 < spread[name]["MTOF-Workspace-v1"] < 1.2
