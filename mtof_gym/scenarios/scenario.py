@@ -33,7 +33,6 @@ import dataclasses
 import json
 import os
 import re
-import sys
 import warnings
 import zlib
 from dataclasses import dataclass, field, fields
@@ -47,11 +46,6 @@ from mtof_gym.errors import ReachWarning, RobotError, ScenarioError
 from mtof_gym.robots.spec import COM_KEY, DEFAULT_ROBOT, SIDES, RobotSpec, load_robot, robot_files
 from mtof_gym.scenarios.success import RULES, SETTLE_WINDOW
 from mtof_gym.validation import check_keys, read_toml
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "COM_KEY",
@@ -539,8 +533,8 @@ def scenario_files() -> dict[str, Path]:
     for package in SCENARIO_PACKAGES:
         for entry in resources.files(package).iterdir():  # folders (robots/, v0/) are skipped
             if entry.name.endswith(".toml"):
-                with entry.open("rb") as fh:
-                    out[tomllib.load(fh)["id"]] = Path(str(entry))
+                path = Path(str(entry))
+                out[read_toml(path, ScenarioError)["id"]] = path
     return dict(sorted(out.items()))
 
 
