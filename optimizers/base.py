@@ -366,7 +366,7 @@ class Optimizer(Counters, ABC):
         self._lower: NDArray[np.float64] | None = None
         self._upper: NDArray[np.float64] | None = None
         if bounds is not None:
-            self._lower, self._upper = self._check_bounds(bounds, mean_arr)
+            self._lower, self._upper = check_bounds(bounds, mean_arr)
 
         if isinstance(seed, np.random.Generator):
             self._rng = seed
@@ -382,13 +382,6 @@ class Optimizer(Counters, ABC):
         self._rng_before_ask: dict[str, Any] | None = None
         self._n_repaired = 0
         self._last_repair: RepairSummary | None = None
-
-    # --- validation -----------------------------------------------------------------------------
-
-    def _check_bounds(
-        self, bounds: tuple[ArrayLike, ArrayLike], mean: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        return check_bounds(bounds, mean)
 
     # --- hooks for subclasses ----------------------------------------------------------------
 
