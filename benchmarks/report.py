@@ -43,6 +43,11 @@ def _per_task(values: dict, fmt=lambda v: f"{v:.2f}") -> str:
     return ", ".join(f"{n} {'-' if v is None else fmt(v)}" for n, v in values.items())
 
 
+def _needed(errors: dict, needed) -> str:
+    """The errors [cm] of the goals a scenario's success needs, as :func:`_per_task`."""
+    return _per_task({n: errors[n] for n in needed}, _cm)
+
+
 def _missing(path: Path, command: str) -> str:
     return f"Not run yet: `{command}` writes `{path.relative_to(ROOT)}`.\n"
 
@@ -90,10 +95,6 @@ def witnesses() -> str:
     for env_id in mtof_gym.SCENARIO_IDS:
         w = load_witness(env_id)
         needed = mtof_gym.load_scenario(env_id).success_goals
-
-        def _needed(errors: dict, needed=needed) -> str:
-            return _per_task({n: errors[n] for n in needed}, _cm)
-
         if w is None:
             closest = RESULTS / "witness_search" / f"{env_id}.json"
             if not closest.is_file():
@@ -103,7 +104,7 @@ def witnesses() -> str:
             r = c["record"]
             lines.append(
                 f"| `{env_id}` | open: none in the last search ({c['found_by']['rollouts']} "
-                f"rollouts); its closest action | {_needed(r['rule_errors'])} | "
+                f"rollouts); its closest action | {_needed(r['rule_errors'], needed)} | "
                 f"{_cm(r['support_margin'])} |"
             )
             continue
@@ -112,7 +113,7 @@ def witnesses() -> str:
         if how == "search":
             f = w["found_by"]
             how = f"search ({f['stage']} stage), {f['rollouts']} rollouts, seed {f['seed']}"
-        errors = _needed(r["rule_errors"])
+        errors = _needed(r["rule_errors"], needed)
         lines.append(f"| `{env_id}` | {how} | {errors} | {_cm(r['support_margin'])} |")
     return (
         "\n".join(lines)
@@ -300,11 +301,11 @@ def suite() -> str:
     )
     spread = s.get("start_spread_over_sigma")
     if spread:
+        ranges = {opt: (min(v.values()), max(v.values())) for opt, v in spread.items()}
         cells = [
-            f"{opt} {min(v.values()):.2f}" + ("" if max(v.values()) - min(v.values()) < 0.005
-                                              else f"-{max(v.values()):.2f}")
-            for opt, v in spread.items()
-        ]  # fmt: skip
+            f"{opt} {lo:.2f}" if hi - lo < 0.005 else f"{opt} {lo:.2f}-{hi:.2f}"
+            for opt, (lo, hi) in ranges.items()
+        ]
         text += (
             "The first population's spread (root mean square of its coordinates, seed 0) as a "
             "multiple of the scenario's recommended sigma, every optimiser given that sigma in "
