@@ -340,23 +340,19 @@ def start_spreads(scenarios: list[str], names: list[str], budget: int) -> dict:
     shows how far each takes it. No rollout is run."""
     import gymnasium as gym
 
-    import optimizers
+    from mtof_gym.run.optimize import new_optimizer, sigma_vector
 
     out: dict = {}
     for env_id in scenarios:
         env = gym.make(env_id, compatibility=False)
-        dim, sigma = int(env.action_space.shape[0]), float(env.unwrapped.recommended_sigma)
+        base = env.unwrapped
+        sigma = float(base.recommended_sigma)
+        sigma_vec = sigma_vector(base.parameters.labels, sigma)  # as run_optimization's
         env.close()
         for name in names:
-            extra = (
-                {"budget": updates_for(budget) * POPSIZE}
-                if "budget" in optimizers.options(name)
-                else {}
+            opt = new_optimizer(
+                name, sigma_vec, popsize=POPSIZE, seed=0, updates=updates_for(budget)
             )
-            opt = optimizers.make(
-                name, mean=np.zeros(dim), sigma=sigma, popsize=POPSIZE, seed=0,
-                bounds=(-1.0, 1.0), **extra,
-            )  # fmt: skip
             samples = np.asarray(opt.ask(), float)
             out.setdefault(name, {})[env_id] = float(np.sqrt(np.mean(samples**2)) / sigma)
     return out

@@ -99,6 +99,7 @@ __all__ = [
     "load_checkpoint",
     "load_params",
     "make_evaluator",
+    "new_optimizer",
     "run_optimization",
     "sigma_vector",
 ]
@@ -480,20 +481,32 @@ def _optimizer(settings: dict, checkpoint: dict | None, sigma: np.ndarray, dim: 
         if opt.dim != dim:
             raise OptimizationError(f"{out}: checkpoint has dim {opt.dim}, the env has {dim}")
         return opt
+    return new_optimizer(
+        settings["optimizer"], sigma, popsize=settings["popsize"], seed=settings["seed"],
+        updates=settings["updates"], options=settings["optimizer_options"],
+    )  # fmt: skip
+
+
+def new_optimizer(
+    name: str,
+    sigma: np.ndarray,
+    *,
+    popsize: int,
+    seed: int,
+    updates: int,
+    options: Mapping[str, Any] | None = None,
+):
+    """The optimiser a new run starts: ``name`` from action 0 in the action box, at ``sigma``
+    (dim,) (see :func:`sigma_vector`); an optimiser that plans by a budget of evaluations
+    (nevergrad's) is given ``updates * popsize``."""
     extra = {}
-    if "budget" in optimizers.options(settings["optimizer"]):
+    if "budget" in optimizers.options(name):
         # nevergrad plans by its budget of evaluations (NGOpt picks its algorithm by it).
-        extra["budget"] = settings["updates"] * settings["popsize"]
+        extra["budget"] = updates * popsize
     return optimizers.make(
-        settings["optimizer"],
-        mean=np.zeros(dim),
-        sigma=sigma,
-        popsize=settings["popsize"],
-        seed=settings["seed"],
-        bounds=(-1.0, 1.0),
-        **extra,
-        **settings["optimizer_options"],
-    )
+        name, mean=np.zeros(len(sigma)), sigma=sigma, popsize=popsize, seed=seed,
+        bounds=(-1.0, 1.0), **extra, **(options or {}),
+    )  # fmt: skip
 
 
 def _start(
