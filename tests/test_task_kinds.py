@@ -151,7 +151,7 @@ def test_standing_keeps_its_com_target_without_a_com_task(robot_assets):
 # ---------------------------------------------------------------------- shipped results
 @pytest.mark.parametrize(
     ("env_id", "cost"),
-    [("MTOF-Configuration-v0", 0.05243015154378235), ("MTOF-Workspace-v0", 0.08247424399177387)],
+    [("MTOF-Configuration-v0", 0.0524302), ("MTOF-Workspace-v0", 0.0824742)],
 )
 def test_the_icubs_shipped_costs_are_unchanged(env_id, cost):
     """Keying tasks by frame instead of hand side changes nothing. Within 1e-4 relative: CPUs
