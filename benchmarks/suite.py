@@ -44,7 +44,9 @@ each optimiser's first-population spread as a multiple of the recommended sigma
 rollouts) writes to ``benchmarks/results/suite_quick/``.
 
 Resumable: the runs go seed by seed, instance by instance (every optimiser on a triple before the
-next triple), each checkpointed in ``runs/``; run the same command again to go on. ``--report-only``
+next triple), each checkpointed in ``runs/``; run the same command again to go on. ``runs/`` is not
+committed: a run that the committed ``suite.csv`` holds finished is taken from it, not run again,
+so a fresh clone goes on where the committed results stop. ``--report-only``
 runs nothing and reports the finished runs: ``summary.json`` says how many of the planned runs
 are finished (``runs_planned``, ``runs_finished``); the ECDFs, their areas, the solved fractions and
 the tests use the triples every optimiser finished (``complete_triples``), the ERT table and
@@ -110,12 +112,32 @@ def finished(path: Path, budget: int) -> bool:
     return load_checkpoint(path)["update"] >= updates_for(budget) or _truthy(done["success"]).any()
 
 
+def recorded_runs(path: Path, budget: int) -> dict[tuple, pd.DataFrame]:
+    """The finished runs of a committed ``suite.csv`` (its budget spent or a success found), by
+    (scenario, instance, optimizer, seed): the record of every evaluation, so that a fresh clone,
+    which has no ``runs/`` checkpoints, goes on from the committed results instead of running
+    them again (the same seed gives the same numbers). Empty without the file."""
+    if not path.is_file():
+        return {}
+    done = pd.read_csv(path, comment="#")
+    keys = ["scenario", "instance", "optimizer", "seed"]
+    out = {}
+    for key, g in done.groupby(keys, sort=False):
+        g = g.assign(is_mean=_truthy(g["is_mean"]), success=_truthy(g["success"]))
+        if g["update"].max() >= updates_for(budget) or g["success"].any():
+            out[tuple(key)] = g.reset_index(drop=True)
+    return out
+
+
 def run_one(args: tuple) -> pd.DataFrame | None:
-    """One resumable run (serial, in a pool process); its evaluations, labelled. With ``run``
+    """One resumable run (serial, in a pool process); its evaluations, labelled. A run whose
+    checkpoint is missing but which ``recorded`` holds finished is not run again. With ``run``
     False, only a finished run's evaluations (None for one not over)."""
-    job, out, budget, run = args
+    job, out, budget, run, recorded = args
     env_id, instance, optimizer, seed = job
     path = run_dir(out, job)
+    if recorded is not None and not (path / "results.csv").is_file():
+        return recorded
     if not finished(path, budget):
         if not run:
             return None
@@ -366,7 +388,8 @@ def complete_triples(runs: pd.DataFrame, optimizers: list[str]) -> pd.DataFrame:
 
 
 def _run_all(args, jobs: list[tuple]) -> list[pd.DataFrame]:
-    work = [(job, args.out, args.budget, not args.report_only) for job in jobs]
+    recorded = recorded_runs(args.out / "suite.csv", args.budget)
+    work = [(job, args.out, args.budget, not args.report_only, recorded.get(job)) for job in jobs]
     if args.report_only:
         return [f for f in map(run_one, work) if f is not None]
     if args.ray_address:

@@ -207,6 +207,21 @@ def test_suite_orders_runs_by_triple_and_tests_only_finished_pairs():
     assert sorted(complete["seed"].unique()) == [0, 1] and len(complete) == 4
 
 
+def test_suite_goes_on_from_the_committed_evaluations_without_checkpoints(tmp_path):
+    suite = load_script("suite")
+    # a: solved at rollout 2 (finished); b: 10 rollouts of a 300-rollout budget, no success.
+    frame = _evaluations({("a", 0): 2, ("b", 0): None})
+    suite.write_csv(frame, tmp_path / "suite.csv", {"cpu": "x"})
+    recorded = suite.recorded_runs(tmp_path / "suite.csv", budget=300)
+    assert list(recorded) == [("S-v1", 1, "a", 0)]
+    assert recorded[("S-v1", 1, "a", 0)]["success"].tolist() == [False, True]
+    # A finished run held by the record is returned as it is, not run (S-v1 is no scenario).
+    job = ("S-v1", 1, "a", 0)
+    back = suite.run_one((job, tmp_path, 300, True, recorded[job]))
+    pd.testing.assert_frame_equal(back, recorded[job])
+    assert suite.recorded_runs(tmp_path / "missing.csv", budget=300) == {}
+
+
 def test_suite_csvs_carry_versions_and_read_back(tmp_path):
     suite = load_script("suite")
     from mtof_gym.run.provenance import versions
