@@ -123,6 +123,58 @@ def witnesses() -> str:
     )
 
 
+PROBES = ROOT / "benchmarks" / "probes" / "results"
+END_EQ = (
+    "python benchmarks/probes/end_equilibrium.py "
+    "--out benchmarks/probes/results/end_equilibrium.json"
+)
+
+
+def open_ids() -> str:
+    """What the open ids' episodes end in: each needed task alone at action 0, and its final
+    error over action 0, the kept closest action and seeded random actions (complete episodes)."""
+    path = PROBES / "end_equilibrium.json"
+    data = _load(path)
+    if data is None:
+        return _missing(path, END_EQ)
+    lines = [
+        "Every DMP ends on its goal, so the hold that the settled rule judges is the controller's "
+        "equilibrium with the references on their goals; an action changes it only through the "
+        "posture the motion ends in. Errors [cm] of each needed task: alone at action 0 (final); "
+        "with all tasks, over action 0, the kept closest action and seeded random actions "
+        "(complete episodes), final and where the rule looks (a deactivated task: at its "
+        "deactivation):\n",
+        "| id | task | alone, action 0 | all: final, least | all: final, most "
+        "| all: rule's, least | complete episodes |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for env_id, res in data["ids"].items():
+        for name, t in res["tasks"].items():
+            lines.append(
+                f"| `{env_id}` | {name} | {_cm(t['alone_action_0'])} | {_cm(t['final_min'])} | "
+                f"{_cm(t['final_max'])} | {_cm(t['rule_min'])} | {res['complete_episodes']} |"
+            )
+    text = "\n".join(lines) + "\n\n" + _source(path, END_EQ)
+    hold = _load(PROBES / "joint_reach_g1_configuration.json")
+    if hold is not None:
+        for pair in hold["pairs"]:
+            free, held = pair["pelvis_free"], pair["pelvis_held"]
+            text += (
+                f"\nCan the controller hold both palms of `{pair['source']}` on their goals? "
+                f"Whole-body IK ({hold['starts']} starts), then {hold['hold']:g} s held from its "
+                f"posture: pelvis free, IK {_cm(max(free['ik_errors']))} cm, held "
+                f"{_cm(max(free['hold_final_errors']))} cm (holdable: {free['holdable']}); pelvis "
+                f"orientation held, IK {_cm(max(held['ik_errors']))} cm, held "
+                f"{_cm(max(held['hold_final_errors']))} cm (holdable: {held['holdable']}).\n\n"
+            )
+        text += _source(
+            PROBES / "joint_reach_g1_configuration.json",
+            "cd benchmarks/probes && python joint_reach.py --ids MTOF-G1-Configuration-v1 "
+            "--out results/joint_reach_g1_configuration.json",
+        )
+    return text
+
+
 def rates() -> str:
     path = RESULTS / "rates" / "rates.json"
     data = _load(path)
@@ -322,6 +374,7 @@ def suite() -> str:
 SECTIONS = (
     ("Scenarios", scenarios),
     ("Witnesses", witnesses),
+    ("What the open ids' episodes end in", open_ids),
     ("The rates the simulation runs at", rates),
     ("Speed", speed),
     ("The main job (README command 1)", main_job),

@@ -28,6 +28,7 @@ from analysis import END_MARGIN
 from joint_ik import hold_configuration, holdable, joint_ik
 
 from mtof_gym.episode import REACHED
+from mtof_gym.robots.spec import DEFAULT_ROBOT
 from mtof_gym.run.rundir import write_json_atomic
 from mtof_gym.scenarios.scenario import load_scenario
 
@@ -60,14 +61,16 @@ def interfering_pairs(paths: list[Path]) -> list[dict]:
 
 
 def check(pair: dict, starts: int, hold: float, seed: int) -> dict:
-    """Both IKs and their holds for one pair."""
+    """Both IKs and their holds for one pair (on ``pair["robot"]``, the iCub by default)."""
     out = dict(pair)
+    robot = pair.get("robot", DEFAULT_ROBOT)
     goals = {"left_hand": pair["left_goal"], "right_hand": pair["right_goal"]}
     for label, weight in (("pelvis_free", 0.0), ("pelvis_held", 1.0)):
         ik = joint_ik(
-            pair["left_goal"], pair["right_goal"], starts=starts, seed=seed, pelvis_weight=weight
-        )
-        h = hold_configuration(ik["q"], goals, duration=hold)
+            pair["left_goal"], pair["right_goal"], starts=starts, seed=seed,
+            pelvis_weight=weight, robot=robot,
+        )  # fmt: skip
+        h = hold_configuration(ik["q"], goals, duration=hold, robot=robot)
         out[label] = {
             "ik_errors": [ik["left"], ik["right"]],
             "ik_pelvis_turn": ik["pelvis_turn"],
@@ -88,17 +91,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--starts", type=int, default=16, help="IK starting postures per pair")
     p.add_argument("--hold", type=float, default=3.0, help="hold from the IK posture [s]")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--ids", nargs="+", default=["MTOF-Configuration-v0"],
+        help="scenarios whose two palm goals are checked first, each on its own robot",
+    )  # fmt: skip
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks/probes/results/joint_reach.json")
     args = p.parse_args(argv)
-    shipped = load_scenario("MTOF-Configuration-v0")
-    shipped_pair = {
-        "left_goal": [float(x) for x in shipped.tasks[0].goal],
-        "right_goal": [float(x) for x in shipped.tasks[1].goal],
-        "source": "MTOF-Configuration-v0",
-    }
-    pairs = [shipped_pair, *interfering_pairs(args.results)]
-    print(f"{len(pairs)} pairs (the shipped one first)", flush=True)
+    shipped = []
+    for env_id in args.ids:
+        scenario = load_scenario(env_id)
+        shipped.append(
+            {
+                "left_goal": [float(x) for x in scenario.task("left_hand").goal],
+                "right_goal": [float(x) for x in scenario.task("right_hand").goal],
+                "source": env_id,
+                "robot": scenario.robot,
+            }
+        )
+    pairs = [*shipped, *interfering_pairs(args.results)]
+    print(f"{len(pairs)} pairs (the scenarios' first)", flush=True)
     rows = []
     with ProcessPoolExecutor(args.workers) as pool:
         futures = [pool.submit(check, pair, args.starts, args.hold, args.seed) for pair in pairs]
