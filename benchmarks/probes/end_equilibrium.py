@@ -30,7 +30,6 @@ import sys
 import warnings
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
 import mtof_gym
@@ -56,6 +55,7 @@ def _errors(env, action) -> dict:
 
 
 def probe(env_id: str, n: int) -> dict:
+    """The measurements above for one scenario (an id or a scenario file)."""
     scenario = load_scenario(env_id)
     needed = list(scenario.success_goals)
     alone = {}
@@ -64,13 +64,12 @@ def probe(env_id: str, n: int) -> dict:
         single.reset(seed=0)
         alone[name] = _errors(single, np.zeros(single.action_space.shape))["final_errors"][name]
         single.close()
-    env = gym.make(env_id, compatibility=False)
+    env = MultiTaskEnv(scenario, compatibility=False)
     env.reset(seed=0)
-    base = env.unwrapped
-    sigma = sigma_vector(base.parameters.labels, float(base.recommended_sigma))
+    sigma = sigma_vector(env.parameters.labels, float(env.recommended_sigma))
     rng = np.random.default_rng(0)
     actions = {"action 0": np.zeros(env.action_space.shape)}
-    kept = SEARCH / f"{env_id}.json"
+    kept = SEARCH / f"{scenario.id}.json"
     if kept.is_file():
         actions["closest kept"] = np.asarray(json.loads(kept.read_text())["action"], float)
     for k in range(n):

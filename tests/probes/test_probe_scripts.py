@@ -192,3 +192,14 @@ def test_joint_reach_keeps_interfering_pairs_and_basin_probe_ranks_by_margin(tmp
     held = {**pairs[0], "pelvis_held": {"hold_final_errors": [0.012, 0.018]}}
     # margins: alone 2 - 1.5 = 0.5 cm, together 6 - 5 = 1 cm, hold 2 - 1.8 = 0.2 cm
     assert basin_probe.margin(held) == pytest.approx(0.002)
+
+
+def test_end_equilibrium_measures_a_short_scenario(short_scenario_file):
+    """The short scenario's palms reach alone and together: small errors, every episode kept."""
+    res = load_script("end_equilibrium").probe(str(short_scenario_file), n=1)
+    assert res["needed"] == ["left_hand", "right_hand"]
+    assert set(res["records"]) == {"action 0", "random 0"} and res["complete_episodes"] == 2
+    for name in res["needed"]:
+        t = res["tasks"][name]
+        assert t["alone_action_0"] < 0.02 and t["final_min"] <= t["final_max"] < 0.05
+        assert t["rule_min"] == min(r["rule_errors"][name] for r in res["records"].values())
