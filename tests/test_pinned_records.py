@@ -1,8 +1,11 @@
 """Every shipped id's action-0 record, pinned: the cost, the final errors and the verdicts.
 
-Tolerances that CPU differences do not break (the same MuJoCo and placo on two x86 machines
-differ by 2.4e-5 relative in cost) but a real change does: cost within 1e-4 relative (1e-7
-absolute for the tutorials' near-zero costs), final errors
+Tolerances that CPU differences do not break but a real change does. The same MuJoCo and placo
+on three x86 machines gave costs 2.4e-5 relative apart (test case 1's v0), and 3.9e-4 for the
+iCub head-and-palms, whose action-0 episode keeps its centre of pressure 0.3 mm inside a foot
+(0.0406539 where it was pinned and on CI, 0.0406696 on an AMD EPYC with AVX-512; final errors
+within 0.01 mm).
+So: cost within 1e-3 relative (1e-7 absolute for the tutorials' near-zero costs), final errors
 within 0.2 mm, the verdicts exactly (the closest to its threshold, the G1 head-and-palms' head,
 ends 0.75 mm over 2 cm). A change that moves them changes what an id gives: it makes a new
 version of the id (CHANGELOG.md, "Environments")."""
@@ -110,6 +113,6 @@ def test_action_0_record_is_pinned(env_id):
     _, reward, *_, info = env.step(np.zeros(env.action_space.shape))
     env.close()
     assert info["termination_reason"] is None
-    assert info["cost"] == pytest.approx(cost, rel=1e-4, abs=1e-7) and reward == -info["cost"]
+    assert info["cost"] == pytest.approx(cost, rel=1e-3, abs=1e-7) and reward == -info["cost"]
     assert info["final_errors"] == pytest.approx(final, abs=2e-4)
     assert info["success"] is success and info["goals_reached"] == reached
