@@ -102,10 +102,13 @@ def witnesses() -> str:
                 continue
             c = json.loads(closest.read_text())
             r = c["record"]
+            if "searches" in c:
+                spent = f"{c['rollouts_in_all']} rollouts over {len(c['searches'])} searches"
+            else:
+                spent = f"the last search ({c['found_by']['rollouts']} rollouts)"
             lines.append(
-                f"| `{env_id}` | open: none in the last search ({c['found_by']['rollouts']} "
-                f"rollouts); its closest action | {_needed(r['rule_errors'], needed)} | "
-                f"{_cm(r['support_margin'])} |"
+                f"| `{env_id}` | open: none in {spent}; its closest action | "
+                f"{_needed(r['rule_errors'], needed)} | {_cm(r['support_margin'])} |"
             )
             continue
         r = w["record"]

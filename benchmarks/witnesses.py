@@ -194,6 +194,7 @@ def find(
     start, used = np.zeros(own.spec_dim), 0
     if args.start_from is not None:
         start, _ = load_params(args.start_from)
+    initial = start.copy()
     sigma = own.sigma if args.search_sigma is None else args.search_sigma
     with make_evaluator("process", spec, workers=workers) as evaluator:
         for stage in args.stages:
@@ -212,6 +213,10 @@ def find(
                 return _witness(env_id, action, record, how, zero["success"])
     CLOSEST.mkdir(parents=True, exist_ok=True)
     closest = own.map([start])[0]
+    this = {**found_by, "rollouts": used, "sigma": sigma}
+    searches = [*_earlier_searches(args.start_from, env_id), this]
+    # The kept action is this search's unless it never beat the action it started from.
+    this["improved"] = args.start_from is None or not np.array_equal(start, initial)
     (CLOSEST / f"{env_id}.json").write_text(
         json.dumps(
             plain_json(
@@ -220,7 +225,9 @@ def find(
                     "action": [float(x) for x in start],
                     "measure": witness_measure(closest, needed),
                     "record": {k: closest[k] for k in KEEP if k in closest},
-                    "found_by": {**found_by, "rollouts": used, "sigma": sigma},
+                    "found_by": this,
+                    "searches": searches,
+                    "rollouts_in_all": sum(int(x["rollouts"]) for x in searches),
                 }
             ),
             indent=1,
@@ -229,6 +236,17 @@ def find(
     )
     print(f"{env_id}: no witness in {used} rollouts: open", file=sys.stderr)
     return None
+
+
+def _earlier_searches(start_from: Path | None, env_id: str) -> list[dict]:
+    """The searches behind a kept closest action a search starts from (its ``searches``, or its
+    one ``found_by`` for a record written before they were kept); none for another file."""
+    if start_from is None or Path(start_from).suffix != ".json":
+        return []
+    data = json.loads(Path(start_from).read_text())
+    if data.get("env_id") != env_id or "found_by" not in data:
+        return []
+    return list(data.get("searches", [data["found_by"]]))
 
 
 def main(argv: list[str] | None = None) -> int:

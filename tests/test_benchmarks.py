@@ -368,3 +368,17 @@ def test_suite_start_spreads_name_each_optimisers_scale():
     spread = suite.start_spreads(["MTOF-Workspace-v1"], ["pibb", "random", "ng:TBPSA"], 300)
     for name in ("pibb", "random", "ng:TBPSA"):
         assert 0.8 < spread[name]["MTOF-Workspace-v1"] < 1.2
+
+
+def test_witness_search_keeps_the_searches_behind_a_kept_action(tmp_path):
+    witnesses = load_script("witnesses")
+    first = {"command": "a", "rollouts": 411, "sigma": 0.025}
+    kept = tmp_path / "kept.json"
+    kept.write_text(json.dumps({"env_id": "S-v1", "found_by": first}))
+    assert witnesses._earlier_searches(kept, "S-v1") == [first]  # a record without a history
+    second = {"command": "b", "rollouts": 800, "sigma": 0.05, "improved": False}
+    kept.write_text(json.dumps({"env_id": "S-v1", "found_by": second,
+                                "searches": [first, second]}))  # fmt: skip
+    assert witnesses._earlier_searches(kept, "S-v1") == [first, second]
+    assert witnesses._earlier_searches(kept, "T-v1") == []  # another id's record
+    assert witnesses._earlier_searches(None, "S-v1") == []
