@@ -158,24 +158,32 @@ def open_ids() -> str:
                 f"{_cm(t['final_max'])} | {_cm(t['rule_min'])} | {res['complete_episodes']} |"
             )
     text = "\n".join(lines) + "\n\n" + _source(path, END_EQ)
-    hold = _load(PROBES / "joint_reach_g1_configuration.json")
-    if hold is not None:
-        for pair in hold["pairs"]:
-            free, held = pair["pelvis_free"], pair["pelvis_held"]
+    path = PROBES / "joint_reach_open_ids.json"
+    hold = _load(path)
+    command = (
+        "cd benchmarks/probes && python joint_reach.py --ids MTOF-G1-Configuration-v1 "
+        "MTOF-G1-HeadAndPalms-v1 MTOF-HeadAndPalms-v1 --out results/joint_reach_open_ids.json"
+    )
+    if hold is None:
+        return text + "\n" + _missing(path, command)
+    text += (
+        "\nCan the controller hold every goal at once? A whole-body IK puts the palms (and the "
+        f"head) on their goals ({hold['starts']} starts), the simulator starts at rest in its "
+        f"posture with the references on the goals, and after {hold['hold']:g} s every goal must "
+        "be within 2 cm (*holdable*). Errors [cm]: the IK's largest, then per goal after the hold "
+        "(left palm, right palm, then the head):\n\n"
+        "| id | pelvis | IK, largest | after the hold | end | holdable |\n"
+        "|---|---|---|---|---|---|\n"
+    )
+    for pair in hold["pairs"]:
+        for label, name in (("pelvis_free", "free"), ("pelvis_held", "held")):
+            r = pair[label]
+            after = ", ".join(_cm(e) for e in r["hold_final_errors"])
             text += (
-                f"\nCan the controller hold both palms of `{pair['source']}` on their goals? "
-                f"Whole-body IK ({hold['starts']} starts), then {hold['hold']:g} s held from its "
-                f"posture: pelvis free, IK {_cm(max(free['ik_errors']))} cm, held "
-                f"{_cm(max(free['hold_final_errors']))} cm (holdable: {free['holdable']}); pelvis "
-                f"orientation held, IK {_cm(max(held['ik_errors']))} cm, held "
-                f"{_cm(max(held['hold_final_errors']))} cm (holdable: {held['holdable']}).\n\n"
+                f"| `{pair['source']}` | {name} | {_cm(max(r['ik_errors']))} | {after} | "
+                f"{r['hold_termination'] or 'complete'} | {r['holdable']} |\n"
             )
-        text += _source(
-            PROBES / "joint_reach_g1_configuration.json",
-            "cd benchmarks/probes && python joint_reach.py --ids MTOF-G1-Configuration-v1 "
-            "--out results/joint_reach_g1_configuration.json",
-        )
-    return text
+    return text + "\n" + _source(path, command)
 
 
 def rates() -> str:

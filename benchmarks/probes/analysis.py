@@ -334,6 +334,7 @@ def static_ik(
     robot: str = DEFAULT_ROBOT,
     pelvis_weight: float = 0.0,
     start: np.ndarray | None = None,
+    others: Mapping[str, Sequence[float]] | None = None,
 ) -> dict[str, Any]:
     """Whole-body IK from the standing pose: feet fixed, CoM x-y over the feet, palms on goals.
 
@@ -353,9 +354,12 @@ def static_ik(
             pose, as the controller's standing task does (0: the pelvis is free).
         start: the configuration the IK starts from (pinocchio order; default the standing
             pose). The feet, CoM and waist targets are always the standing pose's.
+        others: further position goals, the robot file's extra frame key (e.g. "head") ->
+            its goal (3,) [m], weighted as the palms.
 
     Returns:
-        ``left`` / ``right``: each palm's distance to its goal at the end [m]; ``torso``: the
+        ``left`` / ``right``: each palm's distance to its goal at the end [m]; ``others``:
+        each further goal's key -> its distance [m] (empty without ``others``); ``torso``: the
         torso joints [rad]; ``torso_margin``; ``com_error_xy`` [m]; ``n_joints``;
         ``foot_drift``: the feet's largest displacement [m]; ``q``: the whole configuration
         (pinocchio order, floating base first); ``qp_error``: None, or the
@@ -397,6 +401,9 @@ def static_ik(
     for side, goal in (("left", left), ("right", right)):
         hands[side] = solver.add_position_task(a.hand_frames[side], np.asarray(goal, float))
         hands[side].configure(side, "soft", 1.0)
+    others = {k: np.asarray(g, float) for k, g in (others or {}).items()}
+    for key, goal in others.items():
+        solver.add_position_task(a.frames[key], goal).configure(key, "soft", 1.0)
     solver.add_regularization_task(1e-4)
     if start is not None:
         robot.state.q = np.asarray(start, dtype=float)
@@ -415,6 +422,10 @@ def static_ik(
     out: dict[str, Any] = {
         side: float(np.linalg.norm(robot.get_T_world_frame(a.hand_frames[side])[:3, 3] - g))
         for side, g in (("left", left), ("right", right))
+    }
+    out["others"] = {
+        k: float(np.linalg.norm(robot.get_T_world_frame(a.frames[k])[:3, 3] - g))
+        for k, g in others.items()
     }
     names = list(robot.joint_names())
     out["torso"] = [float(robot.get_joint(n)) for n in a.torso_joints]

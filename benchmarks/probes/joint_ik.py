@@ -85,6 +85,7 @@ def joint_ik(
     torso_margin: float = 0.0,
     iterations: int = 300,
     robot: str = DEFAULT_ROBOT,
+    others: Mapping[str, Sequence[float]] | None = None,
 ) -> dict[str, Any]:
     """The best of :func:`~analysis.static_ik` from several starting postures.
 
@@ -102,10 +103,12 @@ def joint_ik(
         torso_margin: the torso ranges shrunk by this at both ends [rad].
         iterations: IK iterations per start.
         robot: the robot (a robot file's name).
+        others: further goals for ``static_ik`` (e.g. {"head": goal}).
 
     Returns:
-        The best start's ``static_ik`` result (smallest larger palm error) with ``start`` (its
-        index), ``pelvis_turn`` [rad] and ``per_start``: each start's ``[left, right]`` [m].
+        The best start's ``static_ik`` result (smallest largest error, palms and others) with
+        ``start`` (its index), ``pelvis_turn`` [rad] and ``per_start``: each start's
+        ``[left, right, *others]`` errors [m].
 
     Raises:
         ValueError: ``starts`` < 1 or ``spread`` outside (0, 1].
@@ -134,14 +137,19 @@ def joint_ik(
             robot=robot,
             pelvis_weight=pelvis_weight,
             start=q,
+            others=others,
         )
-        per_start.append([res["left"], res["right"]])
-        if best is None or max(res["left"], res["right"]) < max(best["left"], best["right"]):
+        per_start.append([res["left"], res["right"], *res["others"].values()])
+        if best is None or _worst(res) < _worst(best):
             best = dict(res, start=k)
     assert best is not None
     best["pelvis_turn"] = pelvis_turn(best["q"], robot)
     best["per_start"] = per_start
     return best
+
+
+def _worst(res: Mapping[str, Any]) -> float:
+    return max(res["left"], res["right"], *res["others"].values())
 
 
 def hold_configuration(

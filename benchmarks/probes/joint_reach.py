@@ -64,19 +64,20 @@ def check(pair: dict, starts: int, hold: float, seed: int) -> dict:
     """Both IKs and their holds for one pair (on ``pair["robot"]``, the iCub by default)."""
     out = dict(pair)
     robot = pair.get("robot", DEFAULT_ROBOT)
-    goals = {"left_hand": pair["left_goal"], "right_hand": pair["right_goal"]}
+    others = pair.get("others", {})
+    goals = {"left_hand": pair["left_goal"], "right_hand": pair["right_goal"], **others}
     for label, weight in (("pelvis_free", 0.0), ("pelvis_held", 1.0)):
         ik = joint_ik(
             pair["left_goal"], pair["right_goal"], starts=starts, seed=seed,
-            pelvis_weight=weight, robot=robot,
+            pelvis_weight=weight, robot=robot, others=others,
         )  # fmt: skip
         h = hold_configuration(ik["q"], goals, duration=hold, robot=robot)
         out[label] = {
-            "ik_errors": [ik["left"], ik["right"]],
+            "ik_errors": [ik["left"], ik["right"], *ik["others"].values()],
             "ik_pelvis_turn": ik["pelvis_turn"],
             "ik_torso": ik["torso"],
             "ik_start": ik["start"],
-            "hold_final_errors": [h["final_errors"]["left_hand"], h["final_errors"]["right_hand"]],
+            "hold_final_errors": [h["final_errors"][k] for k in goals],
             "hold_termination": h["termination_reason"],
             "hold_torso_end": h["torso_end"],
             "hold_pelvis_turn_end": h["pelvis_turn_end"],
@@ -101,10 +102,16 @@ def main(argv: list[str] | None = None) -> int:
     shipped = []
     for env_id in args.ids:
         scenario = load_scenario(env_id)
+        others = {  # the scenario's other frame goals (the chest, the head), held too
+            t.key: [float(x) for x in t.goal]
+            for t in scenario.optimised_tasks
+            if t.key in ("chest", "head")
+        }
         shipped.append(
             {
                 "left_goal": [float(x) for x in scenario.task("left_hand").goal],
                 "right_goal": [float(x) for x in scenario.task("right_hand").goal],
+                "others": others,
                 "source": env_id,
                 "robot": scenario.robot,
             }

@@ -76,3 +76,20 @@ def test_a_posture_that_is_a_fall_is_a_result():
     hold = hold_configuration(q, {"left_hand": [0.3, 0.1, 0.7]}, duration=0.1)
     assert hold["termination_reason"] == "fall" and not holdable(hold)
     assert hold["final_errors"]["left_hand"] == float("inf")
+
+
+def test_ik_holds_a_further_goal_and_is_judged_by_its_worst_error():
+    """A head goal 5 cm below where the head stands pulls the IK down; the best start is the one
+    whose largest error (palms and head) is smallest."""
+    from analysis import static_ik
+
+    stand = static_ik(OLD_LEFT, OLD_RIGHT, iterations=1, others={})
+    assert stand["others"] == {}
+    sim = Simulator(assets(), ("head",))
+    head = np.asarray(sim.task_start[0], float)
+    res = joint_ik(OLD_LEFT, OLD_RIGHT, starts=2, pelvis_weight=1.0,
+                   others={"head": head - [0.0, 0.0, 0.05]})  # fmt: skip
+    assert set(res["others"]) == {"head"} and res["others"]["head"] < 0.05
+    assert all(len(p) == 3 for p in res["per_start"])  # left, right, head
+    best = max(res["left"], res["right"], res["others"]["head"])
+    assert best == min(max(p) for p in res["per_start"])
