@@ -45,7 +45,12 @@ def test_the_witness_replays(env_id):
     assert info["success"], info["rule_errors"]
     assert info["termination_reason"] is None and info["support_margin"] >= MARGIN_SUPPORT / 2
     needed = mtof_gym.load_scenario(env_id).success_goals
-    # Its record on this machine: the margins it was accepted with, to within a millimetre.
+    # Its record, on any machine: the margins it was accepted with, to within a millimetre, and
+    # the errors it was recorded with, to within 0.1 mm. The cost only within 2 %: a balance
+    # term (the shortfall of the centre of pressure's margin) moves with the contacts' last
+    # digits. MTOF-Configuration-v1's witness costs 0.7 % less on an AMD EPYC with AVX-512 than
+    # where it was found (margin 1.05 against 1.02 cm), its errors equal to 0.01 mm.
     assert all(info["rule_errors"][n] <= 0.016 for n in needed)
-    assert info["cost"] == pytest.approx(witness["record"]["cost"], rel=1e-3)
+    assert info["rule_errors"] == pytest.approx(witness["record"]["rule_errors"], abs=1e-4)
+    assert info["cost"] == pytest.approx(witness["record"]["cost"], rel=2e-2)
     assert meets_margin(witness["record"], list(needed)) == []
