@@ -71,7 +71,12 @@ def _episode(runner: EpisodeRunner) -> dict:
     t_dmp = time.perf_counter() - t0
     del refs
     rec = runner.run().recording
-    return {"dmp": t_dmp, "wall": rec.wall_time, **rec.timing, "ticks": rec.n_ticks}
+    cfg = runner.simulator.config
+    # Ticks this rollout simulated: its recording's, less the settle's when it was restored.
+    settle = 0 if rec.settle_reused else round(cfg.settle / cfg.control_period)
+    simulated = rec.n_ticks - round(cfg.settle / cfg.control_period) + settle
+    return {"dmp": t_dmp, "wall": rec.wall_time, **rec.timing, "ticks": simulated,
+            "settle_ticks": settle}  # fmt: skip
 
 
 def placo_share(env_id: str = SCENARIO) -> dict:
@@ -112,15 +117,14 @@ def measure(env_id: str = SCENARIO, episodes: int = 5) -> dict:
     old_wall = float(np.median([r["wall"] for r in old_rows]))
     cfg = runner.simulator.config
     covered = scenario.duration + cfg.settle  # robot time of an episode [s]
-    settle_ticks = round(cfg.settle / cfg.control_period)
-    ticks = med["ticks"] - settle_ticks  # simulated per rollout (the settle is restored)
+    ticks = med["ticks"]  # simulated per rollout (measured: a restored settle is not)
     out = {
         "scenario": env_id,
         "episodes": episodes,
         "control_period_s": cfg.control_period,
         "physics_dt_s": cfg.physics_dt,
         "ticks_simulated_per_episode": int(ticks),
-        "settle_ticks_simulated_per_episode": 0,
+        "settle_ticks_simulated_per_episode": int(max(r["settle_ticks"] for r in rows)),
         "tick_ms": med["wall"] / ticks * 1e3,
         "qp_ms": med["qp"] / ticks * 1e3,
         "physics_ms": med["physics"] / ticks * 1e3,

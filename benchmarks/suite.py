@@ -15,8 +15,10 @@ Written to ``benchmarks/results/suite/`` (every CSV starts with a ``#`` line of 
 versions and the CPU; read them with ``pandas.read_csv(path, comment="#")``):
 
 - ``suite.csv``: every evaluation, one row per rollout (scenario, instance, optimizer, seed,
-  rollouts, cost, success, is_mean, update);
-- ``runs.csv``: one row per run (runtime to success or empty, rollouts used, best cost);
+  rollouts, cost, success, is_mean, update, wall_time, and the platform of the machine that ran
+  it: a resumed suite may mix machines, ``summary.json`` counts the runs of each);
+- ``runs.csv``: one row per run (runtime to success or empty, rollouts used, best cost,
+  platform);
 - ``instances.csv``: per graded scenario and instance, its goals, whether its tasks interfere
   (each alone and together, action 0: ``mtof diagnose``'s verdict) and whether a witness is
   known (instance 1: the shipped witness; others: a success found by any run of the suite);
@@ -120,6 +122,11 @@ def recorded_runs(path: Path, budget: int) -> dict[tuple, pd.DataFrame]:
     if not path.is_file():
         return {}
     done = pd.read_csv(path, comment="#")
+    if "platform" not in done:  # written before runs kept their machine: the header's is the
+        # machine of the file's last report, not necessarily of every run
+        with path.open() as fh:
+            header = json.loads(fh.readline()[1:])["versions"]["platform"]
+        done["platform"] = f"not recorded (file header: {header})"
     keys = ["scenario", "instance", "optimizer", "seed"]
     out = {}
     for key, g in done.groupby(keys, sort=False):
@@ -148,6 +155,8 @@ def run_one(args: tuple) -> pd.DataFrame | None:
             seed=seed, backend="serial", out=path, resume=True, progress=False,
             stop_on_success=True, env_kwargs={"instance": instance, "compatibility": False},
         )  # fmt: skip
+    from mtof_gym.run.rundir import load_checkpoint
+
     df = pd.read_csv(path / "results.csv")
     return pd.DataFrame(
         {
@@ -161,6 +170,8 @@ def run_one(args: tuple) -> pd.DataFrame | None:
             "cost": df["cost"].astype(float),
             "success": _truthy(df["success"]),
             "wall_time": df["wall_time"].astype(float),
+            # The machine the run was made on (a suite may be finished on another).
+            "platform": load_checkpoint(path)["versions"]["platform"],
         }
     )
 
@@ -181,6 +192,7 @@ def runs_table(evaluations: pd.DataFrame, budget: int) -> pd.DataFrame:
                 "rollouts_used": int(g["rollouts"].max()),
                 "budget": budget,
                 "best_cost": float(g["cost"].min()),
+                "platform": g["platform"].iloc[0] if "platform" in g else None,
             }
         )
     return pd.DataFrame(rows)
@@ -481,6 +493,11 @@ def report(args, evaluations: pd.DataFrame, planned: int) -> dict:
         "budget_rollouts": budget,
         "runs_planned": planned,
         "runs_finished": len(all_runs),
+        # Finished runs per machine: a resumed suite may mix them, and the costs of one action
+        # differ between CPUs in their last digits (more where a balance term is declared).
+        "runs_per_platform": {
+            str(k): int(v) for k, v in all_runs["platform"].value_counts().items()
+        },
         "complete_triples": int(runs[["scenario", "instance", "seed"]].drop_duplicates().shape[0]),
         # The episodes' own wall time: what the suite costs on one core, resumes included.
         "cpu_hours": float(evaluations["wall_time"].sum() / 3600),

@@ -211,10 +211,15 @@ def test_suite_goes_on_from_the_committed_evaluations_without_checkpoints(tmp_pa
     suite = load_script("suite")
     # a: solved at rollout 2 (finished); b: 10 rollouts of a 300-rollout budget, no success.
     frame = _evaluations({("a", 0): 2, ("b", 0): None})
-    suite.write_csv(frame, tmp_path / "suite.csv", {"cpu": "x"})
+    suite.write_csv(frame, tmp_path / "suite.csv", {"versions": {"platform": "old-machine"}})
     recorded = suite.recorded_runs(tmp_path / "suite.csv", budget=300)
     assert list(recorded) == [("S-v1", 1, "a", 0)]
     assert recorded[("S-v1", 1, "a", 0)]["success"].tolist() == [False, True]
+    # A file written before the runs kept their platform: not recorded, the header's named.
+    unknown = "not recorded (file header: old-machine)"
+    assert set(recorded[("S-v1", 1, "a", 0)]["platform"]) == {unknown}
+    runs = suite.runs_table(recorded[("S-v1", 1, "a", 0)], 300)
+    assert runs["platform"].tolist() == [unknown]
     # A finished run held by the record is returned as it is, not run (S-v1 is no scenario).
     job = ("S-v1", 1, "a", 0)
     back = suite.run_one((job, tmp_path, 300, True, recorded[job]))
@@ -271,10 +276,11 @@ def test_speed_measure_splits_a_tick():
     parts = res["qp_share"] + res["physics_share"] + res["glue_share"]
     assert parts == pytest.approx(1.0, abs=1e-9)
     assert res["faster_than_real_time"] > 0 and 0 < res["dmp_share_of_episode"] < 1
-    cfg = SimulationConfig()  # the settle, then the scenario's motion, in control ticks
+    cfg = SimulationConfig()  # the settle is restored: only the motion's ticks are simulated
     duration = load_scenario("MTOF-Configuration-v1").duration
-    assert res["ticks_per_episode"] == round((cfg.settle + duration) / cfg.control_period)
-    assert res["episode_simulated_s"] == pytest.approx(cfg.settle + duration)
+    assert res["settle_ticks_simulated_per_episode"] == 0
+    assert res["ticks_simulated_per_episode"] == round(duration / cfg.control_period)
+    assert res["episode_robot_time_s"] == pytest.approx(cfg.settle + duration)
 
 
 @pytest.mark.slow
