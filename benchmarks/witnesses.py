@@ -114,18 +114,32 @@ def _committed(env_id: str, rev: str | None) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def witness_measure(record: dict, needed: list[str]) -> float:
-    """What stage b minimises: the needed goals' errors where the rule looks, summed [m], plus
-    0.5 for an episode that ends early and the centre of pressure's shortfall under 1 cm [m]."""
-    errors = sum(min(record["rule_errors"][n], 1.0) for n in needed)
+MEASURES = ("sum", "excess")
+
+
+def witness_measure(record: dict, needed: list[str], kind: str = "sum") -> float:
+    """What stage b minimises: the needed goals' errors where the rule looks, summed [m]
+    (``kind`` "sum"), or only their excess over the witness margin (``MARGIN_ERROR``, 1.5 cm:
+    "excess", zero when every goal meets it), plus 0.5 for an episode that ends early and the
+    centre of pressure's shortfall under 1 cm [m]. The sum prefers one goal just missed with
+    the others exact to all three within 2 cm; the excess does not."""
+    from mtof_gym.scenarios.witness import MARGIN_ERROR
+
+    clipped = [min(record["rule_errors"][n], 1.0) for n in needed]
+    if kind == "excess":
+        clipped = [max(0.0, e - MARGIN_ERROR) for e in clipped]
+    elif kind != "sum":
+        raise ValueError(f"measure {kind!r}: expected one of {', '.join(MEASURES)}")
+    errors = sum(clipped)
     early = 0.5 if record["termination_reason"] is not None else 0.0
     support = record["support_margin"]
     return float(errors + early + max(0.0, 0.01 - max(support, -1.0)))
 
 
 def _search(
-    stage: str, evaluator, own, start, budget: int, needed: list[str], log: str, sigma: float
-):
+    stage: str, evaluator, own, start, budget: int, needed: list[str], log: str, sigma: float,
+    kind: str = "sum",
+):  # fmt: skip
     """One stage; returns (action, record, rollouts, best action) of the first witness found
     (action None if none)."""
     from mtof_gym.scenarios.witness import meets_margin
@@ -135,20 +149,20 @@ def _search(
         bounds=(-1.0, 1.0),
     )  # fmt: skip
     best_x = np.asarray(start, float)  # the start is the closest until a sample beats it
-    best, used = witness_measure(evaluator.map([best_x])[0], needed), 1
+    best, used = witness_measure(evaluator.map([best_x])[0], needed, kind), 1
     while used < budget and not opt.stop():
         samples = opt.ask()
         records = evaluator.map(list(samples))
         if stage == "pibb":
             costs = [r["cost"] for r in records]
         else:
-            costs = [witness_measure(r, needed) for r in records]
+            costs = [witness_measure(r, needed, kind) for r in records]
         opt.tell(samples, costs)
         mean = np.asarray(opt.mean, float).copy()
         candidates = [*zip(samples, records, strict=True), (mean, evaluator.map([mean])[0])]
         used += len(candidates)
         for x, r in candidates:
-            score = witness_measure(r, needed)
+            score = witness_measure(r, needed, kind)
             if score < best:
                 best, best_x = score, np.asarray(x, float)
             if r["success"] and r["support_margin"] >= 0.01 and not meets_margin(r, needed):
@@ -200,20 +214,21 @@ def find(
         for stage in args.stages:
             share = budget // len(args.stages)
             action, record, n, start = _search(
-                stage, evaluator, own, start, share, needed, env_id, sigma
+                stage, evaluator, own, start, share, needed, env_id, sigma, args.measure
             )
             used += n
             if action is not None:
                 how = {
                     **found_by, "how": "search", "stage": stage, "stages": list(args.stages),
                     "seed": 0, "popsize": POPSIZES[stage], "sigma": sigma, "budget": budget,
+                    "measure_kind": args.measure,
                     "rollouts": used,
                     "start_from": None if args.start_from is None else str(args.start_from),
                 }  # fmt: skip
                 return _witness(env_id, action, record, how, zero["success"])
     CLOSEST.mkdir(parents=True, exist_ok=True)
     closest = own.map([start])[0]
-    this = {**found_by, "rollouts": used, "sigma": sigma}
+    this = {**found_by, "rollouts": used, "sigma": sigma, "measure_kind": args.measure}
     searches = [*_earlier_searches(args.start_from, env_id), this]
     # The kept action is this search's unless it never beat the action it started from.
     this["improved"] = args.start_from is None or not np.array_equal(start, initial)
@@ -223,7 +238,8 @@ def find(
                 {
                     "env_id": env_id,
                     "action": [float(x) for x in start],
-                    "measure": witness_measure(closest, needed),
+                    "measure": witness_measure(closest, needed, args.measure),
+                    "measure_kind": args.measure,
                     "record": {k: closest[k] for k in KEEP if k in closest},
                     "found_by": this,
                     "searches": searches,
@@ -263,6 +279,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--stages", nargs="+", choices=list(POPSIZES), default=["pibb", "cmaes"])
     parser.add_argument("--search-sigma", type=float, default=None, help="default: the scenario's")
     parser.add_argument("--start-from", type=Path, default=None, help="a run to start from")
+    parser.add_argument(
+        "--measure", choices=MEASURES, default="sum",
+        help="what stage b minimises (witness_measure): the errors summed, or their excess over "
+        "the witness margin",
+    )  # fmt: skip
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
     for env_id in args.ids:

@@ -388,3 +388,20 @@ def test_witness_search_keeps_the_searches_behind_a_kept_action(tmp_path):
     assert witnesses._earlier_searches(kept, "S-v1") == [first, second]
     assert witnesses._earlier_searches(kept, "T-v1") == []  # another id's record
     assert witnesses._earlier_searches(None, "S-v1") == []
+
+
+def test_witness_measure_sum_and_excess():
+    witnesses = load_script("witnesses")
+    near = {"rule_errors": {"a": 0.004, "b": 0.005, "c": 0.0203}, "termination_reason": None,
+            "support_margin": 0.02}  # fmt: skip  # one goal just missed, the others exact
+    within = {**near, "rule_errors": {"a": 0.0126, "b": 0.0187, "c": 0.0115}}  # all under 2 cm
+    needed = ["a", "b", "c"]
+    assert witnesses.witness_measure(near, needed) < witnesses.witness_measure(within, needed)
+    excess = [witnesses.witness_measure(r, needed, "excess") for r in (near, within)]
+    assert excess == pytest.approx([0.0203 - 0.015, 0.0187 - 0.015]) and excess[1] < excess[0]
+    fell = {**within, "termination_reason": "fall", "support_margin": 0.004}
+    assert witnesses.witness_measure(fell, needed, "excess") == pytest.approx(
+        excess[1] + 0.5 + 0.006
+    )
+    with pytest.raises(ValueError, match="'max': expected one of sum, excess"):
+        witnesses.witness_measure(near, needed, "max")
