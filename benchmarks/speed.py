@@ -73,9 +73,9 @@ def _episode(runner: EpisodeRunner) -> dict:
     rec = runner.run().recording
     cfg = runner.simulator.config
     # Ticks this rollout simulated: its recording's, less the settle's when it was restored.
-    settle = 0 if rec.settle_reused else round(cfg.settle / cfg.control_period)
-    simulated = rec.n_ticks - round(cfg.settle / cfg.control_period) + settle
-    return {"dmp": t_dmp, "wall": rec.wall_time, **rec.timing, "ticks": simulated,
+    restored = round(cfg.settle / cfg.control_period) if rec.settle_reused else 0
+    settle = round(cfg.settle / cfg.control_period) - restored
+    return {"dmp": t_dmp, "wall": rec.wall_time, **rec.timing, "ticks": rec.n_ticks - restored,
             "settle_ticks": settle}  # fmt: skip
 
 

@@ -111,7 +111,12 @@ def finished(path: Path, budget: int) -> bool:
     if not (path / CHECKPOINT).is_file():
         return False
     done = pd.read_csv(path / "results.csv")
-    return load_checkpoint(path)["update"] >= updates_for(budget) or _truthy(done["success"]).any()
+    return _over(load_checkpoint(path)["update"], _truthy(done["success"]).any(), budget)
+
+
+def _over(update: int, solved: bool, budget: int) -> bool:
+    """A run is over when its updates spent the budget or it found a success."""
+    return update >= updates_for(budget) or bool(solved)
 
 
 def recorded_runs(path: Path, budget: int) -> dict[tuple, pd.DataFrame]:
@@ -131,7 +136,7 @@ def recorded_runs(path: Path, budget: int) -> dict[tuple, pd.DataFrame]:
     out = {}
     for key, g in done.groupby(keys, sort=False):
         g = g.assign(is_mean=_truthy(g["is_mean"]), success=_truthy(g["success"]))
-        if g["update"].max() >= updates_for(budget) or g["success"].any():
+        if _over(g["update"].max(), g["success"].any(), budget):
             out[tuple(key)] = g.reset_index(drop=True)
     return out
 
