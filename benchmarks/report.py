@@ -116,6 +116,14 @@ def witnesses() -> str:
         if how == "search":
             f = w["found_by"]
             how = f"search ({f['stage']} stage), {f['rollouts']} rollouts, seed {f['seed']}"
+            start = ROOT / f["start_from"] if f.get("start_from") else None
+            if start is not None and start.is_file():
+                before = json.loads(start.read_text())
+                if "searches" in before:
+                    how += (
+                        f", from the closest action of {before['rollouts_in_all']} earlier "
+                        f"rollouts over {len(before['searches'])} searches"
+                    )
         errors = _needed(r["rule_errors"], needed)
         lines.append(f"| `{env_id}` | {how} | {errors} | {_cm(r['support_margin'])} |")
     return (
@@ -158,6 +166,16 @@ def open_ids() -> str:
                 f"{_cm(t['final_max'])} | {_cm(t['rule_min'])} | {res['complete_episodes']} |"
             )
     text = "\n".join(lines) + "\n\n" + _source(path, END_EQ)
+    from mtof_gym.scenarios.witness import load_witness
+
+    since = [i for i in data["ids"] if load_witness(i) is not None]
+    if since:
+        text += (
+            "\nProbed while open, with a witness since (graded now): "
+            + ", ".join(f"`{i}`" for i in since)
+            + ". The rows show what the episodes ended in before a witness search found "
+            "another equilibrium.\n"
+        )
     path = PROBES / "joint_reach_open_ids.json"
     hold = _load(path)
     command = (
