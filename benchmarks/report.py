@@ -358,6 +358,25 @@ def suite() -> str:
                 f"| `{r['scenario']}` | {r['optimizer']} | {r['successes']}/{r['runs']} | {e} |"
             )
         text += "\n".join(table) + "\n\n"
+    inst = _load(RESULTS / "suite" / "instances.csv")
+    if inst is not None:
+        has_a0 = "action0_success" in inst.columns
+        table = [
+            "| scenario | instance | interference (action 0) | witness known"
+            + (" | action 0 succeeds |" if has_a0 else " |"),
+            "|---|---|---|---" + ("|---|" if has_a0 else "|"),
+        ]
+        for _, r in inst.iterrows():
+            row = f"| `{r['scenario']}` | {r['instance']} | {r['interference']} | "
+            row += f"{r['witness_known']} |" + (f" {r['action0_success']} |" if has_a0 else "")
+            table.append(row)
+        text += (
+            "Instances (instance 1 is the shipped scenario; the others move its goals within "
+            "3 cm, by the instance number alone; a witness is known for instance 1 from "
+            "`envs/witnesses/`, for the others when a run of the suite succeeded):\n\n"
+            + "\n".join(table)
+            + "\n\n"
+        )
     tests = [
         "| pair | triples | Wilcoxon p (runtimes) | median runtimes | McNemar p at each budget |",
         "|---|---|---|---|---|",
