@@ -21,7 +21,8 @@ versions and the CPU; read them with ``pandas.read_csv(path, comment="#")``):
   platform);
 - ``instances.csv``: per graded scenario and instance, its goals, whether its tasks interfere
   (each alone and together, action 0: ``mtof diagnose``'s verdict) and whether a witness is
-  known (instance 1: the shipped witness; others: a success found by any run of the suite);
+  known (instance 1: the shipped witness; others: a success found by any run of the suite) and
+  whether its action 0 already succeeds (instances are kept whatever it says);
 - ``ert.csv``: the expected running time to success per scenario and optimiser (rollouts of all
   its runs, unsolved ones at their full budget, over its successes) with the number of successes;
 - ``summary.json``: per optimiser the area under the ECDF of the runtime to success (log axis,
@@ -338,7 +339,8 @@ def ioh_log(evaluations: pd.DataFrame, folder: Path, dims: dict[str, int]) -> bo
 
 
 def instance_table(scenarios: list[str], instances: list[int], runs: pd.DataFrame) -> pd.DataFrame:
-    """Per scenario and instance: goals, interference of its tasks (action 0), witness known."""
+    """Per scenario and instance: goals, interference of its tasks (action 0), witness known,
+    whether action 0 already meets the success rule (an instance is never filtered by it)."""
     from mtof_gym.run.compatibility import interference_table, pair_verdicts
     from mtof_gym.run.evaluators import EnvSpec, make_evaluator
     from mtof_gym.scenarios.witness import load_witness
@@ -350,6 +352,7 @@ def instance_table(scenarios: list[str], instances: list[int], runs: pd.DataFram
         scenario = env.unwrapped.base_scenario
         with make_evaluator("serial", spec, env=env) as ev:
             verdicts = pair_verdicts(interference_table(ev, scenario))
+            action0 = ev.map([np.zeros(env.action_space.shape)])[0]
         solved = runs[(runs["scenario"] == env_id) & (runs["instance"] == k)]["runtime"].notna()
         known = (k == 1 and load_witness(env_id) is not None) or bool(solved.any())
         rows.append(
@@ -359,6 +362,7 @@ def instance_table(scenarios: list[str], instances: list[int], runs: pd.DataFram
                 "goals": json.dumps({t.name: list(t.goal) for t in scenario.optimised_tasks}),
                 "interference": "; ".join(f"{v['tasks']}: {v['verdict']}" for v in verdicts),
                 "witness_known": known,
+                "action0_success": bool(action0["success"]),
             }
         )
     return pd.DataFrame(rows)
