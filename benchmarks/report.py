@@ -144,6 +144,8 @@ END_EQ = (
 def open_ids() -> str:
     """What the open ids' episodes end in: each needed task alone at action 0, and its final
     error over action 0, the kept closest action and seeded random actions (complete episodes)."""
+    from mtof_gym.scenarios.witness import load_witness
+
     path = PROBES / "end_equilibrium.json"
     data = _load(path)
     if data is None:
@@ -166,8 +168,6 @@ def open_ids() -> str:
                 f"{_cm(t['final_max'])} | {_cm(t['rule_min'])} | {res['complete_episodes']} |"
             )
     text = "\n".join(lines) + "\n\n" + _source(path, END_EQ)
-    from mtof_gym.scenarios.witness import load_witness
-
     since = [i for i in data["ids"] if load_witness(i) is not None]
     if since:
         text += (
@@ -360,16 +360,15 @@ def suite() -> str:
         text += "\n".join(table) + "\n\n"
     inst = _load(RESULTS / "suite" / "instances.csv")
     if inst is not None:
-        has_a0 = "action0_success" in inst.columns
         table = [
-            "| scenario | instance | interference (action 0) | witness known"
-            + (" | action 0 succeeds |" if has_a0 else " |"),
-            "|---|---|---|---" + ("|---|" if has_a0 else "|"),
+            "| scenario | instance | interference (action 0) | witness known | action 0 succeeds |",
+            "|---|---|---|---|---|",
         ]
         for _, r in inst.iterrows():
-            row = f"| `{r['scenario']}` | {r['instance']} | {r['interference']} | "
-            row += f"{r['witness_known']} |" + (f" {r['action0_success']} |" if has_a0 else "")
-            table.append(row)
+            table.append(
+                f"| `{r['scenario']}` | {r['instance']} | {r['interference']} | "
+                f"{r['witness_known']} | {r.get('action0_success', '-')} |"
+            )
         text += (
             "Instances (instance 1 is the shipped scenario; the others move its goals within "
             "3 cm, by the instance number alone; a witness is known for instance 1 from "

@@ -73,10 +73,10 @@ def _episode(runner: EpisodeRunner) -> dict:
     rec = runner.run().recording
     cfg = runner.simulator.config
     # Ticks this rollout simulated: its recording's, less the settle's when it was restored.
-    restored = round(cfg.settle / cfg.control_period) if rec.settle_reused else 0
-    settle = round(cfg.settle / cfg.control_period) - restored
+    settle = round(cfg.settle / cfg.control_period)
+    restored = settle if rec.settle_reused else 0
     return {"dmp": t_dmp, "wall": rec.wall_time, **rec.timing, "ticks": rec.n_ticks - restored,
-            "settle_ticks": settle}  # fmt: skip
+            "settle_ticks": settle - restored}  # fmt: skip
 
 
 def placo_share(env_id: str = SCENARIO) -> dict:
