@@ -276,6 +276,27 @@ def test_process_backend_gives_the_serial_costs(tiny_kwargs):
         assert {**e, "wall_time": 0} == {**g, "wall_time": 0}
 
 
+def test_an_interrupt_mid_batch_ends_the_workers_and_the_pools_thread(tiny_kwargs):
+    # Ctrl-C while the workers are busy: nothing of the pool may outlive the block. A manager
+    # thread still closing its wake-up pipe at exit races the interpreter's own clean-up of it
+    # (concurrent.futures' _python_exit: "OSError: [Errno 9] Bad file descriptor" on stderr).
+    import _thread
+    import threading
+    from concurrent.futures.process import _ExecutorManagerThread
+
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    with pytest.raises(KeyboardInterrupt):
+        with ProcessEvaluator(EnvSpec(ID, tiny_kwargs), 2) as pool:
+            workers = pool.pids
+            timer.start()
+            pool.map(np.zeros((8, 120)))
+    timer.join()
+    assert [t for t in threading.enumerate() if isinstance(t, _ExecutorManagerThread)] == []
+    for pid in workers:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
 def test_worker_killed_mid_update_is_replaced(serial_run, tiny_kwargs, tmp_path):
     # The first sample evaluated kills its worker (SIGKILL) in the middle of update 1.
     result = run_optimization(

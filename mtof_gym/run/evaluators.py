@@ -366,6 +366,10 @@ class ProcessEvaluator(Evaluator):
         # a pool interrupted before its workers reported).
         pids = {*self.pids, *(getattr(pool, "_processes", None) or {})}
         processes = [p for p in multiprocessing.active_children() if p.pid in pids]
+        # shutdown(wait=False) forgets the executor's manager thread, so a later shutdown(wait=True)
+        # joins nothing: keep it to join here. Left running, it closes its wake-up pipe while the
+        # interpreter's exit hook writes to it ("OSError: [Errno 9] Bad file descriptor").
+        manager = getattr(pool, "_executor_manager_thread", None)
         pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             process.terminate()
@@ -374,7 +378,8 @@ class ProcessEvaluator(Evaluator):
             if process.exitcode is None:
                 process.kill()
                 process.join()
-        pool.shutdown(wait=True)  # joins the executor's manager thread
+        if manager is not None:  # it ends once it sees its workers gone
+            manager.join(timeout=30.0)
 
 
 def _import_ray():
