@@ -280,17 +280,43 @@ def test_an_interrupt_mid_batch_ends_the_workers_and_the_pools_thread(tiny_kwarg
     # Ctrl-C while the workers are busy: nothing of the pool may outlive the block. A manager
     # thread still closing its wake-up pipe at exit races the interpreter's own clean-up of it
     # (concurrent.futures' _python_exit: "OSError: [Errno 9] Bad file descriptor" on stderr).
-    import _thread
     import threading
     from concurrent.futures.process import _ExecutorManagerThread
 
-    timer = threading.Timer(0.3, _thread.interrupt_main)
+    # A real SIGINT to the main thread (it interrupts a blocked wait), 0.3 s into a batch of
+    # 40 episodes (several seconds on 2 workers).
+    main = threading.main_thread().ident
+    timer = threading.Timer(0.3, signal.pthread_kill, (main, signal.SIGINT))
     with pytest.raises(KeyboardInterrupt):
         with ProcessEvaluator(EnvSpec(ID, tiny_kwargs), 2) as pool:
             workers = pool.pids
             timer.start()
-            pool.map(np.zeros((8, 120)))
+            pool.map(np.zeros((40, 120)))
     timer.join()
+    assert [t for t in threading.enumerate() if isinstance(t, _ExecutorManagerThread)] == []
+    for pid in workers:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+def test_an_interrupt_that_leaves_the_futures_locks_held_ends_the_pool(tiny_kwargs, monkeypatch):
+    # Ctrl-C landing inside as_completed's loop that takes every future's lock: this thread
+    # keeps them, and the manager thread, which must take one to complete or cancel its future,
+    # would wait forever (and the interpreter's exit with it: "mtof optimize" hung after Ctrl-C).
+    import concurrent.futures._base as futures_base
+    import threading
+    from concurrent.futures.process import _ExecutorManagerThread
+
+    def interrupted_enter(self):
+        for future in self.futures:
+            future._condition.acquire()
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(futures_base._AcquireFutures, "__enter__", interrupted_enter)
+    with pytest.raises(KeyboardInterrupt):
+        with ProcessEvaluator(EnvSpec(ID, tiny_kwargs), 2) as pool:
+            workers = pool.pids
+            pool.map(np.zeros((4, 120)))
     assert [t for t in threading.enumerate() if isinstance(t, _ExecutorManagerThread)] == []
     for pid in workers:
         with pytest.raises(ProcessLookupError):

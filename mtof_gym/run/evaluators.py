@@ -295,6 +295,7 @@ class ProcessEvaluator(Evaluator):
         self.max_restarts = int(max_restarts)
         self._context = multiprocessing.get_context(start_method)
         self._pool: ProcessPoolExecutor | None = None
+        self._batch: list = []  # the futures of the batch under way
         self.pids: list[int] = []
         try:
             self._start()
@@ -335,6 +336,7 @@ class ProcessEvaluator(Evaluator):
                 futures = {self._pool.submit(_worker_job, jobs[i]): i for i in todo}
             except BrokenProcessPool:  # a worker died while the pool was idle
                 futures, broken = {}, True
+            self._batch = list(futures)
             for future in as_completed(futures):
                 try:
                     results[futures[future]] = future.result()
@@ -361,6 +363,14 @@ class ProcessEvaluator(Evaluator):
         pool, self._pool = self._pool, None
         if pool is None:
             return
+        # An interrupt inside concurrent.futures' own code (as_completed takes every future's
+        # lock in a Python loop) can leave this thread holding some of those locks; the
+        # executor's manager thread, which takes them to cancel or complete the futures, would
+        # then wait forever, and so would the interpreter's exit, which joins that thread.
+        for future in self._batch:
+            while future._condition._is_owned():
+                future._condition.release()
+        self._batch = []
         # This pool's live workers, as child processes of this one (never a pid reused since):
         # those that reported, and those the executor started (its private table of them, for
         # a pool interrupted before its workers reported).
