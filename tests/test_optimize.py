@@ -276,12 +276,22 @@ def test_process_backend_gives_the_serial_costs(tiny_kwargs):
         assert {**e, "wall_time": 0} == {**g, "wall_time": 0}
 
 
+def _assert_nothing_of_the_pool_is_left(workers: list[int]) -> None:
+    """No executor manager thread in this process, and none of ``workers`` alive."""
+    import threading
+    from concurrent.futures.process import _ExecutorManagerThread
+
+    assert [t for t in threading.enumerate() if isinstance(t, _ExecutorManagerThread)] == []
+    for pid in workers:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
 def test_an_interrupt_mid_batch_ends_the_workers_and_the_pools_thread(tiny_kwargs):
     # Ctrl-C while the workers are busy: nothing of the pool may outlive the block. A manager
     # thread still closing its wake-up pipe at exit races the interpreter's own clean-up of it
     # (concurrent.futures' _python_exit: "OSError: [Errno 9] Bad file descriptor" on stderr).
     import threading
-    from concurrent.futures.process import _ExecutorManagerThread
 
     # A real SIGINT to the main thread (it interrupts a blocked wait), 0.3 s into a batch of
     # 40 episodes (several seconds on 2 workers).
@@ -293,10 +303,7 @@ def test_an_interrupt_mid_batch_ends_the_workers_and_the_pools_thread(tiny_kwarg
             timer.start()
             pool.map(np.zeros((40, 120)))
     timer.join()
-    assert [t for t in threading.enumerate() if isinstance(t, _ExecutorManagerThread)] == []
-    for pid in workers:
-        with pytest.raises(ProcessLookupError):
-            os.kill(pid, 0)
+    _assert_nothing_of_the_pool_is_left(workers)
 
 
 def test_an_interrupt_that_leaves_the_futures_locks_held_ends_the_pool(tiny_kwargs, monkeypatch):
@@ -304,8 +311,6 @@ def test_an_interrupt_that_leaves_the_futures_locks_held_ends_the_pool(tiny_kwar
     # keeps them, and the manager thread, which must take one to complete or cancel its future,
     # would wait forever (and the interpreter's exit with it: "mtof optimize" hung after Ctrl-C).
     import concurrent.futures._base as futures_base
-    import threading
-    from concurrent.futures.process import _ExecutorManagerThread
 
     def interrupted_enter(self):
         for future in self.futures:
@@ -317,10 +322,7 @@ def test_an_interrupt_that_leaves_the_futures_locks_held_ends_the_pool(tiny_kwar
         with ProcessEvaluator(EnvSpec(ID, tiny_kwargs), 2) as pool:
             workers = pool.pids
             pool.map(np.zeros((4, 120)))
-    assert [t for t in threading.enumerate() if isinstance(t, _ExecutorManagerThread)] == []
-    for pid in workers:
-        with pytest.raises(ProcessLookupError):
-            os.kill(pid, 0)
+    _assert_nothing_of_the_pool_is_left(workers)
 
 
 def test_worker_killed_mid_update_is_replaced(serial_run, tiny_kwargs, tmp_path):

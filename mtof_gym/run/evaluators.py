@@ -351,6 +351,7 @@ class ProcessEvaluator(Evaluator):
                         f"{len(jobs)} ({len(todo)} evaluations left); giving up"
                     )
                 self._restart()
+        self._batch = []
         return results  # type: ignore[return-value]
 
     def close(self) -> None:
