@@ -7,6 +7,7 @@ so that the default run stays fast. Long end-to-end runs are marked ``slow``.
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -99,3 +100,15 @@ def _hermetic_cwd(tmp_path, monkeypatch):
     """Every test runs in its own empty working directory: what a user's earlier commands left
     in the checkout (e.g. the main job's ``runs/``) cannot change a test's outcome."""
     monkeypatch.chdir(tmp_path)
+
+
+@pytest.fixture
+def sigint_raises():
+    """SIGINT raises KeyboardInterrupt in this process and in the processes it starts, for one test.
+
+    A shell starts a background job (``pytest &``, ``nohup``) with SIGINT ignored, and every
+    process it starts inherits that; a test of what Ctrl-C does would then hang or raise nothing.
+    A handled signal is reset to its default on exec, so a child Python installs its own."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)

@@ -217,7 +217,9 @@ def _ended(procs: list, timeout: float) -> list:
 
 
 @pytest.mark.parametrize(("sig", "status"), [("SIGTERM", 143), ("SIGINT", 130)])
-def test_a_stopped_run_ends_its_workers_and_keeps_its_checkpoint(tmp_path, scenario, sig, status):
+def test_a_stopped_run_ends_its_workers_and_keeps_its_checkpoint(
+    tmp_path, scenario, sig, status, sigint_raises
+):
     import signal
     import subprocess
     import sys

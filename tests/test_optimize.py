@@ -287,7 +287,7 @@ def _assert_nothing_of_the_pool_is_left(workers: list[int]) -> None:
             os.kill(pid, 0)
 
 
-def test_an_interrupt_mid_batch_ends_the_workers_and_the_pools_thread(tiny_kwargs):
+def test_an_interrupt_mid_batch_ends_the_workers_and_the_pools_thread(tiny_kwargs, sigint_raises):
     # Ctrl-C while the workers are busy: nothing of the pool may outlive the block. A manager
     # thread still closing its wake-up pipe at exit races the interpreter's own clean-up of it
     # (concurrent.futures' _python_exit: "OSError: [Errno 9] Bad file descriptor" on stderr).
