@@ -44,7 +44,8 @@ each optimiser's first-population spread as a multiple of the recommended sigma
         [--optimizers ...] [--scenarios ...] [--workers 2] [--ray-address ADDR]
 
 ``--quick`` (a laptop check: one instance, two seeds, PI^BB, CMA-ES and random search, 60
-rollouts) writes to ``benchmarks/results/suite_quick/``.
+rollouts) writes to ``benchmarks/results/suite_quick/``; it changes the defaults only, so an
+option given with it is kept (``--quick --optimizers ng:TBPSA``).
 
 Resumable: the runs go seed by seed, instance by instance (every optimiser on a triple before the
 next triple), each checkpointed in ``runs/``; run the same command again to go on. ``runs/`` is not
@@ -408,6 +409,20 @@ def complete_triples(runs: pd.DataFrame, optimizers: list[str]) -> pd.DataFrame:
     return runs[count == len(optimizers)].reset_index(drop=True)
 
 
+def _progress_line(frame: pd.DataFrame, recorded: bool) -> str:
+    """One run's line of the progress log: which run, and its runtime to success or its budget."""
+    row = frame.iloc[0]
+    run = f"{row['scenario']} instance {int(row['instance'])} {row['optimizer']}"
+    run += f" seed {int(row['seed'])}"
+    solved = frame["rollouts"][frame["success"]]
+    outcome = (
+        f"solved at rollout {int(solved.min())}"
+        if len(solved)
+        else f"not solved in {int(frame['rollouts'].max())} rollouts"
+    )
+    return f"{run}: {outcome}" + (" (recorded before)" if recorded else "")
+
+
 def _run_all(args, jobs: list[tuple]) -> list[pd.DataFrame]:
     recorded = recorded_runs(args.out / "suite.csv", args.budget)
     work = [(job, args.out, args.budget, not args.report_only, recorded.get(job)) for job in jobs]
@@ -421,24 +436,50 @@ def _run_all(args, jobs: list[tuple]) -> list[pd.DataFrame]:
         return ray.get([remote.remote(w) for w in work])
     frames = []
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for k, frame in enumerate(pool.map(run_one, work), 1):
+        for k, (frame, item) in enumerate(zip(pool.map(run_one, work), work, strict=True), 1):
             frames.append(frame)
-            solved = frame["success"].any()
-            first = int(frame.loc[frame["success"], "rollouts"].min()) if solved else None
             print(
-                f"[{k}/{len(work)}] {tuple(frame.iloc[0, :4].tolist())}: {first}", file=sys.stderr
+                f"[{k}/{len(work)}] {_progress_line(frame, item[4] is not None)}", file=sys.stderr
             )
     return frames
 
 
-def main(argv: list[str] | None = None) -> int:
+def _check(parser: argparse.ArgumentParser, args) -> None:
+    """Stop with a usage error naming the bad value before any run starts."""
+    from mtof_gym.errors import OptimizationError
+    from mtof_gym.run.optimize import check_env_id
+    from optimizers import check_name
+
+    if args.budget < 1:
+        parser.error(f"--budget {args.budget}: expected a number of rollouts >= 1")
+    for k in args.instances:
+        if k < 1:
+            parser.error(f"--instances {k}: expected integers >= 1 (1: the shipped instance)")
+    for seed in args.seeds:
+        if seed < 0:
+            parser.error(f"--seeds {seed}: expected integers >= 0")
+    for name in args.optimizers:
+        try:
+            check_name(name)
+        except ValueError as err:
+            parser.error(f"--optimizers: {err}")
+    for env_id in args.scenarios:
+        try:
+            check_env_id(env_id)
+        except OptimizationError as err:
+            parser.error(f"--scenarios: {err}")
+
+
+def options(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line's options, with the defaults of the full suite or of ``--quick`` filled
+    in and every value checked (a usage error names a bad one)."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="a laptop check (see the docstring)")
     parser.add_argument("--scenarios", nargs="+", default=None, help="default: the graded ones")
-    parser.add_argument("--instances", nargs="+", type=int, default=[1, 2, 3])
-    parser.add_argument("--optimizers", nargs="+", default=list(OPTIMIZERS))
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--budget", type=int, default=300, help="rollouts per run, at least")
+    parser.add_argument("--instances", nargs="+", type=int, help="default 1 2 3 (--quick: 1)")
+    parser.add_argument("--optimizers", nargs="+", help="default: all five (--quick: three)")
+    parser.add_argument("--seeds", nargs="+", type=int, help="default 0 1 2 (--quick: 0 1)")
+    parser.add_argument("--budget", type=int, help="rollouts per run, at least (default 300; 60)")
     parser.add_argument("--workers", type=int, default=2, help="runs in parallel")
     parser.add_argument("--ray-address", default=None, help="run the runs on a Ray cluster")
     parser.add_argument("--out", type=Path, default=None)
@@ -447,11 +488,28 @@ def main(argv: list[str] | None = None) -> int:
         help="run nothing: report the finished runs (a suite stopped early, to resume later)",
     )  # fmt: skip
     args = parser.parse_args(argv)
-    if args.quick:
-        args.instances, args.seeds, args.budget = [1], [0, 1], 60
-        args.optimizers = ["pibb", "cmaes", "random"]
+    # --quick changes the defaults only: an option given on the command line is kept
+    defaults = (
+        {"instances": [1], "seeds": [0, 1], "budget": 60, "optimizers": ["pibb", "cmaes", "random"]}
+        if args.quick
+        else {
+            "instances": [1, 2, 3],
+            "seeds": [0, 1, 2],
+            "budget": 300,
+            "optimizers": list(OPTIMIZERS),
+        }
+    )
+    for name, value in defaults.items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
     args.out = args.out or (OUT.with_name("suite_quick") if args.quick else OUT)
     args.scenarios = args.scenarios or graded()
+    _check(parser, args)
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = options(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     jobs = _jobs(args)
     frames = _run_all(args, jobs)

@@ -227,6 +227,39 @@ def test_suite_goes_on_from_the_committed_evaluations_without_checkpoints(tmp_pa
     assert suite.recorded_runs(tmp_path / "missing.csv", budget=300) == {}
 
 
+def test_suite_quick_keeps_the_options_given_and_checks_every_value(capsys):
+    suite = load_script("suite")
+    quick = suite.options(["--quick", "--scenarios", "MTOF-G1-Workspace-v1"])
+    assert (quick.instances, quick.seeds, quick.budget) == ([1], [0, 1], 60)
+    assert quick.optimizers == ["pibb", "cmaes", "random"]
+    # --quick fills in defaults only: what the command line gives is kept
+    mine = suite.options(
+        ["--quick", "--optimizers", "random", "--instances", "3", "--budget", "20"]
+    )
+    assert (mine.optimizers, mine.instances, mine.budget) == (["random"], [3], 20)
+    assert mine.scenarios == suite.graded() and mine.seeds == [0, 1]
+    full = suite.options([])
+    assert (full.instances, full.seeds, full.budget) == ([1, 2, 3], [0, 1, 2], 300)
+    for bad, named in [(["--budget", "0"], "--budget 0"), (["--instances", "0"], "--instances 0"),
+                       (["--seeds", "-1"], "--seeds -1"), (["--optimizers", "foo"], "'foo'"),
+                       (["--scenarios", "MTOF-Nope-v1"], "'MTOF-Nope-v1'")]:  # fmt: skip
+        with pytest.raises(SystemExit) as stop:
+            suite.options(bad)
+        assert stop.value.code == 2 and named in capsys.readouterr().err, bad
+
+
+def test_suite_progress_line_names_the_run_and_its_runtime():
+    suite = load_script("suite")
+    solved = _evaluations({("a", 0): 4})
+    assert (
+        suite._progress_line(solved, recorded=False)
+        == "S-v1 instance 1 a seed 0: solved at rollout 4"
+    )
+    unsolved = _evaluations({("b", 2): None}, budget=7)
+    line = suite._progress_line(unsolved, recorded=True)
+    assert line == "S-v1 instance 1 b seed 2: not solved in 7 rollouts (recorded before)"
+
+
 def test_suite_csvs_carry_versions_and_read_back(tmp_path):
     suite = load_script("suite")
     from mtof_gym.run.provenance import versions
