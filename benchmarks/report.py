@@ -338,13 +338,27 @@ def suite() -> str:
     if s is None:
         return _missing(path, "python benchmarks/suite.py")
     budgets = list(next(iter(s["solved_fraction"].values())))
+    tiers = [t for t in next(iter(s["auc"].values())) if t != "all"]
+    in_tier = {t: sorted(k for k, v in s["scenarios"].items() if v == t) for t in tiers}
     lines = [
-        "| optimiser | ECDF area | " + " | ".join(f"solved at {b}" for b in budgets) + " |",
-        "|---|---|" + "---|" * len(budgets),
+        "| optimiser | ECDF area | "
+        + " | ".join(f"area, {t}" for t in tiers)
+        + (" | " if tiers else "")
+        + " | ".join(f"solved at {b}" for b in budgets)
+        + " |",
+        "|---|---|" + "---|" * (len(tiers) + len(budgets)),
     ]
     for opt, area in sorted(s["auc"].items(), key=lambda kv: -kv[1]["all"]):
-        solved = " | ".join(f"{100 * s['solved_fraction'][opt][b]:.0f} %" for b in budgets)
-        lines.append(f"| {opt} | {area['all']:.3f} | {solved} |")
+        cells = [f"{area[t]:.3f}" for t in tiers]
+        cells += [f"{100 * s['solved_fraction'][opt][b]:.0f} %" for b in budgets]
+        lines.append(f"| {opt} | {area['all']:.3f} | " + " | ".join(cells) + " |")
+    if tiers:
+        lines.append("")
+        lines.append(
+            'Tiers (by the fraction of random actions that succeed, section "Scenarios"): '
+            + "; ".join(f"{t}: " + ", ".join(f"`{k}`" for k in in_tier[t]) for t in tiers)
+            + "."
+        )
     ert = _load(RESULTS / "suite" / "ert.csv")
     text = "\n".join(lines) + "\n\n![ECDF](../benchmarks/results/suite/ecdf.png)\n\n"
     if ert is not None:
