@@ -452,6 +452,8 @@ def _check(parser: argparse.ArgumentParser, args) -> None:
 
     if args.budget < 1:
         parser.error(f"--budget {args.budget}: expected a number of rollouts >= 1")
+    if args.workers < 1:
+        parser.error(f"--workers {args.workers}: expected a number of processes >= 1")
     for k in args.instances:
         if k < 1:
             parser.error(f"--instances {k}: expected integers >= 1 (1: the shipped instance)")

@@ -241,7 +241,8 @@ def test_suite_quick_keeps_the_options_given_and_checks_every_value(capsys):
     full = suite.options([])
     assert (full.instances, full.seeds, full.budget) == ([1, 2, 3], [0, 1, 2], 300)
     for bad, named in [(["--budget", "0"], "--budget 0"), (["--instances", "0"], "--instances 0"),
-                       (["--seeds", "-1"], "--seeds -1"), (["--optimizers", "foo"], "'foo'"),
+                       (["--seeds", "-1"], "--seeds -1"), (["--workers", "0"], "--workers 0"),
+                       (["--optimizers", "foo"], "'foo'"),
                        (["--scenarios", "MTOF-Nope-v1"], "'MTOF-Nope-v1'")]:  # fmt: skip
         with pytest.raises(SystemExit) as stop:
             suite.options(bad)
