@@ -436,11 +436,10 @@ def _run_all(args, jobs: list[tuple]) -> list[pd.DataFrame]:
         return ray.get([remote.remote(w) for w in work])
     frames = []
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for k, (frame, item) in enumerate(zip(pool.map(run_one, work), work, strict=True), 1):
+        done = zip(pool.map(run_one, work), (w[-1] is not None for w in work), strict=True)
+        for k, (frame, was_recorded) in enumerate(done, 1):
             frames.append(frame)
-            print(
-                f"[{k}/{len(work)}] {_progress_line(frame, item[4] is not None)}", file=sys.stderr
-            )
+            print(f"[{k}/{len(work)}] {_progress_line(frame, was_recorded)}", file=sys.stderr)
     return frames
 
 
