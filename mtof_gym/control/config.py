@@ -6,7 +6,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-__all__ = ["CONSTRAINT_FAMILIES", "REGULARISATIONS", "TORQUE_REFERENCES", "ControllerConfig"]
+__all__ = [
+    "CONSTRAINT_FAMILIES",
+    "REGULARISATIONS",
+    "TORQUE_REFERENCES",
+    "ControllerConfig",
+]
 
 #: Valid joint-space regularisations; see :class:`ControllerConfig`.
 REGULARISATIONS = ("damping", "posture", "torque")
@@ -40,8 +45,14 @@ class ControllerConfig:
         torque_reference: ``tau_ref``: "zero" (placo's own torque cost, ``||tau||^2``) or
             "previous" (the torque applied at the previous control tick: a torque-rate cost,
             whose optimum is any static equilibrium, so gravity cannot fold the idle robot).
-        contact_regularisation: weight of the squared contact forces and moments (uniqueness of
-            the wrench distribution between the two feet; tiny, it moves nothing).
+        contact_regularisation: weight of an extra squared contact forces and moments term
+            (0: none). placo's problem already adds ``1e-8 ||x||^2`` over every decision
+            variable, the wrenches included, which keeps the QP strictly convex and the wrench
+            distribution between the two feet unique; the previous default (1e-8) doubled it.
+        eliminate_equalities: placo's ``Problem.rewrite_equalities``: True eliminates the hard
+            equalities (floating base, feet) by a QR decomposition before the QP; False (the
+            default) passes them to the QP solver, which solves the same problem faster here
+            (docs/controller.md, "Where the time goes").
         feet_kp: stiffness of the foot frame tasks [1/s^2]; 0 holds the feet with zero
             acceleration (the contact constraint itself) and no position feedback.
         friction: friction coefficient of the foot contacts in the QP.
@@ -77,7 +88,8 @@ class ControllerConfig:
     joint_kd: float = 10.0
     torque_cost: float = 1e-2
     torque_reference: str = "previous"
-    contact_regularisation: float = 1e-8
+    contact_regularisation: float = 0.0
+    eliminate_equalities: bool = False
     feet_kp: float = 0.0
     friction: float = 0.9
     deactivation_ramp: float = 0.3

@@ -35,7 +35,8 @@ than about 1e-7 (it asks the CoM to sink). So the shipped controller:
   does;
 - damps the joints without an attractor (path dependence, as in the paper);
 - holds the feet with zero-acceleration (damping-only) contact tasks;
-- regularises the contact wrenches with a tiny weight, so that the QP stays strictly convex;
+- leaves the QP's strict convexity to placo's own regularisation (``1e-8 ||x||^2`` over every
+  decision variable, the contact wrenches included);
 - pushes the torso joints away from their stops, only within 0.15 rad of them.
 """
 
@@ -89,10 +90,12 @@ class WholeBodyController:
         self.config = config
         self.tasks = tuple(tasks)
         self.robot = build_placo_robot(robot.urdf)
+        self._state = self.robot.state  # a reference to the robot's state, looked up once
         self.robot.state.q = robot.q0
         self.robot.update_kinematics()
         solver = placo.DynamicsSolver(self.robot)
         solver.dt = dt
+        solver.problem.rewrite_equalities = config.eliminate_equalities
         solver.enable_joint_limits(config.joint_limits)
         solver.enable_torque_limits(config.torque_limits)
         for name in robot.joint_names:
@@ -174,9 +177,16 @@ class WholeBodyController:
         the last state set."""
         return self._tasks.position(key)
 
+    def set_references(self, references: np.ndarray, frozen: list[bool] | None = None) -> None:
+        """Every task's reference at once, in task order: (n_tasks, 3, 3), per task its
+        position [m], velocity [m/s] and acceleration [m/s^2] rows; a task whose ``frozen``
+        entry is True keeps its last reference (a task ramping out after its deactivation)."""
+        self._tasks.set_references(references, frozen)
+
     def _set_state(self, q: np.ndarray, v: np.ndarray) -> None:
-        self.robot.state.q = q
-        self.robot.state.qd = v
+        state = self._state
+        state.q = q
+        state.qd = v
         self.robot.update_kinematics()
 
     def solve(self, q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
@@ -199,7 +209,7 @@ class WholeBodyController:
                 return None
             result = self._solve_relaxed("joint_limits")
             self.joint_limit_relaxations += 1
-        tau = np.asarray(result.tau)[6:]
+        tau = result.tau[6:]  # a new array at each access
         self._torque.memory[:] = tau
         return tau
 

@@ -32,6 +32,15 @@ class ScenarioTasks:
                 task.kd = config.hand_kd
             self.tasks[key] = task
         self._weights = dict.fromkeys(keys, config.hand_weight)
+        self._ordered = list(self.tasks.values())
+
+    def set_references(self, references, frozen: list[bool] | None = None) -> None:
+        """Every task's reference, in task order (see ``WholeBodyController.set_references``)."""
+        for i, (task, ref) in enumerate(zip(self._ordered, references, strict=True)):
+            if frozen is None or not frozen[i]:
+                task.target_world = ref[0]
+                task.dtarget_world = ref[1]
+                task.ddtarget_world = ref[2]
 
     def set_reference(self, key: str, position, velocity, acceleration) -> None:
         task = self.tasks[key]

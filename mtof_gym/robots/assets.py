@@ -334,6 +334,14 @@ class StateMap:
     mj_qvel: np.ndarray  # (n_joints,) MuJoCo qvel index of each pinocchio joint
     mj_ctrl: np.ndarray  # (n_joints,) MuJoCo actuator index of each pinocchio joint
     _quat: np.ndarray = field(default_factory=lambda: np.zeros(4), repr=False)
+    # Whole-vector gathers: pinocchio's q from qpos (the quaternion reordered), and v past its
+    # linear part from qvel; one numpy call each per control tick.
+    _q_from_qpos: np.ndarray = field(init=False, repr=False)
+    _v_from_qvel: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._q_from_qpos = np.concatenate([np.arange(3), _XYZW, self.mj_qpos]).astype(np.intp)
+        self._v_from_qvel = np.concatenate([np.arange(3, 6), self.mj_qvel]).astype(np.intp)
 
     def to_pinocchio(
         self,
@@ -349,15 +357,12 @@ class StateMap:
             base_xmat: the base body's rotation matrix as MuJoCo computed it for this ``qpos``
                 (``MjData.xmat[1]``, (9,)), if at hand; else it comes from the quaternion.
         """
-        q[0:3] = qpos[0:3]
-        q[3:7] = qpos[_XYZW]
-        q[7:] = qpos[self.mj_qpos]
+        qpos.take(self._q_from_qpos, out=q)
         # Rotate the world-frame linear velocity into the base frame: R^T v.
         if base_xmat is None:
             base_xmat = _quat_to_matrix(*qpos[3:7]).reshape(9)
         mujoco.mju_mulMatTVec3(v[0:3], base_xmat, qvel[0:3])
-        v[3:6] = qvel[3:6]
-        v[6:] = qvel[self.mj_qvel]
+        qvel.take(self._v_from_qvel, out=v[3:])
 
     def to_mujoco(self, q: np.ndarray, v: np.ndarray, qpos: np.ndarray, qvel: np.ndarray):
         """Inverse of :meth:`to_pinocchio`, writing MuJoCo ``qpos`` / ``qvel`` in place."""

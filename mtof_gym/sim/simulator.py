@@ -20,7 +20,13 @@ from mtof_gym.control.controller import ControllerConfig, WholeBodyController, c
 from mtof_gym.robots.assets import RobotAssets, state_map
 from mtof_gym.robots.spec import COM_KEY, SIDES
 
-__all__ = ["MAX_CONTACTS", "TORSO_COLUMNS", "Recording", "SimulationConfig", "Simulator"]
+__all__ = [
+    "MAX_CONTACTS",
+    "TORSO_COLUMNS",
+    "Recording",
+    "SimulationConfig",
+    "Simulator",
+]
 
 #: Column names of the recorded torso angles: the robot file's ``torso_joints`` (the iCub's
 #: torso, the G1's waist), always in the order pitch, roll, yaw.
@@ -371,64 +377,81 @@ class Simulator:
         m, d, smap, ctrl = self.model, self.data, self.smap, self.controller
         q, v = self._q, self._v
         deact = [deactivation.get(key) for key in self.tasks]
-        ramp = max(self.controller_config.deactivation_ramp, 1e-9)
-        weight = self.controller_config.hand_weight
+        watched = any(entry is not None for entry in deact)
         substeps = self.config.substeps
         cos_tilt, fall_height = np.cos(self.config.fall_tilt), self.fall_height
-        sites, site_ids, point_rows = buf.sites, self._site_ids, self._point_rows
+        sites, site_ids = buf.sites, self._site_ids
         waist_row, waist_site = len(site_ids) - 1, self._waist_site
-        t, perf = buf.t, time.perf_counter
-        for k in range(first, stop):
-            # mj_step leaves positions computed before its integration: bring frames and CoM up
-            # to date with qpos, so the recording matches the state the QP sees.
-            t0 = perf()
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            buf.t_physics += perf() - t0
-            d.site_xpos.take(site_ids, axis=0, out=sites[k])
-            buf.com[k] = d.subtree_com[1]
-            buf.qpos[k] = d.qpos
-            buf.read_contacts(d, k)  # those of the last physics step, with their forces
-            qvel = d.qvel
-            # A finite velocity integrates to a finite configuration: one check covers both.
-            if not math.isfinite(qvel @ qvel):
-                buf.reason = "non_finite"
-                return k
-            if sites[k, waist_row, 2] < fall_height or d.site_xmat[waist_site, 8] < cos_tilt:
-                buf.reason = "fall"
-                return k
-            smap.to_pinocchio(d.qpos, qvel, q, v, d.xmat[1])
-            for i, key in enumerate(self.tasks):
-                if buf.ramp_start[i] is not None:
-                    # Ramping out: the task no longer counts in the cost from its deactivation.
-                    buf.active[i, k] = False
-                    frac = min((t[k] - buf.ramp_start[i]) / ramp, 1.0)
-                    ctrl.set_task_weight(key, weight * (1.0 - frac))
-                    continue
-                if deact[i] is not None:
-                    end_time, margin, goal = deact[i]
-                    row = point_rows[i]
-                    point = sites[k, row] if row >= 0 else d.subtree_com[1]
-                    if t[k] >= end_time - 1e-9 and np.linalg.norm(point - goal) < margin:
-                        # This tick stays active: it is the task's last one in the cost.
-                        buf.ramp_start[i] = t[k]
-                        buf.deactivated_at[key] = k
-                ref = refs[i, k]
-                ctrl.set_task_reference(key, ref[0], ref[1], ref[2])
-            t0 = perf()
-            tau = ctrl.solve(q, v)
-            t1 = perf()
-            buf.t_qp += t1 - t0
-            if tau is None:
-                buf.reason = "qp_failure"
-                buf.failure = ctrl.last_failure
-                return k + 1
-            d.ctrl[smap.mj_ctrl] = tau
-            buf.tau[k] = d.ctrl
-            for _ in range(substeps):
-                mujoco.mj_step(m, d)
-            buf.t_physics += perf() - t1
-        return stop
+        # MjData's fixed-size arrays, looked up once: views that stay valid for the whole
+        # rollout (a step, a reset or a copy of the data writes into them, never moves them).
+        qpos, qvel, ctrl_in = d.qpos, d.qvel, d.ctrl
+        site_xpos, site_xmat, com, base_xmat = d.site_xpos, d.site_xmat, d.subtree_com[1], d.xmat[1]
+        mj_ctrl, set_references, solve = smap.mj_ctrl, ctrl.set_references, ctrl.solve
+        kinematics, com_pos, step = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_step
+        perf, t_qp, t_physics = time.perf_counter, 0.0, 0.0
+        try:
+            for k in range(first, stop):
+                # mj_step leaves positions computed before its integration: bring frames and
+                # CoM up to date with qpos, so the recording matches the state the QP sees.
+                t0 = perf()
+                kinematics(m, d)
+                com_pos(m, d)
+                t_physics += perf() - t0
+                site_xpos.take(site_ids, axis=0, out=sites[k])
+                buf.com[k] = com
+                buf.qpos[k] = qpos
+                buf.read_contacts(d, k)  # those of the last physics step, with their forces
+                # A finite velocity integrates to a finite configuration: one check covers both.
+                if not math.isfinite(qvel @ qvel):
+                    buf.reason = "non_finite"
+                    return k
+                if sites[k, waist_row, 2] < fall_height or site_xmat[waist_site, 8] < cos_tilt:
+                    buf.reason = "fall"
+                    return k
+                smap.to_pinocchio(qpos, qvel, q, v, base_xmat)
+                set_references(
+                    refs[:, k], self._deactivation_tick(buf, k, deact) if watched else None
+                )
+                t0 = perf()
+                tau = solve(q, v)
+                t1 = perf()
+                t_qp += t1 - t0
+                if tau is None:
+                    buf.reason = "qp_failure"
+                    buf.failure = ctrl.last_failure
+                    return k + 1
+                ctrl_in[mj_ctrl] = tau
+                buf.tau[k] = ctrl_in
+                for _ in range(substeps):
+                    step(m, d)
+                t_physics += perf() - t1
+            return stop
+        finally:
+            buf.t_qp += t_qp
+            buf.t_physics += t_physics
+
+    def _deactivation_tick(self, buf: _Ticks, k: int, deact: list) -> list[bool]:
+        """Deactivation at tick ``k``: ramp out the tasks already deactivated, and deactivate
+        those that meet their condition now. Returns, per task, whether it keeps its last
+        reference (ramping out since an earlier tick)."""
+        frozen = [start is not None for start in buf.ramp_start]
+        ctrl, cfg, t = self.controller, self.controller_config, buf.t[k]
+        for i, key in enumerate(self.tasks):
+            if frozen[i]:
+                # Ramping out: the task no longer counts in the cost from its deactivation.
+                buf.active[i, k] = False
+                frac = min((t - buf.ramp_start[i]) / max(cfg.deactivation_ramp, 1e-9), 1.0)
+                ctrl.set_task_weight(key, cfg.hand_weight * (1.0 - frac))
+            elif deact[i] is not None:
+                end_time, margin, goal = deact[i]
+                row = self._point_rows[i]
+                point = buf.sites[k, row] if row >= 0 else self.data.subtree_com[1]
+                if t >= end_time - 1e-9 and np.linalg.norm(point - goal) < margin:
+                    # This tick stays active: it is the task's last one in the cost, and its
+                    # reference is this tick's.
+                    buf.ramp_start[i] = t
+                    buf.deactivated_at[key] = k
+        return frozen
 
 
 #: Settle end states kept per simulator (one per set of task starts; a scenario has one).
@@ -466,9 +489,11 @@ class _Ticks:
     def read_contacts(self, d: mujoco.MjData, k: int) -> None:
         """The contacts of the last physics step and their normal forces, at tick ``k``
         (elliptic cones: a contact's first constraint row is its normal force)."""
-        nc = min(d.ncon, _RAW_CONTACTS)
+        nc = d.ncon
         if nc == 0:
             return
+        if nc > _RAW_CONTACTS:
+            nc = _RAW_CONTACTS
         con = d.contact
         address = con.efc_address[:nc]
         d.efc_force.take(address, out=self.force[k, :nc])
