@@ -33,11 +33,18 @@ The probes of a scenario:
 - ``solution:<run>`` / ``best:<run>``: every committed run's final mean (its ``params.json``)
   and best sample told (its checkpoint), on the env (and cost) it was optimised on.
 
+``--qp-settings`` applies THE RULE, unchanged, to the QP settings instead of the rates: at the
+shipped rates, the reference is the controller as shipped before them
+(``mtof_gym.defaults.PREVIOUS_QP_SETTINGS``), the candidates each change alone and both (the
+shipped controller); a change the rule does not admit is not shipped. It writes
+``benchmarks/results/qp_settings/sweep.csv`` and ``verdicts.json``.
+
 Writes ``benchmarks/results/rates/sweep.csv`` (one row per probe and candidate) and
 ``benchmarks/results/rates/rates.json`` (per candidate: admissible or not, each violation, wall
 time, speed-up on the reference; the rule; the choice).
 
     python benchmarks/rates.py [--json] [--workers 2] [--random 20] [--scenarios ID ...]
+        [--qp-settings]
 """
 
 from __future__ import annotations
@@ -108,13 +115,28 @@ def _step(env, action) -> tuple[dict, float]:
     return info, time.perf_counter() - t0
 
 
-def scenario_probes(env_id: str, qp: float, dt: float, n_random: int) -> list[dict]:
-    """Every probe of one scenario at one candidate (runs in a worker)."""
+def _with_options(kwargs: dict, options: dict | None) -> dict:
+    """Env keyword arguments ``kwargs`` with a candidate's ``options`` on top (their
+    ``controller_options`` merged into the env's own)."""
+    out = dict(kwargs)
+    for key, value in (options or {}).items():
+        if key == "controller_options":
+            out[key] = {**out.get(key, {}), **value}
+        else:
+            out[key] = value
+    return out
+
+
+def scenario_probes(
+    env_id: str, qp: float, dt: float, n_random: int, options: dict | None = None
+) -> list[dict]:
+    """Every probe of one scenario at one candidate (runs in a worker); ``options``: further
+    env keyword arguments of the candidate (e.g. ``controller_options``)."""
     import gymnasium as gym
 
     import mtof_gym  # noqa: F401
 
-    rates = {"control_period": qp, "physics_dt": dt}
+    rates = _with_options({"control_period": qp, "physics_dt": dt}, options)
     env = gym.make(env_id, **rates)
     env.reset(seed=0)
     base = env.unwrapped.base_scenario
@@ -150,7 +172,7 @@ def scenario_probes(env_id: str, qp: float, dt: float, n_random: int) -> list[di
     return rows
 
 
-def solution_probes(qp: float, dt: float) -> list[dict]:
+def solution_probes(qp: float, dt: float, options: dict | None = None) -> list[dict]:
     """Every committed solution at one candidate, on the env it was optimised on."""
     import gymnasium as gym
 
@@ -160,9 +182,8 @@ def solution_probes(qp: float, dt: float) -> list[dict]:
     rows = []
     for name, file, solution in committed_solutions():
         action, meta = load_params(file, solution)
-        env = gym.make(
-            meta["env_id"], **meta.get("env_kwargs", {}), control_period=qp, physics_dt=dt
-        )
+        kwargs = {**meta.get("env_kwargs", {}), "control_period": qp, "physics_dt": dt}
+        env = gym.make(meta["env_id"], **_with_options(kwargs, options))
         env.reset(seed=0)
         info, wall = _step(env, action)
         env.close()
@@ -176,14 +197,25 @@ def _cost_close(cost: float, ref: float) -> bool:
     return abs(cost - ref) <= max(COST_RTOL * abs(ref), COST_ATOL)
 
 
-def judge(sweep: pd.DataFrame) -> dict:
-    """Each candidate against the reference, by THE RULE of the module docstring."""
+def judge(
+    sweep: pd.DataFrame,
+    by: tuple[str, ...] = ("control_period", "physics_dt"),
+    reference: tuple = REFERENCE,
+) -> dict:
+    """Each candidate against the reference, by THE RULE of the module docstring.
+
+    Candidates are the groups of ``sweep`` by the columns ``by``; ``reference`` is the
+    reference's values of those columns (the rates sweep: its QP period and physics step).
+    """
     key = ["scenario", "probe"]
-    ref = sweep[
-        np.isclose(sweep.control_period, REFERENCE[0]) & np.isclose(sweep.physics_dt, REFERENCE[1])
-    ].set_index(key)
+    is_ref = np.ones(len(sweep), dtype=bool)
+    for column, value in zip(by, reference, strict=True):
+        col = sweep[column]
+        is_ref &= np.isclose(col, value) if isinstance(value, float) else (col == value)
+    ref = sweep[is_ref].set_index(key)
     verdicts = {}
-    for (qp, dt), rows in sweep.groupby(["control_period", "physics_dt"]):
+    for cand, rows in sweep.groupby(list(by)):
+        cand = cand if isinstance(cand, tuple) else (cand,)
         rows = rows.set_index(key).loc[ref.index]
         violations = []
         det = rows.kind == "deterministic"
@@ -219,25 +251,119 @@ def judge(sweep: pd.DataFrame) -> dict:
             violations.append(
                 f"rule 5: {close} of {both} random probes complete at both rates cost within 1 %"
             )
-        verdicts[(qp, dt)] = {
-            "control_period_s": qp,
-            "physics_dt_s": dt,
+        labels = {"control_period": "control_period_s", "physics_dt": "physics_dt_s"}
+        verdicts[cand] = {
+            **{labels.get(c, c): v for c, v in zip(by, cand, strict=True)},
             "admissible": not violations,
             "violations": violations,
             "wall_s": float(rows.wall_s.sum()),
             "random_cost_close": [close, both],
         }
-    ref_wall = verdicts[REFERENCE]["wall_s"]
+    ref_wall = next(v["wall_s"] for k, v in verdicts.items() if _same(k, reference))
     for v in verdicts.values():
         v["speedup_vs_reference"] = ref_wall / v["wall_s"]
     return verdicts
 
 
+def _same(key: tuple, reference: tuple) -> bool:
+    return all(
+        math.isclose(k, r) if isinstance(r, float) else k == r
+        for k, r in zip(key, reference, strict=True)
+    )
+
+
 def _job(args: tuple) -> list[dict]:
-    kind, env_id, qp, dt, n_random = args
+    kind, env_id, qp, dt, n_random, label, options = args
     if kind == "solutions":
-        return solution_probes(qp, dt)
-    return scenario_probes(env_id, qp, dt, n_random)
+        rows = solution_probes(qp, dt, options)
+    else:
+        rows = scenario_probes(env_id, qp, dt, n_random, options)
+    if label is not None:
+        for row in rows:
+            row["settings"] = label
+    return rows
+
+
+def _sweep(jobs: list[tuple], workers: int) -> pd.DataFrame:
+    t0 = time.perf_counter()
+    rows = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for k, result in enumerate(pool.map(_job, jobs), 1):
+            rows += result
+            print(f"[{k}/{len(jobs)}] {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    return pd.DataFrame(rows)
+
+
+#: ``--qp-settings``: the reference is the controller as shipped before issue 30's QP settings.
+QP_REFERENCE = "previous"
+QP_OUT = ROOT / "benchmarks" / "results" / "qp_settings"
+
+
+def qp_candidates() -> dict[str, dict]:
+    """``--qp-settings``'s candidates, name -> ``controller_options``: the previous settings
+    (the reference), each change alone, and both (the shipped controller)."""
+    from mtof_gym.defaults import PREVIOUS_QP_SETTINGS
+
+    prev = dict(PREVIOUS_QP_SETTINGS)
+    return {
+        QP_REFERENCE: prev,
+        "equalities_in_qp": {**prev, "eliminate_equalities": False},
+        "no_contact_regularisation": {**prev, "contact_regularisation": 0.0},
+        "shipped": {},
+    }
+
+
+def _largest_change(sweep: pd.DataFrame, name: str) -> float:
+    """A candidate's largest relative cost change on the deterministic probes that complete at
+    the reference and at the candidate, among changes over the rule's 1e-6 floor."""
+    key = ["scenario", "probe"]
+    ref = sweep[sweep.settings == QP_REFERENCE].set_index(key)
+    rows = sweep[sweep.settings == name].set_index(key).loc[ref.index]
+    ok = (rows.kind == "deterministic") & (rows.ending == "complete") & (ref.ending == "complete")
+    change = (rows.cost[ok] - ref.cost[ok]).abs()
+    rel = (change / ref.cost[ok].abs())[change > COST_ATOL]
+    return float(rel.max()) if len(rel) else 0.0
+
+
+def qp_settings(scenarios: list[str], n_random: int, workers: int, out: Path) -> int:
+    """THE RULE applied to the QP settings at the shipped rates (the reference: the previous
+    settings); writes ``sweep.csv`` and ``verdicts.json`` under ``out``. Returns 0 when every
+    candidate is admissible."""
+    qp, dt = REFERENCE
+    cands = qp_candidates()
+    # The compatibility threshold's extra episodes change no probe's ending, verdict or cost.
+    opts = {name: {"controller_options": o, "compatibility": False} for name, o in cands.items()}
+    jobs = [("scenario", s, qp, dt, n_random, c, opts[c]) for c in cands for s in scenarios]
+    jobs += [("solutions", None, qp, dt, 0, c, opts[c]) for c in cands]
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    sweep = _sweep(jobs, workers)
+    sweep.to_csv(out / "sweep.csv", index=False)
+    verdicts = judge(sweep, by=("settings",), reference=(QP_REFERENCE,))
+    summary = {
+        "rule": __doc__.split("THE RULE")[1].split("The probes of a scenario")[0].strip(),
+        "reference": QP_REFERENCE,
+        "rates": {"control_period_s": qp, "physics_dt_s": dt},
+        "probes_per_candidate": int(len(sweep) / len(verdicts)),
+        "sweep_wall_s": time.perf_counter() - t0,
+        "candidates": [],
+    }
+    for name, options in cands.items():
+        v = verdicts[(name,)]
+        v["controller_options"] = options
+        v["largest_relative_cost_change"] = _largest_change(sweep, name)
+        summary["candidates"].append(v)
+    (out / "verdicts.json").write_text(json.dumps(summary, indent=1) + "\n")
+    for v in summary["candidates"]:
+        mark = "admissible" if v["admissible"] else f"{len(v['violations'])} violation(s)"
+        print(
+            f"{v['settings']}: {mark}; largest relative cost change "
+            f"{v['largest_relative_cost_change']:.2e}; random probes' costs within 1 %: "
+            f"{v['random_cost_close'][0]} of {v['random_cost_close'][1]}"
+        )
+        for line in v["violations"]:
+            print(f"  {line}")
+    return 0 if all(v["admissible"] for v in summary["candidates"]) else 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -246,22 +372,31 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--random", type=int, default=20, help="random probes per scenario")
     parser.add_argument("--scenarios", nargs="*", default=None)
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
-    parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument(
+        "--qp-settings",
+        action="store_true",
+        help="judge the QP settings at the shipped rates instead (benchmarks/results/qp_settings)",
+    )
     args = parser.parse_args(argv)
+    if args.workers < 1 or args.random < 0:
+        parser.error(f"--workers {args.workers} / --random {args.random}: expected >= 1 / >= 0")
     import mtof_gym
 
     scenarios = args.scenarios or list(mtof_gym.SCENARIO_IDS)
-    jobs = [("scenario", s, qp, dt, args.random) for qp, dt in candidates() for s in scenarios]
-    jobs += [("solutions", None, qp, dt, 0) for qp, dt in candidates()]
-    args.out.mkdir(parents=True, exist_ok=True)
+    if args.qp_settings:
+        return qp_settings(scenarios, args.random, args.workers, args.out or QP_OUT)
+    out = args.out or OUT
+    jobs = [
+        ("scenario", s, qp, dt, args.random, None, None)
+        for qp, dt in candidates()
+        for s in scenarios
+    ]
+    jobs += [("solutions", None, qp, dt, 0, None, None) for qp, dt in candidates()]
+    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    rows = []
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for k, result in enumerate(pool.map(_job, jobs), 1):
-            rows += result
-            print(f"[{k}/{len(jobs)}] {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-    sweep = pd.DataFrame(rows)
-    sweep.to_csv(args.out / "sweep.csv", index=False)
+    sweep = _sweep(jobs, args.workers)
+    sweep.to_csv(out / "sweep.csv", index=False)
     verdicts = judge(sweep)
     admissible = [v for v in verdicts.values() if v["admissible"]]
     chosen = min(admissible, key=lambda v: v["wall_s"])
@@ -273,7 +408,7 @@ def main(argv: list[str] | None = None) -> int:
         "sweep_wall_s": time.perf_counter() - t0,
         "candidates": sorted(verdicts.values(), key=lambda v: v["wall_s"]),
     }
-    (args.out / "rates.json").write_text(json.dumps(summary, indent=1) + "\n")
+    (out / "rates.json").write_text(json.dumps(summary, indent=1) + "\n")
     if args.json:
         print(json.dumps(summary, indent=1))
     else:

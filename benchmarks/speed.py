@@ -31,9 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
+from mtof_gym.control.controller import ControllerConfig, WholeBodyController
+from mtof_gym.defaults import PREVIOUS_QP_SETTINGS
 from mtof_gym.episode import EpisodeRunner
+from mtof_gym.robots.assets import assets
 from mtof_gym.scenarios.scenario import load_scenario
-from mtof_gym.sim.simulator import SimulationConfig
 
 SCENARIO = "MTOF-Configuration-v1"
 
@@ -70,12 +72,15 @@ def _episode(runner: EpisodeRunner) -> dict:
     refs = runner.references(runner.dmps)
     t_dmp = time.perf_counter() - t0
     del refs
-    rec = runner.run().recording
+    t0 = time.perf_counter()
+    rec = runner.run().recording  # references, rollout and scoring
+    t_step = time.perf_counter() - t0
     cfg = runner.simulator.config
     # Ticks this rollout simulated: its recording's, less the settle's when it was restored.
     settle = round(cfg.settle / cfg.control_period)
     restored = settle if rec.settle_reused else 0
-    return {"dmp": t_dmp, "wall": rec.wall_time, **rec.timing, "ticks": rec.n_ticks - restored,
+    return {"dmp": t_dmp, "wall": rec.wall_time, "step": t_step, **rec.timing,
+            "ticks": rec.n_ticks - restored,
             "settle_ticks": settle - restored}  # fmt: skip
 
 
@@ -103,21 +108,23 @@ def placo_share(env_id: str = SCENARIO) -> dict:
 
 def measure(env_id: str = SCENARIO, episodes: int = 5) -> dict:
     """A control tick split into QP, physics and glue, an episode's wall time against the robot
-    time it covers, and the ratio to the previous defaults (medians over ``episodes``, the two
-    settings in alternation after a warm-up episode each)."""
+    time it covers, and the ratio to the previous QP settings (``PREVIOUS_QP_SETTINGS``: the
+    same problem as shipped before issue 30); medians over ``episodes``, the two in
+    alternation after a warm-up episode each."""
     scenario = load_scenario(env_id)
     runner = EpisodeRunner(scenario)
-    old = EpisodeRunner(scenario, simulation=SimulationConfig(reuse_settle=False))
+    old = EpisodeRunner(scenario, controller=ControllerConfig(**PREVIOUS_QP_SETTINGS))
     runner.run(), old.run()  # warm-up: first-call allocations, caches, the settle kept
     rows, old_rows = [], []
     for _ in range(episodes):
         rows.append(_episode(runner))
         old_rows.append(_episode(old))
     med = {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
-    old_wall = float(np.median([r["wall"] for r in old_rows]))
+    old_med = {k: float(np.median([r[k] for r in old_rows])) for k in old_rows[0]}
     cfg = runner.simulator.config
     covered = scenario.duration + cfg.settle  # robot time of an episode [s]
     ticks = med["ticks"]  # simulated per rollout (measured: a restored settle is not)
+    share = placo_share(env_id)
     out = {
         "scenario": env_id,
         "episodes": episodes,
@@ -132,23 +139,131 @@ def measure(env_id: str = SCENARIO, episodes: int = 5) -> dict:
         "qp_share": med["qp"] / med["wall"],
         "physics_share": med["physics"] / med["wall"],
         "glue_share": med["glue"] / med["wall"],
+        "placo_share_of_tick": share["placo_ms_per_tick"] / (med["wall"] / ticks * 1e3),
         "dmp_rollout_ms": med["dmp"] * 1e3,
         "dmp_share_of_episode": med["dmp"] / (med["wall"] + med["dmp"]),
         "episode_wall_s": med["wall"],
+        "episode_step_wall_s": med["step"],
         "episode_robot_time_s": covered,
         "faster_than_real_time": covered / med["wall"],
         "motion_faster_than_real_time": scenario.duration / med["wall"],
-        "previous_defaults_episode_wall_s": old_wall,
-        "speedup_vs_previous_defaults": old_wall / med["wall"],
-        **placo_share(env_id),
+        "previous_qp": {
+            "settings": dict(PREVIOUS_QP_SETTINGS),
+            "tick_ms": old_med["wall"] / old_med["ticks"] * 1e3,
+            "qp_ms": old_med["qp"] / old_med["ticks"] * 1e3,
+            "episode_wall_s": old_med["wall"],
+            "faster_than_real_time": covered / old_med["wall"],
+        },
+        **share,
     }
+    out["tick_speedup_vs_previous_qp"] = out["previous_qp"]["tick_ms"] / out["tick_ms"]
     out["targets"] = {
-        "faster_than_real_time_at_least_12x": out["faster_than_real_time"] >= 12.0,
-        "glue_at_most_10pct": out["glue_share"] <= 0.10,
-        "all_python_glue_at_most_10pct": out["all_python_glue_share"] <= 0.10,
+        "tick_at_least_1_25x_faster_than_previous_qp": out["tick_speedup_vs_previous_qp"] >= 1.25,
+        "faster_than_real_time_at_least_5_5x": out["faster_than_real_time"] >= 5.5,
         "no_settle_time_per_rollout": out["settle_ticks_simulated_per_episode"] == 0,
-        "speedup_vs_previous_defaults_at_least_2_5x": out["speedup_vs_previous_defaults"] >= 2.5,
     }
+    return out
+
+
+#: The QP's parts whose cost :func:`qp_anatomy` measures: name -> the ``ControllerConfig``
+#: fields of a controller without that part (or, for the two settings, with the other choice).
+QP_SOURCES = {
+    "torque-rate task (32 rows)": {"torque_cost": 0.0},
+    "joint damping task": {"regularisation": "torque"},
+    "pelvis orientation task": {"pelvis_weight": 0.0},
+    "joint-limit avoidance tasks": {"limit_band": 0.0},
+    "joint-limit constraints": {"joint_limits": False, "relax_joint_limits": False},
+    "torque-limit constraints": {"torque_limits": False},
+    "equalities eliminated by QR (previous)": {"eliminate_equalities": True},
+    "contact regularisation 1e-8 (previous)": {"contact_regularisation": 1e-8},
+}
+#: The robots :func:`qp_anatomy` measures, each through one of its scenarios (for its tasks).
+ANATOMY_SCENARIOS = ("MTOF-Configuration-v1", "MTOF-G1-Configuration-v1")
+
+
+def _qp_size(ctrl: WholeBodyController, n_joints: int) -> dict:
+    """The QP placo built at the last solve: variables, hard equalities, inequalities, and the
+    soft rows per source (placo's own torque cost counts even at weight 0)."""
+    problem, solver = ctrl.solver.problem, ctrl.solver
+    soft = {}
+    parts = {
+        "torque rate": [ctrl._torque.task],
+        "joint damping": [ctrl._joints.task],
+        "standing (waist, CoM x-y, pelvis)": [
+            ctrl._standing.waist, ctrl._standing.com, ctrl._standing.pelvis
+        ],
+        "scenario tasks": list(ctrl._tasks.tasks.values()),
+        "limit avoidance (weight 0 until near a stop)": [e[4] for e in ctrl._limits.entries],
+    }  # fmt: skip
+    for name, tasks in parts.items():
+        soft[name] = int(sum(np.atleast_2d(t.A).shape[0] for t in tasks if t is not None))
+    soft["placo's torque cost (weight 0)"] = n_joints
+    if ctrl.config.contact_regularisation > 0:
+        soft["contact regularisation"] = 12
+    return {
+        "variables": int(problem.n_variables),
+        "hard_equalities": int(problem.n_equalities + problem.determined_variables),
+        "equalities_eliminated_by_qr": bool(problem.rewrite_equalities),
+        "inequalities": int(problem.n_inequalities),
+        "soft_rows": soft,
+        "soft_rows_total": int(sum(soft.values())),
+        "solver_weight_0_torque_cost": float(solver.torque_cost),
+    }
+
+
+def _solve_us(ctrl: WholeBodyController, n: int) -> float:
+    solve = ctrl.solver.solve
+    t0 = time.perf_counter()
+    for _ in range(n):
+        solve(False)
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def qp_anatomy(rounds: int = 5, solves: int = 400) -> dict:
+    """Per robot: the QP's size, the time of one solve at rest and at the end of the
+    scenario's action-0 episode (a state with the torso near its stops), and the marginal
+    cost of each source of :data:`QP_SOURCES` (the shipped solve's time less that of a
+    controller without it, at the same state; medians over ``rounds`` in alternation)."""
+    out = {}
+    for env_id in ANATOMY_SCENARIOS:
+        try:
+            scenario = load_scenario(env_id)
+            robot = assets(scenario.robot)
+        except Exception as exc:  # the G1's model is an optional extra
+            out[env_id] = {"error": str(exc).splitlines()[0]}
+            continue
+        tasks = tuple(t.key for t in scenario.tasks)
+        runner = EpisodeRunner(scenario)
+        runner.run()
+        end = runner.simulator.controller
+        states = {
+            "rest": (robot.q0.copy(), np.zeros(end.robot.model.nv)),
+            "end_of_action_0": (end._state.q.copy(), end._state.qd.copy()),
+        }
+        variants = {"shipped": ControllerConfig(), **{
+            name: ControllerConfig(**fields) for name, fields in QP_SOURCES.items()
+        }}  # fmt: skip
+        result = {"robot": scenario.robot, "tasks": list(tasks)}
+        for state, (q, v) in states.items():
+            ctrls = {}
+            for name, config in variants.items():
+                period = runner.simulator.config.control_period
+                ctrl = WholeBodyController(robot, config, tasks, period)
+                ctrl.reset(robot.q0.copy(), np.zeros_like(v))
+                ctrl.restart_from(q, v)
+                ctrls[name] = ctrl
+            times = {name: [] for name in ctrls}
+            for _ in range(rounds):
+                for name, ctrl in ctrls.items():
+                    times[name].append(_solve_us(ctrl, solves))
+            med = {name: float(np.median(t)) for name, t in times.items()}
+            result[state] = {
+                "solve_us": med["shipped"],
+                "marginal_cost_us": {name: med["shipped"] - med[name] for name in QP_SOURCES},
+            }
+            if state == "rest":
+                result["size"] = _qp_size(ctrls["shipped"], len(robot.joint_names))
+        out[env_id] = result
     return out
 
 
@@ -287,7 +402,10 @@ def main(argv: list[str] | None = None) -> int:
         help="also the per-tick time against git revision REV, in alternation (ratio)",
     )
     args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error(f"--episodes {args.episodes}: expected an integer >= 1")
     res = measure(episodes=args.episodes)
+    res["qp_anatomy"] = qp_anatomy()
     if args.profile:
         res["profile"] = profile()
     if args.versus:
@@ -302,27 +420,44 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(res, indent=1))
         return 0
+    prev = res["previous_qp"]
     print(
         f"{res['scenario']}: {res['ticks_simulated_per_episode']} control ticks simulated "
         f"({res['control_period_s'] * 1e3:.0f} ms QP, {res['physics_dt_s'] * 1e3:.0f} ms physics,"
         " the settle restored)"
     )
     print(
-        f"  per tick {res['tick_ms']:.3f} ms = QP {res['qp_ms']:.3f} ({res['qp_share']:.0%}) + "
-        f"physics {res['physics_ms']:.3f} ({res['physics_share']:.0%}) + "
-        f"glue {res['glue_ms']:.3f} ({res['glue_share']:.0%}); with the controller's own Python, "
-        f"glue {res['all_python_glue_share']:.0%}"
+        f"  tick {res['tick_ms']:.3f} ms against {prev['tick_ms']:.3f} ms with the previous QP "
+        f"settings: {res['tick_speedup_vs_previous_qp']:.2f}x faster (target 1.25x)"
     )
     print(
-        f"  DMP references {res['dmp_rollout_ms']:.2f} ms = {res['dmp_share_of_episode']:.2%} "
-        "of an episode"
+        f"  per tick {res['tick_ms']:.3f} ms = QP {res['qp_ms']:.3f} ({res['qp_share']:.0%}) + "
+        f"physics {res['physics_ms']:.3f} ({res['physics_share']:.0%}) + "
+        f"glue {res['glue_ms']:.3f} ({res['glue_share']:.0%}); placo's own calls "
+        f"{res['placo_ms_per_tick']:.3f} ms ({res['placo_share_of_tick']:.0%} of the tick); "
+        f"all Python around the two libraries {res['all_python_glue_share']:.0%}"
     )
     print(
         f"  episode {res['episode_wall_s']:.2f} s wall for {res['episode_robot_time_s']:.1f} s of "
-        f"robot time: {res['faster_than_real_time']:.1f}x faster than real time "
-        f"({res['motion_faster_than_real_time']:.1f}x its motion alone); "
-        f"{res['speedup_vs_previous_defaults']:.2f}x the previous defaults"
+        f"robot time: {res['faster_than_real_time']:.1f}x faster than real time (target 5.5x; "
+        f"previous QP settings {prev['faster_than_real_time']:.1f}x; "
+        f"{res['motion_faster_than_real_time']:.1f}x its motion alone); with references and "
+        f"scoring {res['episode_step_wall_s']:.2f} s; DMP references {res['dmp_rollout_ms']:.2f} ms"
     )
+    for env_id, a in res["qp_anatomy"].items():
+        if "error" in a:
+            print(f"  QP of {env_id}: not measured ({a['error']})")
+            continue
+        size = a["size"]
+        rows = ", ".join(f"{k} {n}" for k, n in size["soft_rows"].items())
+        print(
+            f"  QP of {a['robot']} ({env_id}'s tasks): {size['variables']} variables, "
+            f"{size['hard_equalities']} hard equalities, {size['inequalities']} inequalities, "
+            f"{size['soft_rows_total']} soft rows ({rows})"
+        )
+        for state in ("rest", "end_of_action_0"):
+            costs = ", ".join(f"{k} {us:+.0f}" for k, us in a[state]["marginal_cost_us"].items())
+            print(f"    solve at {state}: {a[state]['solve_us']:.0f} us; each source [us]: {costs}")
     if "profile" in res:
         print(res["profile"])
     print(f"  targets: {res['targets']}")

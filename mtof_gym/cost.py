@@ -241,10 +241,18 @@ def support_margins(rec: Recording) -> np.ndarray:
     key = np.take_along_axis(
         key, np.argsort(key[:, :, 0] * 1e3 + key[:, :, 1], axis=1)[..., None], 1
     )
-    groups, inverse = np.unique(key.reshape(n, -1), axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    for g in range(len(groups)):
-        ticks = np.flatnonzero((inverse == g) & ok)
+    # Group the ticks by their key: consecutive ticks mostly share it, so compare each with
+    # the one before and look up only the first tick of each run (np.unique over the rows
+    # sorts them all, which cost more than the rest of the scoring).
+    flat = key.reshape(n, -1) + 0.0  # -0.0 and 0.0 are one key, as they compare equal
+    starts = np.flatnonzero(np.r_[True, np.any(flat[1:] != flat[:-1], axis=1)])
+    ends = np.r_[starts[1:], n]
+    groups: dict[bytes, list[np.ndarray]] = {}
+    for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+        groups.setdefault(flat[a].tobytes(), []).append(np.arange(a, b))
+    for runs in groups.values():
+        ticks = np.concatenate(runs)
+        ticks = ticks[ok[ticks]]
         if ticks.size == 0:
             continue
         k = ticks[0]

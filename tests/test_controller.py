@@ -112,6 +112,44 @@ def test_limit_avoidance_is_silent_away_from_the_stops(each_robot):
     assert ctrl._limits.entries[2][5] == pytest.approx(ctrl.config.limit_weight)
 
 
+def test_limit_avoidance_falls_silent_again_when_the_joint_leaves_the_band(robot_assets):
+    ctrl = WholeBodyController(robot_assets, ControllerConfig(), (), 2e-3)
+    q = robot_assets.q0.copy()
+    ctrl.reset(q, np.zeros(ctrl.robot.model.nv))
+    _, iq, lo, _, _, _ = ctrl._limits.entries[0]
+    q[iq] = lo + ctrl.config.limit_band / 2
+    ctrl._limits.update(q)
+    assert ctrl._limits.entries[0][5] == pytest.approx(ctrl.config.limit_weight / 4)
+    q[iq] = lo + 2 * ctrl.config.limit_band
+    ctrl._limits.update(q)
+    assert ctrl._limits.entries[0][5] == 0.0
+
+
+@pytest.mark.parametrize("tasks", [(), ("left_hand", "right_hand")])
+def test_the_previous_qp_settings_solve_the_same_problem(robot_assets, tasks):
+    """Passing the equalities to qpmad instead of eliminating them, and dropping the contact
+    regularisation that doubled placo's own, change the torques by round-off and by the 1e-8
+    regularisation alone: within 1e-3 N m of each other at the standing pose, with a reach's
+    references set (placo's problem: ``rewrite_equalities`` as asked)."""
+    from mtof_gym.defaults import PREVIOUS_QP_SETTINGS
+
+    torques = []
+    for config in (ControllerConfig(), ControllerConfig(**PREVIOUS_QP_SETTINGS)):
+        ctrl = WholeBodyController(robot_assets, config, tasks, 2e-3)
+        assert ctrl.solver.problem.rewrite_equalities is config.eliminate_equalities
+        q, v = robot_assets.q0.copy(), np.zeros(ctrl.robot.model.nv)
+        ctrl.reset(q, v)
+        if tasks:  # each palm's reference 1 cm ahead, moving and accelerating
+            ahead = np.array([0.01, 0.0, 0.0])
+            refs = [[ctrl.task_position(k) + ahead, [0.1, 0, 0], [1.0, 0.5, 0]] for k in tasks]
+            ctrl.set_references(np.array(refs))
+        tau = ctrl.solve(q, v)
+        assert tau is not None
+        torques.append(tau)
+    assert np.abs(torques[0]).max() > 1.0  # gravity is held: a real solve, not zeros
+    np.testing.assert_allclose(torques[0], torques[1], atol=1e-3)
+
+
 @pytest.mark.parametrize(
     ("options", "match"),
     [

@@ -235,6 +235,18 @@ def test_support_margin_and_balance_against_a_rectangle():
     assert np.all(support_margins(rec) == -np.inf) and balance(rec) == 4.0
 
 
+def test_support_margins_of_contact_sets_that_come_back():
+    """Ticks whose loaded contacts recur after others share their first tick's polygon, as
+    when every tick's polygon is computed anew (here the same rectangle, so the same margins)."""
+    n = 9
+    rec = recording(np.zeros((2, n, 3)), np.zeros((2, n, 3)), np.arange(n) * 0.002)
+    rec.contacts = _rectangle_contacts(n, (0.08, 0.0))
+    rec.contacts[3:6, 2:, 2] = 0.0  # ticks 3 to 5: two contacts only, no polygon
+    margins = support_margins(rec)
+    np.testing.assert_allclose(margins[[0, 1, 2, 6, 7, 8]], 0.02)
+    assert np.all(margins[3:6] == -np.inf)
+
+
 def test_weighted_cost_adds_the_penalty_once():
     rec = recording(POS, REF, T, reason="fall")
     eq10 = compatibility_cost(rec)

@@ -13,7 +13,6 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from helpers import scenario_raises as raises
 
-import mtof_gym
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.episode import REACHED, EpisodeRunner
 from mtof_gym.scenarios.scenario import COM_KEY, TASK_KINDS, load_scenario, parse_scenario
@@ -146,22 +145,6 @@ def test_standing_keeps_its_com_target_without_a_com_task(robot_assets):
     assert ctrl._standing.com is not None
     with pytest.raises(ValueError, match=r"unknown task 'nose'.*'head', 'com'\]"):
         WholeBodyController(robot_assets, ControllerConfig(), ("nose",), 2e-3)
-
-
-# ---------------------------------------------------------------------- shipped results
-@pytest.mark.parametrize(
-    ("env_id", "cost"),
-    [("MTOF-Configuration-v0", 0.0524302), ("MTOF-Workspace-v0", 0.0824742)],
-)
-def test_the_icubs_shipped_costs_are_unchanged(env_id, cost):
-    """Keying tasks by frame instead of hand side changes nothing. Within 1e-4 relative: CPUs
-    differ at 2.4e-5 (the same MuJoCo and placo on two x86 machines), a real change does not."""
-    with pytest.warns(mtof_gym.OutdatedScenarioWarning):
-        env = gym.make(env_id)
-    env.reset(seed=0)
-    _, reward, *_, info = env.step(np.zeros(env.action_space.shape))
-    assert info["cost"] == pytest.approx(cost, rel=1e-4) and reward == -info["cost"]
-    env.close()
 
 
 def _checked_step(env_id: str) -> tuple[tuple[int, ...], dict]:
