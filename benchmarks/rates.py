@@ -35,8 +35,8 @@ The probes of a scenario:
 
 ``--qp-settings`` applies THE RULE, unchanged, to the QP settings instead of the rates: at the
 shipped rates, the reference is the controller as shipped before them
-(``mtof_gym.defaults.PREVIOUS_QP_SETTINGS``), the candidates each change alone and both (the
-shipped controller); a change the rule does not admit is not shipped. It writes
+(``mtof_gym.defaults.PREVIOUS_QP_SETTINGS``), the candidates each change alone and both; a
+change the rule does not admit is not shipped. It writes
 ``benchmarks/results/qp_settings/sweep.csv`` and ``verdicts.json``.
 
 Writes ``benchmarks/results/rates/sweep.csv`` (one row per probe and candidate) and
@@ -300,16 +300,13 @@ QP_OUT = ROOT / "benchmarks" / "results" / "qp_settings"
 
 
 def qp_candidates() -> dict[str, dict]:
-    """``--qp-settings``'s candidates, name -> ``controller_options``: the previous settings
-    (the reference), each change alone, and both (the shipped controller)."""
-    from mtof_gym.defaults import PREVIOUS_QP_SETTINGS
-
-    prev = dict(PREVIOUS_QP_SETTINGS)
+    """``--qp-settings``'s candidates, name -> ``controller_options``: the settings shipped
+    before issue 30 (the reference), each change alone, and both."""
     return {
-        QP_REFERENCE: prev,
-        "equalities_in_qp": {**prev, "eliminate_equalities": False},
-        "no_contact_regularisation": {**prev, "contact_regularisation": 0.0},
-        "shipped": {},
+        QP_REFERENCE: {"eliminate_equalities": True, "contact_regularisation": 1e-8},
+        "equalities_in_qp": {"eliminate_equalities": False, "contact_regularisation": 1e-8},
+        "no_contact_regularisation": {"eliminate_equalities": True, "contact_regularisation": 0.0},
+        "both": {"eliminate_equalities": False, "contact_regularisation": 0.0},
     }
 
 

@@ -2,11 +2,17 @@
 
 - per control tick: QP solve (placo), physics steps (MuJoCo), Python glue (state conversion,
   references, recording), and the Python inside the controller's tick (its torque-rate reference,
-  limit avoidance) apart from placo's own calls; the DMP rollout as a share of an episode; the
-  episode's wall time against the robot time it covers (its settle included: kept, not
-  simulated, after the first episode) and against its motion alone; the settle time spent per
-  rollout; and the ratio to the previous defaults (2 ms QP, 1 ms physics, settle simulated every
-  episode), measured in alternation in the same run.
+  limit avoidance) apart from placo's own calls, and placo's share of the tick; the DMP rollout
+  as a share of an episode; the episode's wall time against the robot time it covers (its
+  settle included: kept, not simulated, after the first episode) and against its motion alone;
+  the settle time spent per rollout; and the tick with the previous QP settings
+  (``mtof_gym.defaults.PREVIOUS_QP_SETTINGS``: the same problem as shipped before issue 30),
+  measured in alternation in the same run (targets: the tick at least 1.25x faster, the episode
+  at least 5.5x faster than real time on an idle 2-core machine).
+- the QP per robot (the iCub with test case 1's tasks, the G1 with its configuration's): its
+  variables, hard equalities, inequalities and soft rows per source, one solve's time at rest
+  and at the end of action 0's episode, and each source's marginal cost (the solve's time less
+  that of a controller without the source, at the same state).
 - ``--profile``: a pyinstrument profile of one episode (Python frames; time in placo and MuJoCo
   shows as the self time of the frame that calls them).
 - ``--throughput``: a population of 8 evaluated serially, on 2 local worker processes and on a
@@ -32,7 +38,6 @@ from pathlib import Path
 import numpy as np
 
 from mtof_gym.control.controller import ControllerConfig, WholeBodyController
-from mtof_gym.defaults import PREVIOUS_QP_SETTINGS
 from mtof_gym.episode import EpisodeRunner
 from mtof_gym.robots.assets import assets
 from mtof_gym.scenarios.scenario import load_scenario
@@ -111,6 +116,8 @@ def measure(env_id: str = SCENARIO, episodes: int = 5) -> dict:
     time it covers, and the ratio to the previous QP settings (``PREVIOUS_QP_SETTINGS``: the
     same problem as shipped before issue 30); medians over ``episodes``, the two in
     alternation after a warm-up episode each."""
+    from mtof_gym.defaults import PREVIOUS_QP_SETTINGS  # not in the trees --versus compares
+
     scenario = load_scenario(env_id)
     runner = EpisodeRunner(scenario)
     old = EpisodeRunner(scenario, controller=ControllerConfig(**PREVIOUS_QP_SETTINGS))
@@ -165,16 +172,26 @@ def measure(env_id: str = SCENARIO, episodes: int = 5) -> dict:
     return out
 
 
+def tick_ms(env_id: str = SCENARIO, episodes: int = 5) -> float:
+    """The median tick [ms] of the shipped controller over ``episodes`` (after a warm-up),
+    with only what every revision of the package has (``--versus`` runs it in each tree)."""
+    runner = EpisodeRunner(load_scenario(env_id))
+    runner.run()
+    rows = [_episode(runner) for _ in range(episodes)]
+    return float(np.median([r["wall"] / r["ticks"] for r in rows]) * 1e3)
+
+
 #: The QP's parts whose cost :func:`qp_anatomy` measures: name -> the ``ControllerConfig``
 #: fields of a controller without that part (or, for the two settings, with the other choice).
 QP_SOURCES = {
-    "torque-rate task (32 rows)": {"torque_cost": 0.0},
+    "torque-rate task": {"torque_cost": 0.0},
     "joint damping task": {"regularisation": "torque"},
     "pelvis orientation task": {"pelvis_weight": 0.0},
     "joint-limit avoidance tasks": {"limit_band": 0.0},
     "joint-limit constraints": {"joint_limits": False, "relax_joint_limits": False},
     "torque-limit constraints": {"torque_limits": False},
-    "equalities eliminated by QR (previous)": {"eliminate_equalities": True},
+    # Negative: the alternative costs more than the shipped choice; positive: it costs less.
+    "equalities passed to the QP instead (not admitted)": {"eliminate_equalities": False},
     "contact regularisation 1e-8 (previous)": {"contact_regularisation": 1e-8},
 }
 #: The robots :func:`qp_anatomy` measures, each through one of its scenarios (for its tasks).
@@ -363,7 +380,7 @@ def versus(baseline: str, rounds: int = 3, episodes: int = 3) -> dict:
                 for name, root in (("baseline", tree), ("current", repo)):
                     env = {**os.environ, "PYTHONPATH": str(root)}
                     out = subprocess.run(
-                        [sys.executable, __file__, "--json", "--episodes", str(episodes)],
+                        [sys.executable, __file__, "--tick-only", "--episodes", str(episodes)],
                         capture_output=True, text=True, check=True, env=env,
                     ).stdout  # fmt: skip
                     ticks[name].append(json.loads(out)["tick_ms"])
@@ -401,9 +418,17 @@ def main(argv: list[str] | None = None) -> int:
         metavar="REV",
         help="also the per-tick time against git revision REV, in alternation (ratio)",
     )
+    p.add_argument(
+        "--tick-only",
+        action="store_true",
+        help="print only the shipped tick as JSON (what --versus runs in each tree)",
+    )
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes {args.episodes}: expected an integer >= 1")
+    if args.tick_only:
+        print(json.dumps({"tick_ms": tick_ms(episodes=args.episodes)}))
+        return 0
     res = measure(episodes=args.episodes)
     res["qp_anatomy"] = qp_anatomy()
     if args.profile:

@@ -25,9 +25,8 @@ DEFAULT_N_BASIS = 5
 DEFAULT_TOLERANCE = 0.01
 """Restore step: a task's change is "needed" if undoing it raises the cost by more than this."""
 
-PREVIOUS_QP_SETTINGS = {"eliminate_equalities": True, "contact_regularisation": 1e-8}
+PREVIOUS_QP_SETTINGS = {"contact_regularisation": 1e-8}
 """``ControllerConfig`` fields (the env's ``controller_options``) that restore the QP settings
-shipped before the speed work of issue 30: placo eliminating the hard equalities by a QR
-decomposition, and a contact regularisation that doubled placo's own. The same problems, solved
-slower: ``benchmarks/speed.py`` times both in one run, ``benchmarks/qp_settings.py`` judges the
-change by the rates sweep's rule."""
+shipped before the speed work of issue 30: a contact regularisation that doubled placo's own.
+The same problems, solved slower: ``benchmarks/speed.py`` times both in one run, and
+``benchmarks/rates.py --qp-settings`` judged the change by the rates sweep's rule."""

@@ -127,14 +127,15 @@ def test_limit_avoidance_falls_silent_again_when_the_joint_leaves_the_band(robot
 
 @pytest.mark.parametrize("tasks", [(), ("left_hand", "right_hand")])
 def test_the_previous_qp_settings_solve_the_same_problem(robot_assets, tasks):
-    """Passing the equalities to qpmad instead of eliminating them, and dropping the contact
-    regularisation that doubled placo's own, change the torques by round-off and by the 1e-8
-    regularisation alone: within 1e-3 N m of each other at the standing pose, with a reach's
-    references set (placo's problem: ``rewrite_equalities`` as asked)."""
+    """Dropping the contact regularisation that doubled placo's own, and passing the
+    equalities to qpmad instead of eliminating them, change the torques by round-off and by the
+    1e-8 regularisation alone: within 1e-3 N m of each other at the standing pose, with a
+    reach's references set (placo's problem: ``rewrite_equalities`` as asked)."""
     from mtof_gym.defaults import PREVIOUS_QP_SETTINGS
 
     torques = []
-    for config in (ControllerConfig(), ControllerConfig(**PREVIOUS_QP_SETTINGS)):
+    configs = (ControllerConfig(), ControllerConfig(**PREVIOUS_QP_SETTINGS))
+    for config in (*configs, ControllerConfig(eliminate_equalities=False)):
         ctrl = WholeBodyController(robot_assets, config, tasks, 2e-3)
         assert ctrl.solver.problem.rewrite_equalities is config.eliminate_equalities
         q, v = robot_assets.q0.copy(), np.zeros(ctrl.robot.model.nv)
@@ -148,6 +149,7 @@ def test_the_previous_qp_settings_solve_the_same_problem(robot_assets, tasks):
         torques.append(tau)
     assert np.abs(torques[0]).max() > 1.0  # gravity is held: a real solve, not zeros
     np.testing.assert_allclose(torques[0], torques[1], atol=1e-3)
+    np.testing.assert_allclose(torques[0], torques[2], atol=1e-3)
 
 
 @pytest.mark.parametrize(

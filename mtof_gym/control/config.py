@@ -49,10 +49,12 @@ class ControllerConfig:
             (0: none). placo's problem already adds ``1e-8 ||x||^2`` over every decision
             variable, the wrenches included, which keeps the QP strictly convex and the wrench
             distribution between the two feet unique; the previous default (1e-8) doubled it.
-        eliminate_equalities: placo's ``Problem.rewrite_equalities``: True eliminates the hard
-            equalities (floating base, feet) by a QR decomposition before the QP; False (the
-            default) passes them to the QP solver, which solves the same problem faster here
-            (docs/controller.md, "Where the time goes").
+        eliminate_equalities: placo's ``Problem.rewrite_equalities``: True (placo's default and
+            ours) eliminates the hard equalities (floating base, feet) by a QR decomposition
+            before the QP; False passes them to the QP solver, which solves the same problem
+            about 15 % faster but fails the rates rule as a default (it moves 4 of 20 random
+            endings of one scenario between a fall and a failed QP; docs/controller.md, "The
+            QP, and where its time goes").
         feet_kp: stiffness of the foot frame tasks [1/s^2]; 0 holds the feet with zero
             acceleration (the contact constraint itself) and no position feedback.
         friction: friction coefficient of the foot contacts in the QP.
@@ -89,7 +91,7 @@ class ControllerConfig:
     torque_cost: float = 1e-2
     torque_reference: str = "previous"
     contact_regularisation: float = 0.0
-    eliminate_equalities: bool = False
+    eliminate_equalities: bool = True
     feet_kp: float = 0.0
     friction: float = 0.9
     deactivation_ramp: float = 0.3

@@ -387,20 +387,21 @@ class Simulator:
         qpos, qvel, ctrl_in = d.qpos, d.qvel, d.ctrl
         site_xpos, site_xmat, com, base_xmat = d.site_xpos, d.site_xmat, d.subtree_com[1], d.xmat[1]
         mj_ctrl, set_references, solve = smap.mj_ctrl, ctrl.set_references, ctrl.solve
-        kinematics, com_pos, step = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_step
+        step1, step2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
         perf, t_qp, t_physics = time.perf_counter, 0.0, 0.0
         try:
             for k in range(first, stop):
-                # mj_step leaves positions computed before its integration: bring frames and
-                # CoM up to date with qpos, so the recording matches the state the QP sees.
+                buf.read_contacts(d, k)  # those of the last physics step, with their forces
+                # mj_step leaves positions computed before its integration: mj_step1 brings
+                # frames and CoM up to date with qpos (so the recording matches the state the
+                # QP sees) as the first half of the next physics step, which mj_step2 ends once
+                # the torques are set (the two halves are mj_step, to the bit).
                 t0 = perf()
-                kinematics(m, d)
-                com_pos(m, d)
+                step1(m, d)
                 t_physics += perf() - t0
                 site_xpos.take(site_ids, axis=0, out=sites[k])
                 buf.com[k] = com
                 buf.qpos[k] = qpos
-                buf.read_contacts(d, k)  # those of the last physics step, with their forces
                 # A finite velocity integrates to a finite configuration: one check covers both.
                 if not math.isfinite(qvel @ qvel):
                     buf.reason = "non_finite"
@@ -422,7 +423,8 @@ class Simulator:
                     return k + 1
                 ctrl_in[mj_ctrl] = tau
                 buf.tau[k] = ctrl_in
-                for _ in range(substeps):
+                step2(m, d)
+                for _ in range(substeps - 1):
                     step(m, d)
                 t_physics += perf() - t1
             return stop
