@@ -19,7 +19,10 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 PAGE = ROOT / "docs" / "results.md"
-SPEED = "python benchmarks/speed.py --out benchmarks/results/speed/speed.json"
+SPEED = (
+    "python benchmarks/speed.py --episodes 5 --throughput --versus 41a9d47 "
+    "--out benchmarks/results/speed/speed.json"
+)
 
 
 def _load(path: Path):
@@ -228,6 +231,33 @@ def rates() -> str:
     return text + _source(path, "python benchmarks/rates.py")
 
 
+def qp_settings() -> str:
+    path = RESULTS / "qp_settings" / "verdicts.json"
+    command = "python benchmarks/rates.py --qp-settings"
+    data = _load(path)
+    if data is None:
+        return _missing(path, command)
+    lines = [
+        "| candidate | controller options | admissible | violations of the rule | "
+        "largest cost change (deterministic probes) |",
+        "|---|---|---|---|---|",
+    ]
+    for c in data["candidates"]:
+        options = ", ".join(f"`{k}={v}`" for k, v in c["controller_options"].items())
+        lines.append(
+            f"| {c['settings']} | {options} | {'yes' if c['admissible'] else 'no'} | "
+            f"{'; '.join(c['violations']) or 'none'} | "
+            f"{100 * c['largest_relative_cost_change']:.2f} % |"
+        )
+    text = "\n".join(lines) + "\n\n"
+    text += (
+        f"Reference: `{data['reference']}` at the shipped rates ({data['probes_per_candidate']} "
+        "probes per candidate; the rule, the rates sweep's, is in the file). Shipped: the "
+        "contact regularisation dropped, the equalities still eliminated by placo's QR.\n\n"
+    )
+    return text + _source(path, command)
+
+
 def speed() -> str:
     path = RESULTS / "speed" / "speed.json"
     s = _load(path)
@@ -235,20 +265,57 @@ def speed() -> str:
         return _missing(
             path, "python benchmarks/speed.py --out benchmarks/results/speed/speed.json"
         )
+    prev = s["previous_qp"]
     lines = [
         "| figure | value |",
         "|---|---|",
         f"| episode (`{s['scenario']}`, {s['episode_robot_time_s']:g} s of robot time) | "
-        f"{s['episode_wall_s']:.2f} s wall, {s['faster_than_real_time']:.1f}x real time |",
+        f"{s['episode_wall_s']:.2f} s wall, {s['faster_than_real_time']:.1f}x real time "
+        f"(target 5.5x; previous QP settings {prev['faster_than_real_time']:.1f}x) |",
         f"| per control tick | {s['tick_ms']:.3f} ms: QP {s['qp_ms']:.3f}, physics "
         f"{s['physics_ms']:.3f}, glue {s['glue_ms']:.3f} |",
+        f"| tick with the previous QP settings, same run | {prev['tick_ms']:.3f} ms: the shipped "
+        f"one {s['tick_speedup_vs_previous_qp']:.2f}x faster (target 1.25x) |",
+        f"| placo's own calls (solve, kinematics) | {s['placo_ms_per_tick']:.3f} ms, "
+        f"{100 * s['placo_share_of_tick']:.0f} % of the tick |",
         f"| glue share (loop; with the controller's own Python) | {100 * s['glue_share']:.0f} %; "
         f"{100 * s['all_python_glue_share']:.0f} % |",
         f"| settle ticks simulated per episode | {s['settle_ticks_simulated_per_episode']} |",
-        f"| speed-up on the previous defaults (settle simulated) | "
-        f"{s['speedup_vs_previous_defaults']:.2f}x |",
     ]
-    return "\n".join(lines) + "\n\n" + _source(path, SPEED)
+    if "versus" in s:
+        v = s["versus"]
+        lines.append(
+            f"| tick against revision `{v['baseline']}` (fresh processes, {v['rounds']} rounds "
+            f"in alternation) | {v['median_tick_ms']['current']:.3f} ms against "
+            f"{v['median_tick_ms']['baseline']:.3f} ms: {1 / v['ratio']:.2f}x faster |"
+        )
+    if "speedup_vs_serial" in s.get("throughput", {}).get("process_2", {}):
+        t = s["throughput"]
+        lines.append(
+            f"| population of {t['population']} on 2 worker processes | "
+            f"{t['process_2']['speedup_vs_serial']:.2f}x serial, the same costs: "
+            f"{t['process_2']['same_costs_as_serial']} |"
+        )
+    text = "\n".join(lines) + "\n\n"
+    for env_id, a in s.get("qp_anatomy", {}).items():
+        if "error" in a:
+            continue
+        size = a["size"]
+        rows = ", ".join(f"{k} {n}" for k, n in size["soft_rows"].items())
+        text += (
+            f"The QP of {a['robot']} (`{env_id}`'s tasks): {size['variables']} variables, "
+            f"{size['hard_equalities']} hard equalities, {size['inequalities']} inequalities, "
+            f"{size['soft_rows_total']} soft rows ({rows}). One solve takes "
+            f"{a['rest']['solve_us']:.0f} us at rest and {a['end_of_action_0']['solve_us']:.0f} "
+            "us at the end of action 0's episode. Each source's cost [us] (the shipped solve "
+            "less one without it, at rest / at the end; negative: the alternative costs more):\n\n"
+        )
+        text += "| source | at rest | at the end |\n|---|---|---|\n"
+        for name, us in a["rest"]["marginal_cost_us"].items():
+            end = a["end_of_action_0"]["marginal_cost_us"][name]
+            text += f"| {name} | {us:+.0f} | {end:+.0f} |\n"
+        text += "\n"
+    return text + _source(path, SPEED)
 
 
 MAIN_JOBS = (
@@ -437,6 +504,7 @@ SECTIONS = (
     ("Witnesses", witnesses),
     ("What the open ids' episodes end in", open_ids),
     ("The rates the simulation runs at", rates),
+    ("The QP settings", qp_settings),
     ("Speed", speed),
     ("The main job (README command 1)", main_job),
     ("Paper reproduction (section IV)", paper),

@@ -27,6 +27,6 @@ DEFAULT_TOLERANCE = 0.01
 
 PREVIOUS_QP_SETTINGS = {"contact_regularisation": 1e-8}
 """``ControllerConfig`` fields (the env's ``controller_options``) that restore the QP settings
-shipped before the speed work of issue 30: a contact regularisation that doubled placo's own.
+shipped before the speed work of issue 30: a contact regularisation on top of placo's own.
 The same problems, solved slower: ``benchmarks/speed.py`` times both in one run, and
 ``benchmarks/rates.py --qp-settings`` judged the change by the rates sweep's rule."""

@@ -297,6 +297,53 @@ def test_bench_dmp_rolls_out_the_three_reaches(capsys):
     assert "3 3-D DMPs x 5000 ticks" in capsys.readouterr().out
 
 
+def test_rates_rule_judges_candidates_named_by_any_column():
+    """THE RULE over a ``settings`` column (``--qp-settings``): a flipped ending among a
+    scenario's random probes counts against rule 4 once more than two of twenty flip, and a
+    deterministic probe's cost moved over 1 % breaks rule 3."""
+    import pandas as pd
+
+    rates = load_script("rates")
+
+    def rows(name, flips=0, cost=1.0):
+        det = [dict(probe="action0", kind="deterministic", cost=cost, ending="complete")]
+        rnd = [
+            dict(probe=f"random:{i}", kind="random", cost=1.0, ending="fall" if i < flips else
+                 "qp_failure")
+            for i in range(20)
+        ]  # fmt: skip
+        common = dict(scenario="S", success=False, goals_reached="{}", wall_s=1.0, settings=name)
+        return [{**r, **common} for r in det + rnd]
+
+    sweep = pd.DataFrame(
+        rows("previous") + rows("two", flips=2) + rows("four", flips=4) + rows("far", cost=1.02)
+    )
+    verdicts = rates.judge(sweep, by=("settings",), reference=("previous",))
+    assert verdicts[("previous",)]["admissible"] and verdicts[("two",)]["admissible"]
+    assert verdicts[("four",)]["violations"] == [
+        "rule 4: S: 16 of 20 random probes end and succeed as at the reference"
+    ]
+    assert verdicts[("far",)]["violations"][0].startswith("rule 3: S action0 cost 1.02")
+    assert set(rates.qp_candidates()) == {
+        "previous", "equalities_in_qp", "no_contact_regularisation", "both"
+    }  # fmt: skip
+
+
+def test_speed_reports_the_qp_size_of_the_shipped_controller(robot_assets):
+    from mtof_gym.control.controller import ControllerConfig, WholeBodyController
+
+    speed = load_script("speed")
+    ctrl = WholeBodyController(robot_assets, ControllerConfig(), ("left_hand", "right_hand"), 2e-3)
+    q = robot_assets.q0.copy()
+    ctrl.reset(q, np.zeros(ctrl.robot.model.nv))
+    assert ctrl.solve(q, np.zeros(ctrl.robot.model.nv)) is not None
+    size = speed._qp_size(ctrl, len(robot_assets.joint_names))
+    # qdd (38) and two 6-D wrenches; floating base 6 and feet 12; limits 64 + 64, contacts 18.
+    assert (size["variables"], size["hard_equalities"], size["inequalities"]) == (50, 18, 146)
+    assert size["soft_rows"]["torque rate"] == 32 and size["soft_rows"]["scenario tasks"] == 6
+    assert "contact regularisation" not in size["soft_rows"]
+
+
 # --- end-to-end smoke runs: full shipped episodes --------------------------------------------
 
 

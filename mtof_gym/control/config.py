@@ -46,9 +46,10 @@ class ControllerConfig:
             "previous" (the torque applied at the previous control tick: a torque-rate cost,
             whose optimum is any static equilibrium, so gravity cannot fold the idle robot).
         contact_regularisation: weight of an extra squared contact forces and moments term
-            (0: none). placo's problem already adds ``1e-8 ||x||^2`` over every decision
-            variable, the wrenches included, which keeps the QP strictly convex and the wrench
-            distribution between the two feet unique; the previous default (1e-8) doubled it.
+            (0: none). placo's problem already adds ``1e-8 ||.||^2`` over the directions the
+            hard equalities leave free (the wrenches' split between the feet among them), which
+            keeps the QP strictly convex and that split unique; the previous default (1e-8)
+            added as much again on the wrenches.
         eliminate_equalities: placo's ``Problem.rewrite_equalities``: True (placo's default and
             ours) eliminates the hard equalities (floating base, feet) by a QR decomposition
             before the QP; False passes them to the QP solver, which solves the same problem

@@ -35,8 +35,8 @@ than about 1e-7 (it asks the CoM to sink). So the shipped controller:
   does;
 - damps the joints without an attractor (path dependence, as in the paper);
 - holds the feet with zero-acceleration (damping-only) contact tasks;
-- leaves the QP's strict convexity to placo's own regularisation (``1e-8 ||x||^2`` over every
-  decision variable, the contact wrenches included);
+- leaves the QP's strict convexity to placo's own regularisation (``1e-8 ||.||^2`` over the
+  directions the hard equalities leave free, the contact wrenches' split among them);
 - pushes the torso joints away from their stops, only within 0.15 rad of them.
 """
 
