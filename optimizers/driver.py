@@ -151,6 +151,9 @@ def drive(
     Returns:
         The :class:`DriveResult`.
 
+    When it returns or raises, it calls the optimiser's ``close()`` if it has one (an adapted
+    library's threads or pools are released; the optimiser stays usable).
+
     Raises:
         OptimizerError: a negative budget, or an evaluator that returns the wrong number of
             results or results without a ``"cost"``.
@@ -158,6 +161,25 @@ def drive(
     """
     if isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 0:
         raise OptimizerError(f"updates must be a non-negative integer, got {budget!r}")
+    try:
+        return _drive(optimizer, evaluate, budget, callbacks, eval_mean, initial_mean, start)
+    finally:
+        # However the run ends (its budget, a stop rule, an error, Ctrl-C), nothing of the
+        # optimiser is left running: an adapted library's threads or pools are released.
+        close = getattr(optimizer, "close", None)
+        if callable(close):
+            close()
+
+
+def _drive(
+    optimizer: AskTell,
+    evaluate: BatchEvaluate,
+    budget: int,
+    callbacks: Sequence[Callback],
+    eval_mean: bool,
+    initial_mean: bool,
+    start: Step | None,
+) -> DriveResult:
     evaluations = 0 if start is None else start.evaluations
     elapsed0 = 0.0 if start is None else start.elapsed
     t0 = time.perf_counter()

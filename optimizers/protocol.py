@@ -2,14 +2,15 @@
 
 :class:`AskTell` lists every method and attribute that :func:`optimizers.drive`,
 :func:`optimizers.minimize`, :func:`optimizers.history_row` and the env package's run
-(``mtof_gym.optimize.run_optimization``, its run directory and progress bar) use. Every
+(``mtof_gym.run.optimize.run_optimization``, its run directory and progress bar) use. Every
 :class:`~optimizers.base.Optimizer` satisfies it, and so does every object
 :func:`optimizers.adapt` returns, so the loop takes either.
 
 Who reads what:
 
 - the loop (``drive``): ``stop()``, ``n_updates``, ``ask()``, ``tell()``, ``mean`` (to evaluate
-  it after each update, and before the first one when asked to);
+  it after each update, and before the first one when asked to), and ``close()`` when the run
+  ends, if the optimiser has one (optional: an adapted library's threads or pools are released);
 - the history rows (``history_row``): ``best``, ``sigma``;
 - ``minimize``: ``n_updates`` and ``n_evaluations`` (to continue a resumed run's counters);
 - the env run: ``mean``, ``best``, ``n_updates`` (results, progress bar), ``state_dict()`` after

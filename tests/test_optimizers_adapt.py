@@ -487,3 +487,36 @@ def test_env_run_arguments_keep_samples_and_mean_in_the_box(name: str, options: 
         name, mean=np.zeros(DIM), sigma=sigma, popsize=8, seed=0, bounds=(-1.0, 1.0), **options
     ).ask()
     assert np.abs(first).max() < 1.0
+
+
+THREADED_NGOPT = """
+import threading, time, warnings
+import numpy as np, nevergrad as ng, optimizers
+warnings.simplefilter("ignore")
+# NGOpt on a bounded 10-D array with budget 400 runs scipy's COBYLA in a nevergrad thread that
+# waits on a queue for the next cost.
+opt = ng.optimizers.NGOpt(parametrization=ng.p.Array(shape=(10,)).set_bounds(-1, 1), budget=400)
+adapted = optimizers.adapt(opt)
+history = optimizers.minimize(lambda x: float(x @ x), adapted, updates=40)
+print(type(opt.optim).__name__, len(history), [t.name for t in threading.enumerate()])
+again = optimizers.minimize(lambda x: float(x @ x), adapted, updates=5)
+print(len(again), [t.name for t in threading.enumerate()])
+"""
+
+
+def test_a_threaded_nevergrad_run_stopped_before_its_budget_leaves_nothing_running() -> None:
+    """The run ends (40 updates of a 400 budget), the optimiser's thread with it, and the
+    interpreter exits at once (it waited forever before); a second run goes on."""
+    ng_module()
+    proc = subprocess.run(
+        [sys.executable, "-c", THREADED_NGOPT],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=REPO,
+        env={"PYTHONPATH": str(REPO), "PATH": ""},
+    )
+    assert proc.returncode == 0, proc.stderr
+    first, second = proc.stdout.splitlines()
+    assert first == "_NonObjectMinimizeBase 40 ['MainThread']"  # the class of scipy's Cobyla
+    assert second == "5 ['MainThread']"

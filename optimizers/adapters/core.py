@@ -297,6 +297,19 @@ class Adapter(Counters, ABC):
         with self._rng.active():
             return bool(self._stop())
 
+    def close(self) -> None:
+        """Release what the library holds while it runs (a thread, a pool), so that nothing is
+        left running once a run ends; :func:`optimizers.drive` calls it when it returns or
+        raises. The adapter stays usable: a pending population is dropped (the next ``ask``
+        asks anew), and a library that needs its thread starts a new one, as after restoring a
+        checkpoint."""
+        self._pending = self._handles = None
+        with self._rng.active():
+            self._close()
+
+    def _close(self) -> None:
+        """Hook: release the library's threads or pools (nothing by default)."""
+
     def __repr__(self) -> str:
         return (
             f"{type(self).__name__}({self._type_name()}, dim={self._dim}, "

@@ -154,6 +154,20 @@ class NevergradAdapter(Adapter):
         budget = self._wrapped.budget
         return budget is not None and budget - self._wrapped.num_ask < self._popsize
 
+    def _close(self) -> None:
+        # nevergrad runs scipy's optimisers (COBYLA, Powell, ...; NGOpt picks them for small
+        # problems) in a thread that waits on a queue for the next cost, stopped only when the
+        # optimiser is garbage collected, which an interpreter exiting with a reference to it
+        # never does: it waits for that thread forever. Stop every such thread in the tree.
+        for opt in _optimizer_tree(self._wrapped):
+            thread = getattr(opt, "_messaging_thread", None)
+            if thread is not None:
+                thread.stop()
+                opt._messaging_thread = None  # nevergrad starts a new one at the next ask
+                inner = getattr(thread, "_thread", None)  # the threading.Thread it wraps
+                if inner is not None:
+                    inner.join(timeout=_JOIN_TIMEOUT)
+
     def _dumps(self) -> bytes:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "optimizer.pkl"
@@ -176,6 +190,28 @@ class NevergradAdapter(Adapter):
             return ng.optimizers.base.Optimizer.load(name)
         finally:
             os.unlink(name)
+
+
+#: How long :meth:`NevergradAdapter.close` waits for a stopped thread to end [s] (it ends at its
+#: next evaluation request, one step of the scipy optimiser away).
+_JOIN_TIMEOUT = 10.0
+
+
+def _optimizer_tree(root: Any) -> list[Any]:
+    """``root`` and every nevergrad optimiser it holds, at any depth (a meta-optimiser's choice,
+    a portfolio's members, a chain's stages)."""
+    base = import_nevergrad().optimizers.base.Optimizer
+    found, stack, seen = [], [root], set()
+    while stack:
+        obj = stack.pop()
+        if id(obj) in seen:
+            continue
+        seen.add(id(obj))
+        found.append(obj)
+        for value in vars(obj).values():
+            items = value if isinstance(value, list | tuple) else (value,)
+            stack.extend(v for v in items if isinstance(v, base))
+    return found
 
 
 def _mutation_scale(param: Any) -> ArrayLike:
