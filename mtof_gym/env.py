@@ -143,7 +143,7 @@ class MultiTaskEnv(gym.Env):
 
         The largest scale at which at least 90 % of Gaussian actions around 0 still give a
         complete episode (no fall, no failed QP), measured for each shipped scenario by
-        ``benchmarks/action_scale.py`` and declared in its file (``recommended_sigma``).
+        ``benchmarks/difficulty.py`` and declared in its file (``recommended_sigma``).
         """
         return self.scenario.recommended_sigma
 

@@ -135,7 +135,7 @@ class Scenario:
             :data:`~mtof_gym.cost.COST_TERMS`.
         recommended_sigma: the Gaussian step (in action units) an optimiser should start with:
             the largest scale at which most episodes around action 0 still complete, measured
-            by ``benchmarks/action_scale.py`` for the shipped scenarios.
+            by ``benchmarks/difficulty.py`` for the shipped scenarios (its rule: 90 %).
         source: the file it was loaded from, if any.
     """
 
