@@ -307,8 +307,10 @@ def speed() -> str:
             f"{size['hard_equalities']} hard equalities, {size['inequalities']} inequalities, "
             f"{size['soft_rows_total']} soft rows ({rows}). One solve takes "
             f"{a['rest']['solve_us']:.0f} us at rest and {a['end_of_action_0']['solve_us']:.0f} "
-            "us at the end of action 0's episode. Each source's cost [us] (the shipped solve "
-            "less one without it, at rest / at the end; negative: the alternative costs more):\n\n"
+            "us at the end of action 0's episode. Each source's cost [us]: the shipped solve "
+            "less one without the source, or with the other setting, at rest / at the end "
+            "(positive: the shipped QP pays that much for it; negative: the other setting costs "
+            "more):\n\n"
         )
         text += "| source | at rest | at the end |\n|---|---|---|\n"
         for name, us in a["rest"]["marginal_cost_us"].items():
