@@ -362,6 +362,9 @@ def test_speed_measure_splits_a_tick():
     assert res["settle_ticks_simulated_per_episode"] == 0
     assert res["ticks_simulated_per_episode"] == round(duration / cfg.control_period)
     assert res["episode_robot_time_s"] == pytest.approx(cfg.settle + duration)
+    # The previous QP settings are timed in the same run, and placo's calls are part of a tick.
+    assert res["previous_qp"]["tick_ms"] > 0 and res["tick_speedup_vs_previous_qp"] > 0
+    assert 0 < res["placo_share_of_tick"] < 1
 
 
 @pytest.mark.slow

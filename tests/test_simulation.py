@@ -66,20 +66,29 @@ def two_rec(two_sim, two_refs) -> Recording:
 
 
 class StepCounter:
-    """Replaces ``mujoco.mj_step`` (as seen by the simulation module), counting calls."""
+    """Counts the physics steps of the simulation module: whole ones (``mujoco.mj_step``) and
+    those a tick closes with ``mujoco.mj_step2`` after its ``mj_step1``; ``before`` / ``after``
+    run around each, with the count so far."""
 
     def __init__(self, before=None, after=None):
         self.calls = 0
         self.before, self.after = before, after
-        self._step = mujoco.mj_step
 
-    def __call__(self, model, data):
-        self.calls += 1
-        if self.before is not None:
-            self.before(self.calls, model, data)
-        self._step(model, data)
-        if self.after is not None:
-            self.after(self.calls, model, data)
+    def install(self, monkeypatch) -> StepCounter:
+        for name in ("mj_step", "mj_step2"):
+            monkeypatch.setattr(simulation.mujoco, name, self._counted(getattr(mujoco, name)))
+        return self
+
+    def _counted(self, step):
+        def counted(model, data):
+            self.calls += 1
+            if self.before is not None:
+                self.before(self.calls, model, data)
+            step(model, data)
+            if self.after is not None:
+                self.after(self.calls, model, data)
+
+        return counted
 
 
 def assert_recordings_equal(a: Recording, b: Recording) -> None:
@@ -226,8 +235,7 @@ def test_reset_restores_standing_state(left_sim, robot_assets, min_jerk_referenc
     [(2, 50, 3, 3), (1, 50, 3), (1, 50, 3, 2), (1, 50, 2, 3), (0, 50, 3, 3), (50, 3, 3)],
 )
 def test_wrong_reference_shape_raises_before_simulating(left_sim, monkeypatch, shape):
-    counter = StepCounter()
-    monkeypatch.setattr(simulation.mujoco, "mj_step", counter)
+    counter = StepCounter().install(monkeypatch)
     left_sim.reset()
     with pytest.raises(ValueError, match=r"expected \(n_tasks=1, n_ticks, 3, 3\)"):
         left_sim.rollout(np.zeros(shape))
@@ -238,8 +246,7 @@ def test_wrong_reference_shape_raises_before_simulating(left_sim, monkeypatch, s
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 @pytest.mark.parametrize("where", [(0, 0, 0, 0), (0, 37, 1, 2), (0, -1, 2, 1)])
 def test_non_finite_reference_raises_before_simulating(left_sim, monkeypatch, bad, where):
-    counter = StepCounter()
-    monkeypatch.setattr(simulation.mujoco, "mj_step", counter)
+    counter = StepCounter().install(monkeypatch)
     left_sim.reset()
     refs = np.zeros((1, 50, 3, 3))
     refs[where] = bad
@@ -250,8 +257,7 @@ def test_non_finite_reference_raises_before_simulating(left_sim, monkeypatch, ba
 
 
 def test_deactivation_of_unknown_hand_raises(left_sim, monkeypatch):
-    counter = StepCounter()
-    monkeypatch.setattr(simulation.mujoco, "mj_step", counter)
+    counter = StepCounter().install(monkeypatch)
     with pytest.raises(ValueError, match="right"):
         left_sim.rollout(
             np.zeros((1, 10, 3, 3)), deactivation={"right_hand": (0.1, 0.02, LEFT_GOAL)}
@@ -474,7 +480,7 @@ def test_push_ends_episode_finite(fresh_sim, min_jerk_references, monkeypatch):
     def push(calls, model, data):
         data.xfrc_applied[1, :3] = (0.0, 2000.0, 0.0) if 250 <= calls < 350 else 0.0
 
-    monkeypatch.setattr(simulation.mujoco, "mj_step", StepCounter(before=push))
+    StepCounter(before=push).install(monkeypatch)
     refs = min_jerk_references(fresh_sim, [fresh_sim.task_start[0]], [0.5], 1.5)
     rec = fresh_sim.rollout(refs)
     assert_failed_finite(rec)
@@ -488,7 +494,7 @@ def test_non_finite_state_ends_episode(fresh_sim, min_jerk_references, monkeypat
         if calls == 120:
             data.qvel[7] = np.nan
 
-    monkeypatch.setattr(simulation.mujoco, "mj_step", StepCounter(after=poison))
+    StepCounter(after=poison).install(monkeypatch)
     refs = min_jerk_references(fresh_sim, [LEFT_GOAL], [0.3], 0.5)
     rec = fresh_sim.rollout(refs)
     assert rec.termination_reason == "non_finite"
@@ -505,7 +511,7 @@ def test_diverged_physics_reported_as_non_finite(fresh_sim, min_jerk_references,
         if calls == 120:
             data.qvel[7] = np.nan
 
-    monkeypatch.setattr(simulation.mujoco, "mj_step", StepCounter(before=poison))
+    StepCounter(before=poison).install(monkeypatch)
     refs = min_jerk_references(fresh_sim, [LEFT_GOAL], [0.3], 0.5)
     rec = fresh_sim.rollout(refs)
     assert_failed_finite(rec)
