@@ -243,7 +243,7 @@ def support_margins(rec: Recording) -> np.ndarray:
     )
     # Group the ticks by their key: consecutive ticks mostly share it, so compare each with
     # the one before and look up only the first tick of each run (np.unique over the rows
-    # sorts them all, which cost more than the rest of the scoring).
+    # would sort them all).
     flat = key.reshape(n, -1) + 0.0  # -0.0 and 0.0 are one key, as they compare equal
     starts = np.flatnonzero(np.r_[True, np.any(flat[1:] != flat[:-1], axis=1)])
     ends = np.r_[starts[1:], n]

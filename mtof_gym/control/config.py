@@ -53,9 +53,8 @@ class ControllerConfig:
         eliminate_equalities: placo's ``Problem.rewrite_equalities``: True (placo's default and
             ours) eliminates the hard equalities (floating base, feet) by a QR decomposition
             before the QP; False passes them to the QP solver, which solves the same problem
-            about 15 % faster but fails the rates rule as a default (it moves 4 of 20 random
-            endings of one scenario between a fall and a failed QP; docs/controller.md, "The
-            QP, and where its time goes").
+            faster but did not pass the rates rule as a default (docs/controller.md, "The QP,
+            and where its time goes"; ``benchmarks/results/qp_settings/``).
         feet_kp: stiffness of the foot frame tasks [1/s^2]; 0 holds the feet with zero
             acceleration (the contact constraint itself) and no position feedback.
         friction: friction coefficient of the foot contacts in the QP.

@@ -32,9 +32,9 @@ class LimitAvoidance:
                     f"{list(robot.joint_names)}"
                 )
             i = robot.joint_names.index(name)
-            # A silent task stays in the QP at weight 0 (it costs no measurable time there):
-            # placo orders its tasks by address, so removing and re-adding one would make the
-            # order of the QP's sums, and so its last bits, depend on the heap.
+            # A silent task stays in the QP at weight 0 rather than leaving it: placo orders its
+            # tasks by address, so removing and re-adding one would make the order of the QP's
+            # sums, and so its last bits, depend on the heap.
             task = solver.add_joints_task()
             task.set_joint(name, float(robot.q0[7 + i]))
             task.configure(f"limit_{name}", "soft", 0.0)
@@ -54,7 +54,7 @@ class LimitAvoidance:
     def update(self, q: np.ndarray) -> None:
         """Weights and targets for the configuration ``q`` (pinocchio, (nq,))."""
         band, w_max = self._band, self._w_max
-        # Python floats: a scalar loop over numpy scalars costs several times more.
+        # Python floats: scalar arithmetic on numpy scalars is slower.
         values = q.take(self._iq).tolist()
         for entry, label, value in zip(self.entries, self._labels, values, strict=True):
             name, _, lo, hi, task, weight = entry

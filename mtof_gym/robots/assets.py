@@ -92,8 +92,8 @@ def clean_urdf(spec: RobotSpec, *, keep_visual: bool = False) -> tuple[str, dict
     """Read a robot's URDF and return a lean copy plus the foot contact patches.
 
     Removes ``<visual>``, ``<gazebo>``, ``<sensor>``, ``<transmission>`` and ``<mujoco>``
-    elements and every collision but the soles (loading the iCub drops from about 2.5 s to about
-    20 ms), replaces effort limits by the file's ``torque_limits``, and adds a fixed contact
+    elements and every collision but the soles (reading the meshes is what makes loading the
+    raw URDF slow), replaces effort limits by the file's ``torque_limits``, and adds a fixed contact
     frame per foot at the bottom centre of its sole. A "urdf_box" sole is the foot link's own
     ``<box>`` collision; a rectangle sole replaces the foot link's collisions by a box.
 

@@ -305,8 +305,8 @@ class ProcessEvaluator(Evaluator):
 
     def _start(self) -> None:
         # One math-library thread per worker: with the default (one per core) the workers'
-        # BLAS / OpenMP pools oversubscribe the cores (measured on 2 cores, population of 8:
-        # 1.55x over serial with the default, 1.82x with one thread). A user's choice stands.
+        # BLAS / OpenMP pools oversubscribe the cores (benchmarks/speed.py --throughput
+        # measures a population's speed-up over serial). A user's choice stands.
         for var in _THREAD_VARS:
             os.environ.setdefault(var, "1")
         barrier = self._context.Barrier(self.workers)
