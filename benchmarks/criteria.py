@@ -91,6 +91,7 @@ def measure(env_id: str, action: np.ndarray, env_kwargs: Mapping[str, Any]) -> d
             goals=base.runner.goals,
             durations=[t.duration for t in tasks],
             goal_weight=base.runner.goal_weight,
+            rule_errors=[info["rule_errors"][n] for n in base.scenario.success_goals],
         )
     finally:
         env.close()

@@ -26,6 +26,8 @@ __all__ = [
     "FAILURE_PENALTY",
     "GOAL_WEIGHT",
     "JOINT_LIMIT_BAND",
+    "RULE_FREE",
+    "RULE_WORST",
     "CostBreakdown",
     "balance",
     "check_cost",
@@ -35,6 +37,7 @@ __all__ = [
     "joint_limits",
     "joint_margins",
     "punctuality",
+    "rule_shortfall",
     "support_margins",
     "weighted_cost",
 ]
@@ -119,12 +122,18 @@ def compatibility_cost(
 # ------------------------------------------------------------------------------------------------
 # named cost terms: eq. 10 and the criteria beyond it (docs/model.md, "Cost terms")
 
-COST_TERMS = ("eq10", "punctuality", "energy", "joint_limits", "balance")
+COST_TERMS = ("eq10", "punctuality", "energy", "joint_limits", "balance", "rule")
 """The names a cost may weight (scenario ``[cost]`` table or the env's ``cost=`` kwarg)."""
 
 DEFAULT_COST = {"eq10": 1.0}
 """The paper's cost alone."""
 
+#: ``rule`` is 0 while every goal the success rule needs is at most this far where the rule
+#: looks [m]: the witnesses' margin (``mtof_gym.scenarios.witness.MARGIN_ERROR``, the same
+#: number, a test checks), half a centimetre inside the rule's 2 cm.
+RULE_FREE = 0.015
+#: ... and a needed goal counts fully (1) from this far [m]: "not reached" (docs/model.md).
+RULE_WORST = 0.05
 #: ``joint_limits`` is 0 while every joint stays this far from its stops [rad].
 JOINT_LIMIT_BAND = 0.1
 #: ``balance`` is 0 while the centre of pressure stays this far inside the support polygon [m].
@@ -178,6 +187,32 @@ def punctuality(rec: Recording, goals: np.ndarray, durations: Sequence[float], w
         k = min(int(np.searchsorted(rec.t, duration - 1e-9)), rec.n_ticks - 1)
         err = rec.position[i, k] - goals[i]
         total += w * float(err @ err)
+    return total
+
+
+def rule_shortfall(rule_errors: Sequence[float], complete: bool) -> float:
+    """How far an episode misses its success rule: ``sum_k min(1, ((e_k - a) / (b - a))^2)``
+    over the goals the rule needs, with ``e_k`` the largest distance the rule looks at (the
+    settled window after the task's end time, its end time, or its deactivation:
+    :attr:`~mtof_gym.scenarios.success.TaskOutcome.rule_error`), ``a`` = :data:`RULE_FREE`,
+    ``b`` = :data:`RULE_WORST`; each goal counts fully when the episode did not complete (a
+    fall, a failed QP: the worst). 0 for an episode that meets the rule with the witnesses'
+    margin; it grows continuously, and smoothly in each ``e_k``, with how far the rule is
+    missed; at most the number of needed goals.
+
+    Args:
+        rule_errors: each needed goal's rule error [m].
+        complete: the episode ran to its end.
+    """
+    if not complete:
+        return float(len(rule_errors))
+    total = 0.0
+    for e in rule_errors:
+        if not math.isfinite(e):
+            total += 1.0
+            continue
+        over = max(0.0, (float(e) - RULE_FREE) / (RULE_WORST - RULE_FREE))
+        total += min(1.0, over * over)
     return total
 
 
@@ -315,6 +350,7 @@ def cost_terms(
     goals: np.ndarray,
     durations: Sequence[float],
     goal_weight: float,
+    rule_errors: Sequence[float] | None = None,
 ) -> dict[str, float]:
     """The unweighted value of each named term (eq. 10's without its failure penalty).
 
@@ -325,6 +361,10 @@ def cost_terms(
         goals: the tasks' goals  # (n_tasks, 3)
         durations: the tasks' durations [s].
         goal_weight: eq. 10's w (punctuality uses the same normalisation).
+        rule_errors: the rule errors of the goals the success rule needs [m] (for ``rule``).
+
+    Raises:
+        ValueError: an unknown term, or ``rule`` without ``rule_errors``.
     """
     out: dict[str, float] = {}
     for name in names:
@@ -338,6 +378,10 @@ def cost_terms(
             out[name] = joint_limits(rec)
         elif name == "balance":
             out[name] = balance(rec)
+        elif name == "rule":
+            if rule_errors is None:
+                raise ValueError("the 'rule' term needs the needed goals' rule errors")
+            out[name] = rule_shortfall(rule_errors, rec.termination_reason is None)
         else:
             raise ValueError(f"unknown cost term {name!r}; valid terms: {', '.join(COST_TERMS)}")
     return out

@@ -294,11 +294,6 @@ class EpisodeRunner:
         eq10 = compatibility_cost(
             rec, names, goal_weight=self.goal_weight, penalty=self.failure_penalty
         )
-        weights = sc.cost_weights
-        terms = cost_terms(
-            rec, eq10, list(weights), goals=self.goals,
-            durations=[t.duration for t in sc.tasks], goal_weight=self.goal_weight,
-        )  # fmt: skip
         complete = rec.termination_reason is None
         distances = np.linalg.norm(rec.position - self.goals[:, None, :], axis=2)
         per_task = outcomes(
@@ -306,6 +301,12 @@ class EpisodeRunner:
             [rec.deactivated_at[t.key] for t in sc.tasks], complete, sc.success_at,
         )  # fmt: skip
         by_name = {t.name: o for t, o in zip(sc.tasks, per_task, strict=True)}
+        weights = sc.cost_weights
+        terms = cost_terms(
+            rec, eq10, list(weights), goals=self.goals,
+            durations=[t.duration for t in sc.tasks], goal_weight=self.goal_weight,
+            rule_errors=[by_name[n].rule_error for n in sc.success_goals],
+        )  # fmt: skip
         tracking = {}
         for i, task in enumerate(sc.tasks):
             mask = rec.active[i] & (rec.t >= 0)

@@ -257,3 +257,34 @@ def test_weighted_cost_adds_the_penalty_once():
         2 * (eq10.trajectory + eq10.goal) + eq10.penalty
     )
     assert set(COST_TERMS) == {"eq10", "punctuality", "energy", "joint_limits", "balance"}
+
+
+def test_rule_shortfall_against_known_answers():
+    from mtof_gym.cost import RULE_FREE, RULE_WORST, rule_shortfall
+    from mtof_gym.scenarios.witness import MARGIN_ERROR
+
+    assert RULE_FREE == MARGIN_ERROR  # free within the witnesses' margin
+    assert rule_shortfall([0.0, 0.01, RULE_FREE], complete=True) == 0.0
+    # Just over the rule's 2 cm: (0.5 / 3.5)^2; at "not reached" (5 cm) and beyond: 1.
+    assert rule_shortfall([0.02], complete=True) == pytest.approx((0.005 / 0.035) ** 2)
+    assert rule_shortfall([RULE_WORST, 0.3, np.inf], complete=True) == pytest.approx(3.0)
+    # A fall or a failed QP is the worst, whatever the distances.
+    assert rule_shortfall([0.0, 0.0], complete=False) == 2.0
+    # Continuous at the free edge, and growing with the miss.
+    assert rule_shortfall([RULE_FREE - 1e-9], True) == 0.0
+    assert 0.0 < rule_shortfall([RULE_FREE + 1e-6], True) < 1e-8
+    errors = np.linspace(0.0, 0.06, 61)
+    values = [rule_shortfall([e], True) for e in errors]
+    assert np.all(np.diff(values) >= 0)
+
+
+def test_rule_term_needs_the_rule_errors():
+    rec = recording(POS, REF, T)
+    eq10 = compatibility_cost(rec)
+    with pytest.raises(ValueError, match="'rule' term needs"):
+        cost_terms(rec, eq10, ["rule"], goals=np.zeros((2, 3)), durations=[0, 0], goal_weight=10)
+    terms = cost_terms(
+        rec, eq10, ["rule"], goals=np.zeros((2, 3)), durations=[0, 0], goal_weight=10,
+        rule_errors=[0.05, 0.0],
+    )  # fmt: skip
+    assert terms == {"rule": 1.0}

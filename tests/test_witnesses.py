@@ -54,3 +54,18 @@ def test_the_witness_replays(env_id):
     assert info["rule_errors"] == pytest.approx(witness["record"]["rule_errors"], abs=1e-4)
     assert info["cost"] == pytest.approx(witness["record"]["cost"], rel=2e-2)
     assert meets_margin(witness["record"], list(needed)) == []
+
+
+def test_the_rule_term_is_0_for_a_witness_and_largest_for_the_fitted_reaches():
+    """``cost={"rule": ...}`` measures the success rule: 0 for test case 1's witness (its goals
+    within the witnesses' 1.5 cm where the rule looks), 1 per needed goal for the fitted reaches
+    (both end more than 5 cm away)."""
+    env_id = "MTOF-Configuration-v1"
+    env = gym.make(env_id, compatibility=False, cost={"eq10": 1.0, "rule": 1.0})
+    env.reset(seed=0)
+    _, _, _, _, witness = env.step(np.asarray(load_witness(env_id)["action"], dtype=float))
+    _, _, _, _, fitted = env.step(np.zeros(env.action_space.shape))
+    env.close()
+    assert witness["success"] and witness["cost_terms"]["rule"] == 0.0
+    assert witness["cost"] == pytest.approx(witness["cost_terms"]["eq10"])
+    assert not fitted["success"] and fitted["cost_terms"]["rule"] == pytest.approx(2.0)
