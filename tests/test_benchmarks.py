@@ -329,6 +329,31 @@ def test_rates_rule_judges_candidates_named_by_any_column():
     }  # fmt: skip
 
 
+def test_alignment_measures_and_weight_rule_on_known_rows():
+    import pandas as pd
+
+    al = load_script("alignment")
+    # AUC: every success cheaper than every failure -> 1; a tie counts half; the reverse -> 0.
+    assert al.auc([0.1, 0.2, 0.3], [True, False, False]) == 1.0
+    assert al.auc([0.2, 0.2], [True, False]) == 0.5
+    assert al.auc([0.3, 0.1], [True, False]) == 0.0
+    assert np.isnan(al.auc([0.1, 0.2], [False, False]))
+    assert al.cheapest_share(np.arange(40.0), np.arange(40) < 2) == 1.0  # the 2 cheapest of 40
+    # Successes cost 0.02 on the v1 cost, failures 0.01 with a rule term of 0.5: a weight must
+    # lift the failures over the successes; the smallest that does everywhere is chosen.
+    rows = pd.DataFrame(
+        {
+            "scenario": ["A"] * 4 + ["B"] * 4,
+            "success": [True, True, False, False] * 2,
+            "cost_v1": [0.02, 0.02, 0.01, 0.01, 0.02, 0.02, 0.01, 0.001],
+            "rule": [0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 0.5, 0.5],
+        }
+    )
+    result = al.choose(rows)
+    assert result["reached_target"] and result["chosen_w"] == 0.1  # 0.03 leaves B's 0.016
+    assert result["table"][0.01]["A"]["auc"] == 0.0
+
+
 def test_speed_reports_the_qp_size_of_the_shipped_controller(robot_assets):
     from mtof_gym.control.controller import ControllerConfig, WholeBodyController
 
