@@ -68,7 +68,7 @@ def v2_cost(rows: pd.DataFrame, w: float) -> np.ndarray:
 def choose(rows: pd.DataFrame) -> dict:
     """THE WEIGHT RULE on the design set ``rows``."""
     table = {}
-    for w in WEIGHTS:
+    for w in (0.0, *WEIGHTS):  # 0: the v1 cost itself, for comparison
         per = {}
         for scenario, group in rows.groupby("scenario"):
             costs, ok = v2_cost(group, w), group["success"].to_numpy(bool)
@@ -82,7 +82,8 @@ def choose(rows: pd.DataFrame) -> dict:
         table[w] = per
     passing = [w for w in WEIGHTS if all(v["auc"] >= TARGET_AUC for v in table[w].values())]
     chosen = passing[0] if passing else WEIGHTS[-1]
-    return {"chosen_w": chosen, "reached_target": bool(passing), "table": table}
+    v1 = table.pop(0.0)
+    return {"chosen_w": chosen, "reached_target": bool(passing), "v1": v1, "table": table}
 
 
 def _job(job: tuple[str, int, str]) -> list[dict]:

@@ -231,6 +231,34 @@ def rates() -> str:
     return text + _source(path, "python benchmarks/rates.py")
 
 
+def alignment_design() -> str:
+    path = RESULTS / "alignment" / "design.json"
+    command = "python benchmarks/alignment.py --design --choose"
+    data = _load(path)
+    if data is None:
+        return _missing(path, command)
+    w = data["chosen_w"]
+    lines = [
+        f"The weight rule (in the file) chose w = {w:g} for `rule` "
+        f"({'every scenario reaches' if data['reached_target'] else 'not every scenario reaches'}"
+        " an AUC of 0.95 on the design set). On the design set (instances 2 and 3, random actions "
+        "and a CMA-ES run on the v1 cost), v1 cost against v1 cost + w * `rule`:",
+        "",
+        "| scenario | episodes | successes | AUC, v1 | AUC, chosen w | successes among the "
+        "cheapest 5 %, v1 -> chosen w | overall |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    v1 = data["v1"]
+    for scenario, v in data["table"][str(w)].items():
+        lines.append(
+            f"| `{scenario}` | {v['episodes']} | {v['successes']} | "
+            f"{v1[scenario]['auc']:.3f} | {v['auc']:.3f} | "
+            f"{100 * v1[scenario]['cheapest_5pct_success_share']:.0f} % -> "
+            f"{100 * v['cheapest_5pct_success_share']:.0f} % | {100 * v['success_share']:.1f} % |"
+        )
+    return "\n".join(lines) + "\n\n" + _source(path, command)
+
+
 def qp_settings() -> str:
     path = RESULTS / "qp_settings" / "verdicts.json"
     command = "python benchmarks/rates.py --qp-settings"
@@ -507,6 +535,7 @@ SECTIONS = (
     ("What the open ids' episodes end in", open_ids),
     ("The rates the simulation runs at", rates),
     ("The QP settings", qp_settings),
+    ("Alignment of the cost with success: the design set of v2", alignment_design),
     ("Speed", speed),
     ("The main job (README command 1)", main_job),
     ("Paper reproduction (section IV)", paper),
