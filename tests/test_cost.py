@@ -256,7 +256,7 @@ def test_weighted_cost_adds_the_penalty_once():
     assert weighted_cost(terms, {"eq10": 2.0}, eq10.penalty) == pytest.approx(
         2 * (eq10.trajectory + eq10.goal) + eq10.penalty
     )
-    assert set(COST_TERMS) == {"eq10", "punctuality", "energy", "joint_limits", "balance"}
+    assert set(COST_TERMS) == {"eq10", "punctuality", "energy", "joint_limits", "balance", "rule"}
 
 
 def test_rule_shortfall_against_known_answers():
