@@ -155,19 +155,6 @@ class WholeBodyController:
         self._tasks.hold_here()
         self._torque.start_static()
 
-    def set_task_reference(
-        self, key: str, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray
-    ) -> None:
-        """Set a task's reference: position [m], velocity [m/s], acceleration [m/s^2], (3,).
-
-        Args:
-            key: the task key (see the class).
-            position: reference position (3,) [m].
-            velocity: reference velocity (3,) [m/s].
-            acceleration: reference acceleration (3,) [m/s^2].
-        """
-        self._tasks.set_reference(key, position, velocity, acceleration)
-
     def set_task_weight(self, key: str, weight: float) -> None:
         """Change a task's QP weight (used to ramp a deactivated task out)."""
         self._tasks.set_weight(key, weight)

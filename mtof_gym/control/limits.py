@@ -47,8 +47,8 @@ class LimitAvoidance:
 
     def reset(self) -> None:
         """Every avoidance task silent."""
-        for entry in self.entries:
-            entry[4].configure(f"limit_{entry[0]}", "soft", 0.0)
+        for entry, label in zip(self.entries, self._labels, strict=True):
+            entry[4].configure(label, "soft", 0.0)
             entry[5] = 0.0
 
     def update(self, q: np.ndarray) -> None:
