@@ -16,11 +16,34 @@ THE WEIGHT RULE (written and committed before any episode of the design set ran)
 
 ``--design`` runs the design set (resuming from ``design.csv``); ``--choose`` applies THE WEIGHT
 RULE to it and writes ``design.json`` (per ``w`` and scenario: the AUC, the successes among the
-cheapest 5 % against all, the episodes). The held-out measurement (instance 1, v2 ids) comes
-after the rule's choice, with other seeds.
+cheapest 5 % against all, the episodes). The rule chose w = 0.1; the v2 scenario files weight
+``rule`` by it.
+
+THE HELD-OUT MEASUREMENT (written and committed, with the v2 files, before any episode of it ran):
+
+- The held-out set of every graded v2 scenario, on its instance 1 (which the design set never
+  touched): the difficulty sample's 500 seeded actions (``benchmarks/difficulty.py``'s
+  ``action(v1 id, i, recommended sigma)``, i = 0..499, the actions of
+  ``benchmarks/results/difficulty/``) and every rollout of 3 runs of CMA-ES (the package's
+  ``cmaes``, default popsize, whole populations until at least 100 rollouts) and 3 of PI^BB
+  (``pibb``, popsize 10, 10 updates: 100 rollouts), each started at action 0 with the
+  recommended sigma on the v2 cost, seeds ``HELDOUT_SEEDS`` (1000, 1001, 1002; the design
+  set's seeds were ``crc32(id) + 2`` and ``+ 3``).
+- Per scenario: the AUC on the v2 cost with a 95 % interval (2000 bootstrap resamples of the
+  successes and of the failures, seed 0), the share of successes among the cheapest 5 %
+  against the share overall, and over the runs that found a success, how many have a success
+  as their lowest-cost rollout.
+- A scenario passes if its AUC is at least 0.9 and at least 90 % of its runs that found a
+  success have a success as their lowest-cost rollout (a scenario none of whose runs found a
+  success is judged on its AUC alone, and says so). A scenario that fails leaves the graded
+  set, with its numbers published.
+
+``--heldout`` runs it (resuming from ``heldout.csv``); ``--judge`` writes ``alignment.json``.
 
     python benchmarks/alignment.py --design [--workers 2] [--scenarios ID ...]
     python benchmarks/alignment.py --choose
+    python benchmarks/alignment.py --heldout [--workers 2]
+    python benchmarks/alignment.py --judge
 """
 
 from __future__ import annotations
@@ -41,6 +64,9 @@ WEIGHTS = (0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0)
 TARGET_AUC = 0.95
 DESIGN_INSTANCES = (2, 3)
 N_RANDOM, CMA_ROLLOUTS = 100, 100
+HELDOUT_SEEDS = (1000, 1001, 1002)
+HELDOUT_RANDOM, HELDOUT_ROLLOUTS, PIBB_POPSIZE = 500, 100, 10
+PASS_AUC, PASS_LOWEST = 0.9, 0.9
 
 
 def auc(costs: np.ndarray, success: np.ndarray) -> float:
@@ -150,26 +176,159 @@ def design(scenarios: list[str], workers: int, out: Path) -> pd.DataFrame:
     return pd.read_csv(path)
 
 
+def _heldout_job(job: tuple[str, str, int]) -> list[dict]:
+    """One held-out job (in a worker): a chunk of 100 of the difficulty sample's actions
+    (``seed`` is the chunk's first index), or one optimiser run with seed ``seed``."""
+    import gymnasium as gym
+
+    import mtof_gym
+    import optimizers
+
+    env_id, kind, seed = job
+    v1_id = env_id[: -len("-v2")] + "-v1"
+    env = gym.make(env_id, compatibility=False)
+    env.reset(seed=0)
+    sigma, dim = env.unwrapped.recommended_sigma, env.action_space.shape[0]
+    assert mtof_gym.load_scenario(v1_id).recommended_sigma == sigma
+    run = "random" if kind == "random" else f"{kind}-s{seed}"
+    rows: list[dict] = []
+
+    def episode(action: np.ndarray, k: int) -> float:
+        _, _, _, _, info = env.step(np.asarray(action, dtype=float))
+        rows.append({
+            "scenario": env_id, "run": run, "k": k,
+            "success": bool(info["success"]), "ending": info["termination_reason"] or "complete",
+            "cost": float(info["cost"]), "rule": float(info["cost_terms"]["rule"]),
+            **{f"term_{n}": float(v) for n, v in info["cost_terms"].items()},
+        })  # fmt: skip
+        return float(info["cost"])
+
+    if kind == "random":
+        for i in range(seed, seed + 100):
+            z = np.random.default_rng([zlib.crc32(v1_id.encode()), i]).normal(size=dim)
+            episode(np.clip(sigma * z, -1.0, 1.0), i)  # difficulty.py's action(v1_id, i, sigma)
+    else:
+        popsize = PIBB_POPSIZE if kind == "pibb" else None
+        opt = optimizers.make(kind, mean=np.zeros(dim), sigma=sigma, seed=seed, popsize=popsize)
+        while len(rows) < HELDOUT_ROLLOUTS and not opt.stop():
+            samples = opt.ask()  # the env clips to the action box (and says so)
+            opt.tell(samples, [episode(x, len(rows)) for x in samples])
+    env.close()
+    return rows
+
+
+def heldout(scenarios: list[str], workers: int, out: Path) -> pd.DataFrame:
+    """Run (or resume) THE HELD-OUT MEASUREMENT; returns every row so far."""
+    path = out / "heldout.csv"
+    done = pd.read_csv(path) if path.is_file() else pd.DataFrame()
+    have = set()
+    if not done.empty:
+        random = done[done.run == "random"]
+        chunks = zip(random.scenario, random.k // 100 * 100, strict=True)
+        have = {(s, "random", int(c)) for s, c in chunks}
+        runs = set(zip(done.scenario, done.run, strict=True)) - {
+            (s, "random") for s in done.scenario
+        }
+        have |= {(s, r.split("-s")[0], int(r.split("-s")[1])) for s, r in runs}
+    jobs = [
+        (s, kind, seed)
+        for kind, seeds in (
+            ("random", range(0, HELDOUT_RANDOM, 100)),
+            ("cmaes", HELDOUT_SEEDS),
+            ("pibb", HELDOUT_SEEDS),
+        )
+        for seed in seeds
+        for s in scenarios
+        if (s, kind, seed) not in have
+    ]
+    out.mkdir(parents=True, exist_ok=True)
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for k, rows in enumerate(pool.map(_heldout_job, jobs), 1):
+            pd.DataFrame(rows).to_csv(path, mode="a", header=not path.is_file(), index=False)
+            print(f"[{k}/{len(jobs)}] {rows[0]['scenario']} {rows[0]['run']} from "
+                  f"{rows[0]['k']}: {len(rows)} episodes", file=sys.stderr)  # fmt: skip
+    return pd.read_csv(path)
+
+
+def auc_interval(costs, success, n: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """A 95 % bootstrap interval of :func:`auc` (successes and failures resampled apart)."""
+    costs, success = np.asarray(costs, float), np.asarray(success, bool)
+    win, lose = costs[success], costs[~success]
+    if win.size == 0 or lose.size == 0:
+        return (float("nan"), float("nan"))
+    rng = np.random.default_rng(seed)
+    values = []
+    for _ in range(n):
+        w, ls = rng.choice(win, win.size), rng.choice(lose, lose.size)
+        values.append(auc(np.r_[w, ls], np.r_[np.ones(w.size, bool), np.zeros(ls.size, bool)]))
+    return (float(np.quantile(values, 0.025)), float(np.quantile(values, 0.975)))
+
+
+def judge(rows: pd.DataFrame) -> dict:
+    """THE HELD-OUT MEASUREMENT's figures and verdict per scenario."""
+    out = {}
+    for scenario, group in rows.groupby("scenario"):
+        costs, ok = group["cost"].to_numpy(), group["success"].to_numpy(bool)
+        runs = {}
+        for run, r in group[group.run != "random"].groupby("run"):
+            lowest = r.sort_values("cost", kind="stable").iloc[0]
+            runs[run] = {
+                "rollouts": len(r),
+                "found_success": bool(r.success.any()),
+                "first_success": int(r[r.success].k.min()) if r.success.any() else None,
+                "lowest_cost": float(lowest.cost),
+                "lowest_is_success": bool(lowest.success),
+            }
+        found = [v for v in runs.values() if v["found_success"]]
+        lowest_share = (
+            sum(v["lowest_is_success"] for v in found) / len(found) if found else float("nan")
+        )
+        a = auc(costs, ok)
+        passed = bool(a >= PASS_AUC and (not found or lowest_share >= PASS_LOWEST))
+        out[scenario] = {
+            "episodes": len(group),
+            "successes": int(ok.sum()),
+            "success_share": float(ok.mean()),
+            "auc": a,
+            "auc_95": auc_interval(costs, ok),
+            "cheapest_5pct_success_share": cheapest_share(costs, ok),
+            "random_successes": int(group[group.run == "random"].success.sum()),
+            "runs": runs,
+            "runs_with_a_success": len(found),
+            "lowest_is_success_share": lowest_share,
+            "judged_on_auc_alone": not found,
+            "passes": passed,
+        }
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--design", action="store_true", help="run (or resume) the design set")
     parser.add_argument("--choose", action="store_true", help="apply THE WEIGHT RULE")
+    parser.add_argument("--heldout", action="store_true", help="run THE HELD-OUT MEASUREMENT")
+    parser.add_argument("--judge", action="store_true", help="write alignment.json")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--scenarios", nargs="*", default=None)
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error(f"--workers {args.workers}: expected an integer >= 1")
-    if not (args.design or args.choose):
-        parser.error("nothing to do: give --design, --choose or both")
+    if not (args.design or args.choose or args.heldout or args.judge):
+        parser.error("nothing to do: give --design, --choose, --heldout or --judge")
     import mtof_gym
     from mtof_gym.scenarios.witness import status
 
     graded = [i for i in mtof_gym.SCENARIO_IDS if i.endswith("-v1") and status(i) == "graded"]
+    graded_v2 = [i for i in mtof_gym.CURRENT_IDS if i.endswith("-v2") and status(i) == "graded"]
+    if args.heldout or args.judge:
+        graded = graded_v2
     scenarios = args.scenarios or graded
     unknown = sorted(set(scenarios) - set(graded))
     if unknown:
-        parser.error(f"--scenarios {unknown}: expected graded v1 ids among {graded}")
+        parser.error(f"--scenarios {unknown}: expected graded ids among {graded}")
+    if (args.heldout or args.judge) and (args.design or args.choose):
+        parser.error("--heldout/--judge (v2 ids) and --design/--choose (v1 ids) run apart")
     if args.design:
         design(scenarios, args.workers, args.out)
     if args.choose:
@@ -184,6 +343,21 @@ def main(argv: list[str] | None = None) -> int:
                 f"  {scenario}: AUC {v['auc']:.3f}, cheapest 5 % "
                 f"{v['cheapest_5pct_success_share']:.0%} successes against "
                 f"{v['success_share']:.1%} overall ({v['successes']} of {v['episodes']})"
+            )
+    if args.heldout:
+        heldout(scenarios, args.workers, args.out)
+    if args.judge:
+        rows = pd.read_csv(args.out / "heldout.csv")
+        doc = __doc__.split("THE HELD-OUT MEASUREMENT")[1].split("``--heldout``")[0].strip()
+        result = {"rule": doc, "scenarios": judge(rows)}
+        (args.out / "alignment.json").write_text(json.dumps(result, indent=1) + "\n")
+        for scenario, v in result["scenarios"].items():
+            print(
+                f"{scenario}: AUC {v['auc']:.3f} [{v['auc_95'][0]:.3f}, {v['auc_95'][1]:.3f}], "
+                f"cheapest 5 % {v['cheapest_5pct_success_share']:.0%} successes against "
+                f"{v['success_share']:.1%}; lowest-cost rollout a success in "
+                f"{v['lowest_is_success_share']:.0%} of {v['runs_with_a_success']} runs: "
+                f"{'passes' if v['passes'] else 'FAILS'}"
             )
     return 0
 

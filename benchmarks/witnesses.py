@@ -3,10 +3,12 @@
 For each scenario id (default: every current id, then every legacy id), in order:
 
 1. action 0 is evaluated (a scenario whose action 0 already succeeds is a tutorial);
-2. every committed optimised solution of that id (``benchmarks/results/**/params.json``, and
-   for a legacy id those of ``--legacy-rev``, the last revision before its results were re-run
-   at v1) is replayed on the id's own env (with the cost it was optimised on, its own env
-   otherwise: the success rule and the margins do not depend on the cost);
+2. the previous version's witness (a new version that keeps the old one's rule, as v2 keeps
+   v1's, carries it over) and every committed optimised solution of that id
+   (``benchmarks/results/**/params.json``, and for a legacy id those of ``--legacy-rev``, the
+   last revision before its results were re-run at v1) is replayed on the id's own env (with
+   the cost it was optimised on, its own env otherwise: the success rule and the margins do
+   not depend on the cost);
 3. if none is a witness (current ids only; legacy ids get steps 1 and 2):
    a. PI^BB (popsize 8, the scenario's recommended sigma, seed 0; the paper's optimiser) from
       action 0 on the scenario's own cost, its samples and its mean after each update evaluated,
@@ -35,6 +37,7 @@ whose best sample did not improve in 104 rollouts on MTOF-Configuration-v1; a se
 alone on that cost stalled at 261 rollouts.)
 
     python benchmarks/witnesses.py [--ids ID ...] [--budget 400] [--workers 2] [--force]
+    python benchmarks/witnesses.py --no-search --ids MTOF-Configuration-v2 ...  # carry over
 """
 
 from __future__ import annotations
@@ -83,13 +86,29 @@ def _witness(env_id, action, record, found_by, action0_success) -> dict:
 LEGACY_REV = "b38e701"
 
 
+def _previous_witness(env_id: str) -> list[tuple[str, np.ndarray]]:
+    """(where, action) of the witness of ``env_id``'s previous version, if it has one."""
+    import re
+
+    from mtof_gym.scenarios.witness import load_witness
+
+    match = re.match(r"^(.+)-v(\d+)$", env_id)
+    if match is None or int(match[2]) == 0:
+        return []
+    previous = f"{match[1]}-v{int(match[2]) - 1}"
+    witness = load_witness(previous)
+    if witness is None:
+        return []
+    return [(f"the witness of {previous}", np.asarray(witness["action"], dtype=float))]
+
+
 def _committed(env_id: str, rev: str | None) -> list[tuple[str, np.ndarray]]:
-    """(where, action) of every committed solution of ``env_id``: the working tree's, and with
-    ``rev`` that revision's (``git show``)."""
+    """(where, action) of the previous version's witness and every committed solution of
+    ``env_id``: the working tree's, and with ``rev`` that revision's (``git show``)."""
     import subprocess
     import tempfile
 
-    out = []
+    out = _previous_witness(env_id)
     for params in sorted((ROOT / "benchmarks" / "results").rglob("params.json")):
         action, meta = load_params(params, check_scenario=False)
         if meta.get("env_id") == env_id:
@@ -200,7 +219,11 @@ def find(
     for source, action in _committed(env_id, rev):
         record = own.map([action])[0]
         if not meets_margin(record, needed):
-            how = {**found_by, "how": f"committed solution {source}"}
+            carried = source.startswith("the witness of")
+            how = {
+                **found_by,
+                "how": f"carried over: {source}" if carried else f"committed solution {source}",
+            }
             return _witness(env_id, action, record, how, zero["success"])
     if not search:
         return None
@@ -284,6 +307,9 @@ def main(argv: list[str] | None = None) -> int:
         help="what stage b minimises (witness_measure): the errors summed, or their excess over "
         "the witness margin",
     )  # fmt: skip
+    parser.add_argument(
+        "--no-search", action="store_true", help="replay only (steps 1 and 2): no search"
+    )
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
     for env_id in args.ids:
@@ -293,7 +319,8 @@ def main(argv: list[str] | None = None) -> int:
             continue
         current = env_id in mtof_gym.CURRENT_IDS
         rev = None if current else args.legacy_rev
-        witness = find(env_id, args.budget, args.workers, current, rev, args)
+        search = current and not args.no_search
+        witness = find(env_id, args.budget, args.workers, search, rev, args)
         if witness is None:
             print(f"{env_id}: open")
             continue

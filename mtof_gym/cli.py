@@ -41,7 +41,7 @@ import numpy as np
 import optimizers
 from mtof_gym.defaults import BACKENDS, DEFAULT_MARGIN, DEFAULT_N_BASIS, DEFAULT_TOLERANCE
 from mtof_gym.errors import RenderUnavailable, VideoUnavailable, WorkerError
-from mtof_gym.registration import ENV_ID_CHOICES
+from mtof_gym.registration import ENV_ID_CHOICES, GENERIC_ID, GENERIC_IDS, SCENARIO_IDS
 
 __all__ = ["main"]
 
@@ -172,24 +172,24 @@ def _env_kwargs(args: argparse.Namespace, base: dict[str, Any] | None = None) ->
     if args.scenario is not None:
         given["scenario"] = args.scenario
     if "scenario" in given:
-        if args.id != "MTOF-Scenario-v0":
+        if args.id not in GENERIC_IDS:
             raise _UsageError(
-                f"--scenario only applies to MTOF-Scenario-v0 ({args.id} has its own scenario)"
+                f"--scenario only applies to {GENERIC_ID} ({args.id} has its own scenario)"
             )
         path = Path(str(given["scenario"])).expanduser()
         if not path.is_file():
             raise _UsageError(f"--scenario {given['scenario']}: no such scenario file")
         given["scenario"] = str(path.resolve())  # recorded in the checkpoint: any cwd resumes
     kwargs = {**(base or {}), **given}
-    if args.id == "MTOF-Scenario-v0" and "scenario" not in kwargs:
-        raise _UsageError("MTOF-Scenario-v0 needs --scenario FILE (a scenario TOML file)")
+    if args.id in GENERIC_IDS and "scenario" not in kwargs:
+        raise _UsageError(f"{args.id} needs --scenario FILE (a scenario TOML file)")
     return kwargs
 
 
 def _add_env_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("id", metavar="ID", help=f"env id, one of: {', '.join(ENV_ID_CHOICES)}")
     parser.add_argument(
-        "--scenario", metavar="FILE", help="scenario TOML file (with ID MTOF-Scenario-v0)"
+        "--scenario", metavar="FILE", help=f"scenario TOML file (with ID {GENERIC_ID})"
     )
     parser.add_argument(
         "--env",
@@ -353,7 +353,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
     from mtof_gym.tasks.dmp import PARAM_GROUPS
 
     rows = []
-    for env_id in ENV_ID_CHOICES[:-1]:  # "MTOF-Scenario-v0" takes a file
+    for env_id in SCENARIO_IDS:  # the generic ids take a file
         sc = load_scenario(env_id)
         dims = 3 * len(PARAM_GROUPS) * DEFAULT_N_BASIS  # per task: x, y, z; groups; kernels
         rows.append(
@@ -376,7 +376,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
     print(table.to_string(index=False))
     print("status: graded (a witness solves it, action 0 does not), tutorial (action 0 solves")
     print("it), open (no witness known); legacy ids are kept at their last definition")
-    print("MTOF-Scenario-v0 --scenario FILE: your own scenario file")
+    print(f"{GENERIC_ID} --scenario FILE: your own scenario file")
     return 0
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "FAILURE_PENALTY",
     "GOAL_WEIGHT",
     "JOINT_LIMIT_BAND",
+    "LEGACY_DEFAULT_COST",
     "RULE_FREE",
     "RULE_WORST",
     "CostBreakdown",
@@ -125,8 +126,14 @@ def compatibility_cost(
 COST_TERMS = ("eq10", "punctuality", "energy", "joint_limits", "balance", "rule")
 """The names a cost may weight (scenario ``[cost]`` table or the env's ``cost=`` kwarg)."""
 
-DEFAULT_COST = {"eq10": 1.0}
-"""The paper's cost alone."""
+DEFAULT_COST = {"eq10": 1.0, "rule": 0.1}
+"""The cost of a scenario file without a ``[cost]`` table: eq. 10 plus 0.1 ``rule`` (the weight
+chosen on the design set of issue 31, ``benchmarks/results/alignment/design.json``; every v2
+scenario's cost is its v1 cost plus this ``rule``)."""
+
+LEGACY_DEFAULT_COST = {"eq10": 1.0}
+"""The default cost before v2 (the paper's cost alone): what ``MTOF-Scenario-v0`` gives a file
+without a ``[cost]`` table."""
 
 #: ``rule`` is 0 while every goal the success rule needs is at most this far where the rule
 #: looks [m]: the witnesses' margin (``mtof_gym.scenarios.witness.MARGIN_ERROR``, the same

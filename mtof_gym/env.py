@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from mtof_gym.control.controller import ControllerConfig
-from mtof_gym.cost import FAILURE_PENALTY, GOAL_WEIGHT, check_cost
+from mtof_gym.cost import FAILURE_PENALTY, GOAL_WEIGHT, LEGACY_DEFAULT_COST, check_cost
 from mtof_gym.defaults import DEFAULT_MARGIN, DEFAULT_N_BASIS
 from mtof_gym.episode import EpisodeResult, EpisodeRunner
 from mtof_gym.errors import OutdatedScenarioWarning
@@ -300,7 +300,7 @@ def shipped_env(env_id: str, **kwargs) -> MultiTaskEnv:
     if "scenario" in kwargs:
         raise ValueError(
             f"{env_id} runs its own scenario and takes no scenario={kwargs['scenario']!r}; "
-            "use gymnasium.make('MTOF-Scenario-v0', scenario=...) for a scenario file or object"
+            "use gymnasium.make('MTOF-Scenario-v1', scenario=...) for a scenario file or object"
         )
     from mtof_gym.registration import latest_version
 
@@ -316,7 +316,25 @@ def shipped_env(env_id: str, **kwargs) -> MultiTaskEnv:
 
 
 def scenario_env(scenario: str | Scenario | None = None, **kwargs) -> MultiTaskEnv:
-    """The entry point of "MTOF-Scenario-v0": the scenario file (or object) it is given.
+    """The entry point of "MTOF-Scenario-v1": the scenario file (or object) it is given.
+
+    A file without a ``[cost]`` table gets :data:`~mtof_gym.cost.DEFAULT_COST`.
+
+    Raises:
+        ValueError: no ``scenario=``.
+    """
+    if scenario is None:
+        raise ValueError(
+            "MTOF-Scenario-v1 needs scenario= a scenario TOML file or a Scenario; the shipped "
+            "scenarios have ids of their own (mtof list)"
+        )
+    return MultiTaskEnv(scenario, **kwargs)
+
+
+def legacy_scenario_env(scenario: str | Scenario | None = None, **kwargs) -> MultiTaskEnv:
+    """The entry point of "MTOF-Scenario-v0", kept at its last definition: as
+    "MTOF-Scenario-v1", but a file without a ``[cost]`` table gets eq. 10 alone
+    (:data:`~mtof_gym.cost.LEGACY_DEFAULT_COST`), as before v2. Warns that v1 exists.
 
     Raises:
         ValueError: no ``scenario=``.
@@ -326,6 +344,14 @@ def scenario_env(scenario: str | Scenario | None = None, **kwargs) -> MultiTaskE
             "MTOF-Scenario-v0 needs scenario= a scenario TOML file or a Scenario; the shipped "
             "scenarios have ids of their own (mtof list)"
         )
+    warnings.warn(
+        "MTOF-Scenario-v0 is kept at its last definition (a file without a [cost] table costs "
+        'eq. 10 alone); MTOF-Scenario-v1 is its current version (CHANGELOG.md, "Environments")',
+        OutdatedScenarioWarning,
+        stacklevel=2,
+    )
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario, default_cost=LEGACY_DEFAULT_COST)
     return MultiTaskEnv(scenario, **kwargs)
 
 

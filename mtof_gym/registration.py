@@ -1,4 +1,4 @@
-"""The Gymnasium ids: one per shipped scenario file, and "MTOF-Scenario-v0" for a file of yours.
+"""The Gymnasium ids: one per shipped scenario file, and "MTOF-Scenario-v1" for a file of yours.
 
 Ids are versioned as Gymnasium's are (``MTOF-<Name>-v<k>``): a change of what an id gives (goals,
 hold, success rule, controller, rates) makes a new version, and the old one stays registered at
@@ -20,13 +20,21 @@ __all__ = [
     "ENV_IDS",
     "ENV_ID_CHOICES",
     "GENERIC_ID",
+    "GENERIC_IDS",
+    "LEGACY_GENERIC_ID",
     "LEGACY_IDS",
     "SCENARIO_IDS",
     "latest_version",
 ]
 
-#: The id that runs a scenario file (or object) of the user's: ``scenario=`` is required.
-GENERIC_ID = "MTOF-Scenario-v0"
+#: The id that runs a scenario file (or object) of the user's: ``scenario=`` is required. A file
+#: without a ``[cost]`` table gets :data:`mtof_gym.cost.DEFAULT_COST` (eq. 10 + 0.1 rule).
+GENERIC_ID = "MTOF-Scenario-v1"
+#: Its previous version, kept registered and warning: a file without a ``[cost]`` table gets
+#: :data:`mtof_gym.cost.LEGACY_DEFAULT_COST` (eq. 10 alone), as before v2.
+LEGACY_GENERIC_ID = "MTOF-Scenario-v0"
+#: Both ids that take a scenario file, current first.
+GENERIC_IDS = (GENERIC_ID, LEGACY_GENERIC_ID)
 _VERSIONED = re.compile(r"^(?P<name>.+)-v(?P<version>\d+)$")
 _FILES = scenario_files()
 
@@ -57,8 +65,8 @@ LEGACY_IDS = _ordered([i for i in _FILES if latest_version(i) != i])
 ENV_IDS = CURRENT_IDS[:3]
 #: Every shipped scenario id, current ones first.
 SCENARIO_IDS = (*CURRENT_IDS, *LEGACY_IDS)
-#: Every registered id: the shipped scenarios and :data:`GENERIC_ID`.
-ENV_ID_CHOICES = (*SCENARIO_IDS, GENERIC_ID)
+#: Every registered id: the shipped scenarios and :data:`GENERIC_IDS`.
+ENV_ID_CHOICES = (*SCENARIO_IDS, *GENERIC_IDS)
 
 
 def _register() -> None:
@@ -67,8 +75,9 @@ def _register() -> None:
             continue
         # One step is one whole episode: no TimeLimit; the env terminates itself.
         vector = "mtof_gym.env:vector_env"  # one whole episode per vector step (same-step reset)
-        if env_id == GENERIC_ID:
-            register(id=env_id, entry_point="mtof_gym.env:scenario_env", vector_entry_point=vector)
+        if env_id in GENERIC_IDS:
+            entry = "scenario_env" if env_id == GENERIC_ID else "legacy_scenario_env"
+            register(id=env_id, entry_point=f"mtof_gym.env:{entry}", vector_entry_point=vector)
         else:
             register(
                 id=env_id,

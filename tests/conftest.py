@@ -87,7 +87,7 @@ def to_toml():
 
 
 #: Two 1 s reaches with a 0.2 s hold: the cheapest real scenario, for the optimisation and CLI
-#: tests (use it through ``gym.make("MTOF-Scenario-v0", scenario=...)``).
+#: tests (use it through ``gym.make("MTOF-Scenario-v1", scenario=...)``).
 @pytest.fixture(scope="session")
 def tiny_scenario_file(short_scenario_file) -> str:
     """The tests' one toy scenario, :data:`SHORT_SCENARIO`, as a path string (the form the run

@@ -94,7 +94,7 @@ def test_script_help(name):
 def test_criteria_measures_every_term_and_judges_the_demonstrations(short_scenario_file):
     crit = load_script("criteria")
     kwargs = {"scenario": short_scenario_file, "settle": 0.1}
-    m = crit.measure("MTOF-Scenario-v0", np.zeros(120), kwargs)
+    m = crit.measure("MTOF-Scenario-v1", np.zeros(120), kwargs)
     assert set(m["terms"]) == set(mtof_gym.cost.COST_TERMS) and m["complete"]
     assert 0 < m["terms"]["energy"] < 1 and m["min_support_margin"] > 0
     assert m["closest_joint_approach"] >= -1e-3  # MuJoCo's stops hold the joints

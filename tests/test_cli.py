@@ -40,7 +40,7 @@ def test_bad_id_exits_2_naming_the_ids(capsys, command):
         (["optimize", "MTOF-Configuration-v1", "--threshold", "soon"], "'auto' or a cost"),
         (["optimize", "MTOF-Configuration-v1", "--popsize", "0"], "integer >= 1"),
         (["optimize", "MTOF-Configuration-v1", "--env", "gravity=1"], "valid options: scenario"),
-        (["optimize", "MTOF-Scenario-v0"], "needs --scenario FILE"),
+        (["optimize", "MTOF-Scenario-v1"], "needs --scenario FILE"),
         (["optimize", "MTOF-Configuration-v1", "--sigma", "d=1"], "valid groups: a, b, c, sigma2"),
         (["frobnicate"], "invalid choice: 'frobnicate'"),
         (["render", "/nonexistent/run"], "no such file or directory"),
@@ -96,7 +96,7 @@ def test_plot_writes_a_png_from_results_only(tmp_path, capsys):
 
 def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys):
     out = tmp_path / "run"
-    common = ["MTOF-Scenario-v0", "--scenario", scenario, "--env", "settle=0.1"]
+    common = ["MTOF-Scenario-v1", "--scenario", scenario, "--env", "settle=0.1"]
     argv = [
         "optimize",
         *common,
@@ -125,16 +125,16 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     assert "restored: " not in capsys.readouterr().out
     assert not (out / "restored.json").exists()
 
-    assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out)]) == 0  # its scenario
+    assert main(["evaluate", "MTOF-Scenario-v1", "--params", str(out)]) == 0  # its scenario
     table = capsys.readouterr().out
     assert "before" in table and "after" in table and "left_hand final error [cm]" in table
     mean = json.loads((out / "checkpoint.json").read_text())["mean"]
     assert np.asarray(mean).shape == (120,)
-    assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out), "--best"]) == 0
+    assert main(["evaluate", "MTOF-Scenario-v1", "--params", str(out), "--best"]) == 0
     table = capsys.readouterr().out
     assert "(its best sample)" in table and "best" in table.splitlines()[1]
     assert main(["evaluate", "MTOF-Configuration-v1", "--params", str(out)]) == 2
-    assert "holds parameters of MTOF-Scenario-v0" in _error_line(capsys)
+    assert "holds parameters of MTOF-Scenario-v1" in _error_line(capsys)
 
     assert main(["diagnose", *common, "--backend", "serial"]) == 0
     text = capsys.readouterr().out
@@ -144,9 +144,9 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
     text = capsys.readouterr().out
     assert "round 0: " in text and "restored: " in text and "restored params: " in text
     restored = json.loads((out / "restored.json").read_text())
-    assert restored["env_id"] == "MTOF-Scenario-v0" and len(restored["action"]) == 120
+    assert restored["env_id"] == "MTOF-Scenario-v1" and len(restored["action"]) == 120
     assert restored["cost"] <= restored["initial_cost"] * (1 + restored["tolerance"])
-    assert main(["evaluate", "MTOF-Scenario-v0", "--params", str(out / "restored.json")]) == 0
+    assert main(["evaluate", "MTOF-Scenario-v1", "--params", str(out / "restored.json")]) == 0
     capsys.readouterr()
     from mtof_gym.run.restore import load_or_restore
 
@@ -177,7 +177,7 @@ def test_diagnose_reports_a_task_that_fails_alone(tmp_path, tiny_scenario_file, 
     text = Path(tiny_scenario_file).read_text().replace("[0.25, -0.2, 0.68]", "[0.25, -0.75, 0.7]")
     scenario = tmp_path / "far_right.toml"
     scenario.write_text(text)
-    argv = ["diagnose", "MTOF-Scenario-v0", "--scenario", str(scenario), "--env", "settle=0.1"]
+    argv = ["diagnose", "MTOF-Scenario-v1", "--scenario", str(scenario), "--env", "settle=0.1"]
     assert main([*argv, "--backend", "serial"]) == 0
     out = capsys.readouterr().out
     verdict = out.strip().splitlines()[-1]
@@ -230,7 +230,7 @@ def test_a_stopped_run_ends_its_workers_and_keeps_its_checkpoint(
     from mtof_gym.run.rundir import load_checkpoint
 
     out = tmp_path / "run"
-    argv = ["optimize", "MTOF-Scenario-v0", "--scenario", scenario, "--env", "settle=0.1"]
+    argv = ["optimize", "MTOF-Scenario-v1", "--scenario", scenario, "--env", "settle=0.1"]
     argv += ["--backend", "process", "--workers", "2", "--popsize", "4", "--updates", "100"]
     argv += ["--out", str(out), "--quiet", "--no-render", "--no-restore"]
     code = "import sys; from mtof_gym.cli import main; sys.exit(main())"

@@ -25,7 +25,7 @@ import mtof_gym
 from mtof_gym.dm_env_face import DmEnvFace, _box_spec, to_dm_env
 
 REPO = Path(__file__).resolve().parents[1]
-ALL_IDS = (*mtof_gym.ENV_IDS, "MTOF-Scenario-v0")
+ALL_IDS = (*mtof_gym.ENV_IDS, "MTOF-Scenario-v1")
 
 
 @pytest.fixture(scope="module")
@@ -34,8 +34,8 @@ def short_kwargs(short_scenario_file) -> dict:
 
 
 def kwargs_for(env_id: str, short_kwargs: dict) -> dict:
-    """Env kwargs of an id: "MTOF-Scenario-v0" gets the short scenario file."""
-    return dict(short_kwargs) if env_id == "MTOF-Scenario-v0" else {}
+    """Env kwargs of an id: "MTOF-Scenario-v1" gets the short scenario file."""
+    return dict(short_kwargs) if env_id == "MTOF-Scenario-v1" else {}
 
 
 def small_action(shape: tuple[int, ...], seed: int = 0, scale: float = 0.05) -> np.ndarray:
@@ -58,7 +58,7 @@ class TestDmEnvConformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
         self.env_kwargs = short_kwargs
 
     def make_object_under_test(self) -> DmEnvFace:
-        return to_dm_env("MTOF-Scenario-v0", seed=0, **self.env_kwargs)
+        return to_dm_env("MTOF-Scenario-v1", seed=0, **self.env_kwargs)
 
     def make_action_sequence(self):
         shape = self.environment.action_spec().shape
@@ -76,7 +76,7 @@ class TestDmEnvConformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
 # ---------------------------------------------------------------------- time steps and rewards
 @pytest.mark.parametrize(
     ("env_id", "extra"),
-    [("MTOF-Configuration-v1", {}), ("MTOF-Scenario-v0", {"goal_noise": 0.03})],
+    [("MTOF-Configuration-v1", {}), ("MTOF-Scenario-v1", {"goal_noise": 0.03})],
 )
 def test_reset_first_step_last_with_the_gym_reward(env_id, extra, short_kwargs):
     kwargs = {**kwargs_for(env_id, short_kwargs), **extra}
@@ -105,7 +105,7 @@ def test_reset_first_step_last_with_the_gym_reward(env_id, extra, short_kwargs):
 
 
 def test_step_after_last_starts_an_episode_without_simulating(short_kwargs):
-    face = to_dm_env("MTOF-Scenario-v0", **short_kwargs)
+    face = to_dm_env("MTOF-Scenario-v1", **short_kwargs)
     inner = face.unwrapped
     assert face.step(None).first()  # a fresh face: step resets, the action is ignored
     assert inner.last_result is None and face.last_info is None
@@ -123,7 +123,7 @@ def test_step_after_last_starts_an_episode_without_simulating(short_kwargs):
 
 
 def test_reset_mid_episode_and_twice(short_kwargs):
-    face = to_dm_env("MTOF-Scenario-v0", **short_kwargs)
+    face = to_dm_env("MTOF-Scenario-v1", **short_kwargs)
     assert face.reset().first() and face.reset().first()
     assert face.last_reset_info == {"scenario": face.unwrapped.scenario.id, "instance": 1}
     face.close()
@@ -172,13 +172,13 @@ def test_non_box_space_raises():
 # ---------------------------------------------------------------------- seeding, closing, ids
 def test_seed_goes_to_the_first_reset_only(short_kwargs):
     kwargs = {**short_kwargs, "goal_noise": 0.05}  # the seed draws the goals
-    gym_env = gym.make("MTOF-Scenario-v0", **kwargs)
+    gym_env = gym.make("MTOF-Scenario-v1", **kwargs)
     expected = [gym_env.reset(seed=3)[0], gym_env.reset()[0]]
     assert not np.array_equal(*expected)
 
-    face = to_dm_env("MTOF-Scenario-v0", seed=3, **kwargs)
+    face = to_dm_env("MTOF-Scenario-v1", seed=3, **kwargs)
     got = [face.reset().observation, face.reset().observation]
-    stepped = to_dm_env("MTOF-Scenario-v0", seed=3, **kwargs)  # first reset by a fresh step()
+    stepped = to_dm_env("MTOF-Scenario-v1", seed=3, **kwargs)  # first reset by a fresh step()
     got_by_step = [stepped.step(None).observation, stepped.reset().observation]
     for observations in (got, got_by_step):
         for obs, exp in zip(observations, expected, strict=True):
@@ -188,7 +188,7 @@ def test_seed_goes_to_the_first_reset_only(short_kwargs):
 
 
 def test_close_and_context_manager(short_kwargs, monkeypatch):
-    face = to_dm_env("MTOF-Scenario-v0", **short_kwargs)
+    face = to_dm_env("MTOF-Scenario-v1", **short_kwargs)
     closed = []
     monkeypatch.setattr(face.unwrapped, "close", lambda: closed.append(True))
     with face as env:
@@ -204,7 +204,7 @@ def test_bad_env_id_names_it_and_the_valid_ids():
 
 
 def test_kwargs_reach_the_env(short_kwargs):
-    face = to_dm_env("MTOF-Scenario-v0", **short_kwargs, param_groups=("b",), n_basis=3)
+    face = to_dm_env("MTOF-Scenario-v1", **short_kwargs, param_groups=("b",), n_basis=3)
     assert face.unwrapped.param_groups == ("b",)
     assert face.action_spec().shape == (face.unwrapped.parameters.dim,)
     face.close()

@@ -2,7 +2,7 @@
 map, input validation, vector envs, goal randomisation and rendering.
 
 The shipped scenarios have 5.5 s episodes (about 1 s of CPU each); most step tests use a short
-scenario file through "MTOF-Scenario-v0" (0.1 s settle, 0.8 s of motion) and the full-length
+scenario file through "MTOF-Scenario-v1" (0.1 s settle, 0.8 s of motion) and the full-length
 episodes of the shipped ids are marked slow, except one.
 """
 
@@ -28,7 +28,7 @@ from mtof_gym.tasks.dmp import DMP, minimum_jerk
 ROOT = Path(__file__).resolve().parents[1]
 
 SHIPPED = ("MTOF-Configuration-v1", "MTOF-Workspace-v1", "MTOF-WorkspaceDeactivation-v1")
-ALL_IDS = (*SHIPPED, "MTOF-Scenario-v0")
+ALL_IDS = (*SHIPPED, "MTOF-Scenario-v1")
 INFO_FLOATS = ("cost", "trajectory_cost", "goal_cost")
 TASKS = ("left_hand", "right_hand")
 
@@ -39,8 +39,8 @@ def short_kwargs(short_scenario_file) -> dict:
 
 
 def make(env_id: str, short_kwargs: dict, **kwargs):
-    """gym.make of a registered id; "MTOF-Scenario-v0" gets the short scenario file."""
-    if env_id == "MTOF-Scenario-v0":
+    """gym.make of a registered id; "MTOF-Scenario-v1" gets the short scenario file."""
+    if env_id == "MTOF-Scenario-v1":
         kwargs = {**short_kwargs, **kwargs}
     return gym.make(env_id, **kwargs)
 
@@ -56,7 +56,7 @@ def envs(short_kwargs):
 
 @pytest.fixture(scope="module")
 def short_env(envs) -> MultiTaskEnv:
-    return envs["MTOF-Scenario-v0"]
+    return envs["MTOF-Scenario-v1"]
 
 
 def small_action(env, seed: int, scale: float = 0.05) -> np.ndarray:
@@ -78,7 +78,7 @@ def test_every_id_registered():
     for env_id in SHIPPED:
         assert gym.spec(env_id).entry_point == "mtof_gym.env:shipped_env"
         assert gym.spec(env_id).kwargs == {"env_id": env_id}
-    assert gym.spec("MTOF-Scenario-v0").entry_point == "mtof_gym.env:scenario_env"
+    assert gym.spec("MTOF-Scenario-v1").entry_point == "mtof_gym.env:scenario_env"
     assert tuple(mtof_gym.ENV_IDS) == SHIPPED
 
 
@@ -139,7 +139,7 @@ def test_step_contract_and_info(short_env):
 
 
 def test_record_option_adds_recording(short_kwargs):
-    env = gym.make("MTOF-Scenario-v0", **short_kwargs, record=True).unwrapped
+    env = gym.make("MTOF-Scenario-v1", **short_kwargs, record=True).unwrapped
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(env.action_space.shape))
     rec = info["recording"]
@@ -169,7 +169,7 @@ def test_same_action_identical_on_second_env(short_env, short_kwargs):
     action = small_action(short_env, 3)
     short_env.reset(seed=0)
     first = short_env.step(action)
-    other = gym.make("MTOF-Scenario-v0", **short_kwargs).unwrapped
+    other = gym.make("MTOF-Scenario-v1", **short_kwargs).unwrapped
     other.reset(seed=0)
     assert data_equivalence(first, other.step(action), exact=True)
 
@@ -333,7 +333,7 @@ def test_action_box_keeps_kernels_valid(env_id, envs):
 
 
 def test_param_groups_subset(short_kwargs):
-    env = gym.make("MTOF-Scenario-v0", **short_kwargs, param_groups=("b", "a")).unwrapped
+    env = gym.make("MTOF-Scenario-v1", **short_kwargs, param_groups=("b", "a")).unwrapped
     assert env.param_groups == ("b", "a")
     assert env.parameters.groups == ("a", "b")  # canonical order
     assert env.action_space.shape == (2 * 3 * 2 * 5,)
@@ -411,7 +411,7 @@ def vector_matches_single(env_id: str, kwargs: dict, actions: np.ndarray, seed: 
 
 def test_vector_env_matches_single_env(short_kwargs, short_env):
     actions = np.stack([small_action(short_env, 8), small_action(short_env, 9)])
-    rewards = vector_matches_single("MTOF-Scenario-v0", short_kwargs, actions)
+    rewards = vector_matches_single("MTOF-Scenario-v1", short_kwargs, actions)
     assert rewards[0] != rewards[1]
 
 
@@ -427,7 +427,7 @@ def test_vector_env_matches_single_env_shipped(env_id, envs):
 # ---------------------------------------------------------------------- goal randomisation
 def test_goal_noise_reproducible_with_seed(short_kwargs):
     noise = 0.03
-    env = gym.make("MTOF-Scenario-v0", **short_kwargs, goal_noise=noise).unwrapped
+    env = gym.make("MTOF-Scenario-v1", **short_kwargs, goal_noise=noise).unwrapped
     base = env.base_scenario
     a, _ = env.reset(seed=5)
     fitted_a = env.fitted_params
@@ -455,7 +455,7 @@ def test_goal_noise_reproducible_with_seed(short_kwargs):
     np.testing.assert_allclose([d.goal for d in env.runner.dmps], a.reshape(2, 7)[:, 3:6])
     assert env.scenario.task("left_hand").goal == tuple(a[3:6])
     # A second env with the same seed samples the same goals, and the same episode.
-    other = gym.make("MTOF-Scenario-v0", **short_kwargs, goal_noise=noise).unwrapped
+    other = gym.make("MTOF-Scenario-v1", **short_kwargs, goal_noise=noise).unwrapped
     np.testing.assert_array_equal(other.reset(seed=5)[0], a)
     action = small_action(env, 12)
     assert data_equivalence(env.step(action), other.step(action), exact=True)
@@ -505,12 +505,12 @@ def test_bad_constructor_arguments_raise(kwargs, match, short_kwargs):
 
 def test_unknown_scenario_raises():
     with pytest.raises(mtof_gym.ScenarioError, match="MTOF-Configuration-v1"):
-        gym.make("MTOF-Scenario-v0", scenario="MTOF-Nowhere-v0")
+        gym.make("MTOF-Scenario-v1", scenario="MTOF-Nowhere-v0")
 
 
 def test_deactivation_override(short_kwargs):
     env = gym.make(
-        "MTOF-Scenario-v0", **short_kwargs, deactivation=True, deactivation_margin=0.03
+        "MTOF-Scenario-v1", **short_kwargs, deactivation=True, deactivation_margin=0.03
     ).unwrapped
     assert env.scenario.deactivation and env.scenario.deactivation_margin == 0.03
     env.reset(seed=0)
@@ -522,7 +522,7 @@ def test_deactivation_override(short_kwargs):
 # ---------------------------------------------------------------------- render
 def test_render_rgb_array(short_kwargs):
     env = gym.make(
-        "MTOF-Scenario-v0", **short_kwargs, render_mode="rgb_array", render_size=(96, 64)
+        "MTOF-Scenario-v1", **short_kwargs, render_mode="rgb_array", render_size=(96, 64)
     )
     try:
         env.reset(seed=0)
@@ -566,7 +566,7 @@ def test_render_works_when_mujoco_imported_first(tmp_path):
 
 def test_render_large_frame(short_kwargs):
     env = gym.make(
-        "MTOF-Scenario-v0", **short_kwargs, render_mode="rgb_array", render_size=(800, 600)
+        "MTOF-Scenario-v1", **short_kwargs, render_mode="rgb_array", render_size=(800, 600)
     )
     try:
         env.reset(seed=0)
@@ -593,7 +593,7 @@ def test_default_cost_is_eq10_alone_to_the_last_bit():
 
 
 def test_cost_kwarg_adds_terms(short_kwargs):
-    env = gym.make("MTOF-Scenario-v0", **short_kwargs, cost={"eq10": 1.0, "punctuality": 2.0})
+    env = gym.make("MTOF-Scenario-v1", **short_kwargs, cost={"eq10": 1.0, "punctuality": 2.0})
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(env.action_space.shape))
     terms = info["cost_terms"]
@@ -635,7 +635,7 @@ def test_scenario_cost_table_and_the_kwarg_wins(tmp_path, short_scenario):
 
 
 def test_info_success_follows_the_scenario_criterion(short_kwargs):
-    env = gym.make("MTOF-Scenario-v0", **short_kwargs)
+    env = gym.make("MTOF-Scenario-v1", **short_kwargs)
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
     assert info["success"] == all(info["goals_reached"].values())
@@ -742,8 +742,8 @@ def test_ids_cannot_lie():
     """A shipped id runs its own scenario only; the generic id needs one."""
     with pytest.raises(ValueError, match=r"runs its own scenario and takes no scenario="):
         gym.make("MTOF-Workspace-v1", scenario="short.toml")
-    with pytest.raises(ValueError, match=r"MTOF-Scenario-v0 needs scenario="):
-        gym.make("MTOF-Scenario-v0")
+    with pytest.raises(ValueError, match=r"MTOF-Scenario-v1 needs scenario="):
+        gym.make("MTOF-Scenario-v1")
 
 
 @pytest.mark.parametrize("env_id", mtof_gym.LEGACY_IDS)
@@ -776,7 +776,7 @@ def test_vector_envs_step_a_whole_episode_in_every_env(short_kwargs):
     """gym.make_vec(id, n): every vector step is n whole episodes, sync and async alike."""
     for mode in ("sync", "async"):
         vec = gym.make_vec(
-            "MTOF-Scenario-v0", num_envs=2, vectorization=mode, compatibility=False, **short_kwargs
+            "MTOF-Scenario-v1", num_envs=2, vectorization=mode, compatibility=False, **short_kwargs
         )
         vec.reset(seed=0)
         for _ in range(2):
@@ -792,7 +792,7 @@ def test_stable_baselines3_monitor_reports_is_success(tmp_path, short_kwargs):
     from stable_baselines3.common.monitor import Monitor
 
     env = Monitor(
-        gym.make("MTOF-Scenario-v0", compatibility=False, **short_kwargs),
+        gym.make("MTOF-Scenario-v1", compatibility=False, **short_kwargs),
         str(tmp_path / "run"),
         info_keywords=("is_success",),
     )

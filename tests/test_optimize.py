@@ -39,7 +39,7 @@ from mtof_gym.run.optimize import (
     sigma_vector,
 )
 
-ID = "MTOF-Scenario-v0"
+ID = "MTOF-Scenario-v1"
 
 
 @pytest.fixture(scope="session")
@@ -624,7 +624,7 @@ def test_checkpoint_json_writes_a_non_finite_record_value_as_null(tmp_path):
 
 def test_a_shipped_ids_tasks_alone_run_through_the_generic_id_at_its_instance():
     """``mtof diagnose`` and the "auto" threshold run a shipped id's tasks alone: the shipped id
-    refuses ``scenario=``, so they go through MTOF-Scenario-v0, with the instance applied once."""
+    refuses ``scenario=``, so they go through MTOF-Scenario-v1, with the instance applied once."""
     from mtof_gym.run.compatibility import _restricted
     from mtof_gym.run.evaluators import EnvSpec
 
@@ -633,7 +633,7 @@ def test_a_shipped_ids_tasks_alone_run_through_the_generic_id_at_its_instance():
     scenario = env.unwrapped.base_scenario
     env.close()
     alone = _restricted(spec, scenario, ["right_hand"])
-    assert alone.env_id == "MTOF-Scenario-v0" and "instance" not in alone.kwargs
+    assert alone.env_id == "MTOF-Scenario-v1" and "instance" not in alone.kwargs
     restricted = alone.make()
     (task,) = restricted.unwrapped.base_scenario.optimised_tasks
     assert task.name == "right_hand"

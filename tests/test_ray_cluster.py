@@ -15,7 +15,7 @@ def test_a_two_node_ray_cluster_gives_the_process_pool_costs(tiny_scenario_file)
     from ray.cluster_utils import Cluster
 
     spec = EnvSpec(
-        "MTOF-Scenario-v0", {"scenario": tiny_scenario_file, "settle": 0.1, "compatibility": False}
+        "MTOF-Scenario-v1", {"scenario": tiny_scenario_file, "settle": 0.1, "compatibility": False}
     )
     actions = list(np.random.default_rng(0).normal(0.0, 0.05, (4, 120)).clip(-1, 1))
     with make_evaluator("process", spec, workers=2) as pool:

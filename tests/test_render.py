@@ -18,7 +18,7 @@ def params_file(tmp_path, tiny_scenario_file):
     path = tmp_path / "params.json"
     kwargs = {"scenario": tiny_scenario_file, "settle": 0.1}
     path.write_text(
-        json.dumps({"env_id": "MTOF-Scenario-v0", "env_kwargs": kwargs, "action": [0.0] * 120})
+        json.dumps({"env_id": "MTOF-Scenario-v1", "env_kwargs": kwargs, "action": [0.0] * 120})
     )
     return path
 

@@ -66,7 +66,7 @@ def test_shipped_files_are_the_registered_ids():
     assert mtof_gym.ENV_IDS == SHIPPED and mtof_gym.CURRENT_IDS == SHIPPED + OTHERS
     assert mtof_gym.LEGACY_IDS == legacy
     assert mtof_gym.SCENARIO_IDS == SHIPPED + OTHERS + legacy
-    assert mtof_gym.ENV_ID_CHOICES == (*SHIPPED, *OTHERS, *legacy, "MTOF-Scenario-v0")
+    assert mtof_gym.ENV_ID_CHOICES == (*SHIPPED, *OTHERS, *legacy, "MTOF-Scenario-v1")
     for env_id, path in files.items():
         assert path.is_file() and path.suffix == ".toml"
         assert env_id in gym.registry

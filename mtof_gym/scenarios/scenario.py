@@ -35,6 +35,7 @@ import os
 import re
 import warnings
 import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
@@ -131,8 +132,11 @@ class Scenario:
             :mod:`mtof_gym.scenarios.success`).
         instance_radius: how far :meth:`instance` moves each optimised goal at most [m] (the
             ``[instances]`` table's ``radius``).
-        cost: the cost's terms and weights (the ``[cost]`` table; default eq. 10 alone), see
-            :data:`~mtof_gym.cost.COST_TERMS`.
+        instance_seed: the id whose seeded instances these are (the ``[instances]`` table's
+            ``seed_id``; default :attr:`id`): a new version that keeps an old one's instances
+            names the old id.
+        cost: the cost's terms and weights (the ``[cost]`` table; default
+            :data:`~mtof_gym.cost.DEFAULT_COST`), see :data:`~mtof_gym.cost.COST_TERMS`.
         recommended_sigma: the Gaussian step (in action units) an optimiser should start with:
             the largest scale at which most episodes around action 0 still complete, measured
             by ``benchmarks/difficulty.py`` for the shipped scenarios (its rule: 90 %).
@@ -147,10 +151,11 @@ class Scenario:
     deactivation: bool = False
     deactivation_margin: float = 0.02
     recommended_sigma: float = 0.05
-    cost: tuple[tuple[str, float], ...] = (("eq10", 1.0),)
+    cost: tuple[tuple[str, float], ...] = tuple(DEFAULT_COST.items())
     success: tuple[str, ...] | None = None
     success_at: str = "end"
     instance_radius: float = INSTANCE_RADIUS
+    instance_seed: str | None = None
     source: str | None = None
 
     @property
@@ -206,8 +211,8 @@ class Scenario:
 
         Instance 1 is the scenario itself. Instance ``k > 1`` moves each optimised task's goal
         by a point drawn uniformly in a ball of radius :attr:`instance_radius`, from a generator
-        seeded by the scenario's id and ``k`` alone: the same on every machine and run, and never
-        chosen by how any optimiser does on it.
+        seeded by the scenario's id (or its :attr:`instance_seed`) and ``k`` alone: the same on
+        every machine and run, and never chosen by how any optimiser does on it.
 
         Raises:
             ScenarioError: ``k`` is not an integer >= 1.
@@ -216,7 +221,8 @@ class Scenario:
             raise ScenarioError(f"instance {k!r}: expected an integer >= 1 (1: the shipped one)")
         if k == 1:
             return self
-        rng = np.random.default_rng([zlib.crc32(self.id.encode()), int(k)])
+        seed_id = self.instance_seed or self.id
+        rng = np.random.default_rng([zlib.crc32(seed_id.encode()), int(k)])
         goals = {}
         for task in self.optimised_tasks:
             direction = rng.normal(size=3)
@@ -339,19 +345,23 @@ def _warn_unreachable(scenario: Scenario) -> None:
         warnings.warn(message, ReachWarning, stacklevel=3)
 
 
-def parse_scenario(data: dict, source: str | None = None) -> Scenario:
+def parse_scenario(
+    data: dict, source: str | None = None, default_cost: Mapping[str, float] = DEFAULT_COST
+) -> Scenario:
     """Validate a scenario mapping (as read from TOML) and build the :class:`Scenario`.
+
+    ``default_cost`` is the cost of a mapping without a ``cost`` table.
 
     Warns:
         ReachWarning: a task's goal or explicit start lies beyond its palm's reach
             (:func:`check_reach`).
     """
-    scenario = _parse(data, source)
+    scenario = _parse(data, source, default_cost)
     _warn_unreachable(scenario)
     return scenario
 
 
-def _parse(data: dict, source: str | None) -> Scenario:
+def _parse(data: dict, source: str | None, default_cost=DEFAULT_COST) -> Scenario:
     where = source or "scenario"
     check_keys(
         data,
@@ -390,9 +400,9 @@ def _parse(data: dict, source: str | None) -> Scenario:
             data.get("deactivation_margin", 0.02), f"{where}: deactivation_margin"
         ),
         recommended_sigma=_sigma(data.get("recommended_sigma", 0.05), where),
-        cost=_cost(data.get("cost", DEFAULT_COST), where),
+        cost=_cost(data.get("cost", default_cost), where),
         **_success(data.get("success", {}), names, where),
-        instance_radius=_instances(data.get("instances", {}), where),
+        **_instances(data.get("instances", {}), where),
         source=source,
     )
 
@@ -505,15 +515,18 @@ def _success(table, names: list[str], where: str) -> dict:
     return {"success": goals, "success_at": at}
 
 
-def _instances(table, where: str) -> float:
+def _instances(table, where: str) -> dict:
     key = f"{where}: [instances]"
     if not isinstance(table, dict):
-        raise ScenarioError(f"{key} must be a table with key radius")
-    check_keys(table, set(), {"radius"}, key, ScenarioError)
+        raise ScenarioError(f"{key} must be a table with keys radius, seed_id")
+    check_keys(table, set(), {"radius", "seed_id"}, key, ScenarioError)
     radius = table.get("radius", INSTANCE_RADIUS)
     if isinstance(radius, bool) or not isinstance(radius, int | float) or not 0 <= radius < 1:
         raise ScenarioError(f"{key}.radius = {radius!r}: expected a distance in [0, 1) [m]")
-    return float(radius)
+    seed = table.get("seed_id")
+    if seed is not None:
+        seed = _scenario_id(seed, f"{key}.seed_id")
+    return {"instance_radius": float(radius), "instance_seed": seed}
 
 
 def _cost(table, where: str) -> tuple[tuple[str, float], ...]:
@@ -523,8 +536,8 @@ def _cost(table, where: str) -> tuple[tuple[str, float], ...]:
         raise ScenarioError(str(exc)) from None
 
 
-#: The data packages holding scenario files: the current versions, then the frozen v0 ones.
-SCENARIO_PACKAGES = ("mtof_gym.envs", "mtof_gym.envs.v0")
+#: The data packages holding scenario files: the current versions, then the frozen older ones.
+SCENARIO_PACKAGES = ("mtof_gym.envs", "mtof_gym.envs.v1", "mtof_gym.envs.v0")
 
 
 def scenario_files() -> dict[str, Path]:
@@ -570,8 +583,13 @@ def scenario_data(scenario: str | os.PathLike | Scenario) -> dict:
     return json.loads(json.dumps(data, default=str))  # tuples become lists
 
 
-def load_scenario(path_or_id: str | Path) -> Scenario:
+def load_scenario(
+    path_or_id: str | Path, default_cost: Mapping[str, float] = DEFAULT_COST
+) -> Scenario:
     """Load a scenario from a TOML file, or by the id of a shipped scenario.
+
+    ``default_cost`` is the cost of a file without a ``[cost]`` table (every shipped file has
+    one).
 
     Raises:
         ScenarioError: unknown id (the message lists the shipped ids), unreadable file, invalid
@@ -582,6 +600,6 @@ def load_scenario(path_or_id: str | Path) -> Scenario:
             (:func:`check_reach`).
     """
     path = _scenario_path(path_or_id)
-    scenario = _parse(read_toml(path, ScenarioError), source=str(path))
+    scenario = _parse(read_toml(path, ScenarioError), str(path), default_cost)
     _warn_unreachable(scenario)
     return scenario

@@ -1,0 +1,1 @@
+"""The v1 scenario files, frozen at their last definition (CHANGELOG.md, "Environments")."""
