@@ -67,7 +67,8 @@ def scenarios() -> str:
     ]
     for env_id in mtof_gym.CURRENT_IDS:
         sc = mtof_gym.load_scenario(env_id)
-        d = diff.get(env_id)
+        # v2 keeps v1's rule, sigma and instances: v1's difficulty carries over (CHANGELOG.md)
+        d = diff.get(env_id) or diff.get(sc.instance_seed or env_id)
         rate = "-"
         if d:
             lo, hi = d["ci95"]
@@ -79,6 +80,10 @@ def scenarios() -> str:
         )
     witnessed = [i for i in mtof_gym.SCENARIO_IDS if load_witness(i) is not None]
     text = "\n".join(lines) + "\n\n" + _source(path, "python benchmarks/difficulty.py")
+    text += (
+        "*A v2 id's random successes are its v1's: v2 changes only the cost, which random "
+        "actions do not see (CHANGELOG.md, \"Environments\").*\n\n"
+    )
     text += (
         "*Status from `envs/witnesses/` (written by `python benchmarks/witnesses.py`): "
         f"{len(witnessed)} of {len(mtof_gym.SCENARIO_IDS)} ids have a witness.*\n"

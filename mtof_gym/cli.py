@@ -376,7 +376,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
     print(table.to_string(index=False))
     print("status: graded (a witness solves it, action 0 does not), tutorial (action 0 solves")
     print("it), open (no witness known); legacy ids are kept at their last definition")
-    print(f"{GENERIC_ID} --scenario FILE: your own scenario file")
+    print(f"{GENERIC_ID} --scenario FILE: your own scenario file (a file without a [cost] table")
+    print("costs eq. 10 + 0.1 rule; MTOF-Scenario-v0 gives it eq. 10 alone, as before v2)")
     return 0
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mtof_gym import ENV_ID_CHOICES
+from mtof_gym import ENV_ID_CHOICES, SCENARIO_IDS
 from mtof_gym.cli import main
 
 
@@ -194,8 +194,10 @@ def test_list_shows_every_id_with_robot_tasks_dim_and_status(capsys):
     assert main(["list", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     by_id = {r["id"]: r for r in rows}
-    assert set(by_id) == set(ENV_ID_CHOICES[:-1])
-    assert by_id["MTOF-Configuration-v1"]["success"].startswith("left_hand, right_hand reached")
+    assert set(by_id) == set(SCENARIO_IDS)
+    assert by_id["MTOF-Configuration-v2"]["success"].startswith("left_hand, right_hand reached")
+    assert by_id["MTOF-Configuration-v2"]["version"] == "current"
+    assert by_id["MTOF-Configuration-v1"]["version"] == "legacy"
     assert by_id["MTOF-Configuration-v0"]["version"] == "legacy"
     assert {r["status"] for r in rows} <= {"graded", "tutorial", "open"}
 

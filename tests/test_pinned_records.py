@@ -89,6 +89,20 @@ PINNED = {
         {"left_hand": False, "right_hand": False},
     ),
 }
+#: The v2 ids: v1's episodes (the same final errors and verdicts), v1's cost plus 0.1 rule.
+PINNED.update({
+    "MTOF-Configuration-v2": (0.320796, PINNED["MTOF-Configuration-v1"][1], False,
+                              PINNED["MTOF-Configuration-v1"][3]),
+    "MTOF-Workspace-v2": (0.169172, *PINNED["MTOF-Workspace-v1"][1:]),
+    "MTOF-WorkspaceDeactivation-v2": (0.282474, *PINNED["MTOF-WorkspaceDeactivation-v1"][1:]),
+    "MTOF-G1-CoMShift-v2": PINNED["MTOF-G1-CoMShift-v1"],
+    "MTOF-G1-Configuration-v2": (0.133742, *PINNED["MTOF-G1-Configuration-v1"][1:]),
+    "MTOF-G1-HeadAndPalms-v2": (0.00801437, *PINNED["MTOF-G1-HeadAndPalms-v1"][1:]),
+    "MTOF-G1-Reach-v2": PINNED["MTOF-G1-Reach-v1"],
+    "MTOF-G1-Workspace-v2": (0.121927, *PINNED["MTOF-G1-Workspace-v1"][1:]),
+    "MTOF-G1-WorkspaceDeactivation-v2": (0.300826, *PINNED["MTOF-G1-WorkspaceDeactivation-v1"][1:]),
+    "MTOF-HeadAndPalms-v2": (0.159633, *PINNED["MTOF-HeadAndPalms-v1"][1:]),
+})  # fmt: skip
 #: The v0 ids whose action-0 record is their v1's, pinned once (test case 1's v1 moved its goals
 #: and declared its cost); each is still run on its own below.
 V0_AS_V1 = [i for i in mtof_gym.SCENARIO_IDS if i.endswith("-v0") and i != "MTOF-Configuration-v0"]
@@ -97,7 +111,8 @@ PINNED.update({i: PINNED[i[:-1] + "1"] for i in V0_AS_V1})
 
 def test_every_shipped_id_is_pinned():
     assert set(PINNED) == set(mtof_gym.SCENARIO_IDS)
-    assert set(PINNED) - set(V0_AS_V1) == set(mtof_gym.CURRENT_IDS) | {"MTOF-Configuration-v0"}
+    v1 = {i for i in mtof_gym.LEGACY_IDS if i.endswith("-v1")}
+    assert set(PINNED) - set(V0_AS_V1) == set(mtof_gym.CURRENT_IDS) | v1 | {"MTOF-Configuration-v0"}
 
 
 @pytest.mark.parametrize("env_id", sorted(PINNED))

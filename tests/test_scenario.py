@@ -61,16 +61,66 @@ def ok_data() -> dict:
 # ---------------------------------------------------------------------- shipped files
 def test_shipped_files_are_the_registered_ids():
     files = scenario_files()
-    legacy = tuple(i.replace("-v1", "-v0") for i in SHIPPED + OTHERS if i not in NEW_IN_V1)
-    assert tuple(files) == tuple(sorted(SHIPPED + OTHERS + legacy))
-    assert mtof_gym.ENV_IDS == SHIPPED and mtof_gym.CURRENT_IDS == SHIPPED + OTHERS
+    current = tuple(i.replace("-v1", "-v2") for i in SHIPPED + OTHERS)
+    v0 = tuple(i.replace("-v1", "-v0") for i in SHIPPED + OTHERS if i not in NEW_IN_V1)
+    legacy = tuple(sorted(v0 + SHIPPED + OTHERS, key=lambda i: (current.index(i[:-1] + "2"), i)))
+    assert tuple(files) == tuple(sorted(current + legacy))
+    assert mtof_gym.ENV_IDS == current[:3] and mtof_gym.CURRENT_IDS == current
     assert mtof_gym.LEGACY_IDS == legacy
-    assert mtof_gym.SCENARIO_IDS == SHIPPED + OTHERS + legacy
-    assert mtof_gym.ENV_ID_CHOICES == (*SHIPPED, *OTHERS, *legacy, "MTOF-Scenario-v1")
+    assert mtof_gym.SCENARIO_IDS == current + legacy
+    assert mtof_gym.ENV_ID_CHOICES == (*current, *legacy, "MTOF-Scenario-v1", "MTOF-Scenario-v0")
     for env_id, path in files.items():
         assert path.is_file() and path.suffix == ".toml"
         assert env_id in gym.registry
         assert gym.spec(env_id).kwargs == {"env_id": env_id}
+
+
+def test_v2_is_v1_with_the_rule_term_and_v1s_instances():
+    """v2 changes only the cost (v1's plus 0.1 rule); its instances are v1's."""
+    for v1_id in SHIPPED + OTHERS:
+        v1, v2 = load_scenario(v1_id), load_scenario(v1_id.replace("-v1", "-v2"))
+        assert v2.cost_weights == {**v1.cost_weights, "rule": 0.1}
+        assert v2.instance_seed == v1_id and v1.instance_seed is None
+        same = ("id", "cost", "instance_seed", "source", "description")
+        for f in dataclasses.fields(Scenario):
+            if f.name not in same:
+                assert getattr(v2, f.name) == getattr(v1, f.name), (v1_id, f.name)
+        for k in (2, 5):
+            assert v2.instance(k).tasks == v1.instance(k).tasks
+    # and every v0 and v1 file writes its cost out, so the new default changes none of them
+    for env_id in mtof_gym.LEGACY_IDS:
+        assert "cost" in scenario_data(env_id), env_id
+
+
+def test_a_file_without_a_cost_table_gets_the_default_cost_of_its_generic_id(tmp_path):
+    from mtof_gym.cost import DEFAULT_COST, LEGACY_DEFAULT_COST
+
+    assert DEFAULT_COST == {"eq10": 1.0, "rule": 0.1} and LEGACY_DEFAULT_COST == {"eq10": 1.0}
+    assert parse_scenario(ok_data()).cost_weights == DEFAULT_COST
+    assert parse_scenario(ok_data(), default_cost=LEGACY_DEFAULT_COST).cost_weights == {"eq10": 1.0}
+    path = tmp_path / "mine.toml"
+    path.write_text(
+        'id = "MTOF-Mine-v0"\n[[tasks]]\nname = "left_hand"\nframe = "l_hand"\n'
+        "goal = [0.3, 0.15, 0.7]\nduration = 1.0\n"
+    )
+    current = gym.make("MTOF-Scenario-v1", scenario=str(path)).unwrapped
+    assert current.base_scenario.cost_weights == DEFAULT_COST
+    with pytest.warns(mtof_gym.OutdatedScenarioWarning, match="MTOF-Scenario-v1"):
+        legacy = gym.make("MTOF-Scenario-v0", scenario=str(path)).unwrapped
+    assert legacy.base_scenario.cost_weights == LEGACY_DEFAULT_COST
+
+
+def test_the_v1_ids_warn_that_v2_exists():
+    with pytest.warns(mtof_gym.OutdatedScenarioWarning, match="MTOF-Configuration-v2"):
+        gym.make("MTOF-Configuration-v1")
+
+
+def test_instances_seed_id_is_checked():
+    raises({**ok_data(), "instances": {"seed_id": 3}}, "seed_id", "expected a Gymnasium id")
+    raises({**ok_data(), "instances": {"seed_id": "no version"}}, "seed_id", "'no version'")
+    sc = parse_scenario({**ok_data(), "instances": {"seed_id": "MTOF-Other-v1"}})
+    other = parse_scenario({**ok_data(), "id": "MTOF-Other-v1"})
+    assert sc.instance(3).tasks == other.instance(3).tasks != sc.tasks
 
 
 def test_g1_scenario_loads_without_its_model():
