@@ -82,7 +82,7 @@ def scenarios() -> str:
     text = "\n".join(lines) + "\n\n" + _source(path, "python benchmarks/difficulty.py")
     text += (
         "*A v2 id's random successes are its v1's: v2 changes only the cost, which random "
-        "actions do not see (CHANGELOG.md, \"Environments\").*\n\n"
+        'actions do not see (CHANGELOG.md, "Environments").*\n\n'
     )
     text += (
         "*Status from `envs/witnesses/` (written by `python benchmarks/witnesses.py`): "
