@@ -248,10 +248,16 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     _as_usage(check_sigma, args.sigma)
     out = Path(args.out) if args.out else None  # None: runs/<the scenario's own id>-...
     start = time.perf_counter()
+    updates = args.updates
+    if updates is None:  # a rollout budget alone bounds the run
+        updates = _UNBOUNDED_UPDATES if args.budget is not None else 15
     result = run_optimization(
         args.id,
         optimizer=args.optimizer,
-        updates=args.updates,
+        updates=updates,
+        budget=args.budget,
+        target=args.target,
+        stop_on_success=not args.keep_going,
         popsize=args.popsize,
         seed=args.seed,
         workers=args.workers,
@@ -265,20 +271,10 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         ray_address=args.ray_address,
     )
-    reached = ", ".join(
-        f"{n} {_yes_no(result.mean_record['goals_reached'][n])}"
-        for n in _task_names(result.mean_record)
-    )
-    threshold = "" if result.threshold is None else f" (threshold {result.threshold:.4g})"
-    print(
-        f"stopped ({result.stop_reason}) after {result.updates} updates, {result.evaluations} "
-        f"rollouts, {time.perf_counter() - start:.0f} s; cost of the mean "
-        f"{result.initial_cost:.4g} -> {result.cost_of_mean:.4g}{threshold}; goals reached: "
-        f"{reached}"
-    )
-    print(f"results: {result.results_path}")
+    for line in _summary(args, result, time.perf_counter() - start):
+        print(line)
     print(f"plot: {plot_results(result.out)}")
-    if not args.no_restore:  # a handful of episodes: serial is as fast as starting workers
+    if args.restore:  # a handful of episodes: serial is as fast as starting workers
         _restore(result.out, tolerance=args.tolerance, backend="serial", workers=None, trials=False)
     if args.no_render:
         return 0
@@ -288,6 +284,56 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     except RenderUnavailable as exc:
         print(f"render skipped: {exc}")
     return 0
+
+
+#: The update budget of a run bounded by its rollout budget alone (``--budget`` without
+#: ``--updates``).
+_UNBOUNDED_UPDATES = 10**6
+
+
+def _summary(args: argparse.Namespace, result, seconds: float) -> list[str]:
+    """The end of ``mtof optimize``: found or not, when, the cost before and after, each task's
+    time to reach and final error, and where the files are."""
+    res = result.result
+    record = res["record"]
+    where = f"rollout {res['evaluation']} of {result.evaluations}"
+    if res["success"]:
+        head = (
+            f"found: an action that meets the scenario's success rule, at {where} "
+            f"({seconds:.0f} s in this call)"
+        )
+    else:
+        why = {
+            "budget": "its budget",
+            "optimizer": "the optimiser's own stop",
+            "callback": "a callback",
+            "threshold": "the cost of the mean reaching the threshold",
+            "target": "the target cost",
+        }.get(result.stop_reason, result.stop_reason)
+        head = (
+            f"not found: no evaluated action meets the scenario's success rule in "
+            f"{result.evaluations} rollouts ({why}, {seconds:.0f} s in this call)"
+        )
+    if result.stop_reason == "target":
+        head += f"; target cost {result.target:.4g} met"
+    lines = [head]
+    lines.append(
+        f"cost: {result.initial_cost:.4g} (action 0) -> {res['cost']:.4g} (the result, {where}); "
+        f"the final mean costs {result.cost_of_mean:.4g}"
+    )
+    reach = record.get("time_to_reach") or {}
+    for name, error in (record.get("final_errors") or {}).items():
+        t = reach.get(name)
+        when = "never under 2 cm to the end" if t is None else f"reached at {t:.2f} s"
+        lines.append(f"  {name}: {when}, final error {_cm(error)} cm")
+    if not res["success"] and result.stop_reason in ("budget", "optimizer"):
+        more = max(2 * result.evaluations, result.evaluations + 100)
+        lines.append(f"go on: mtof optimize {args.id} --out {result.out} --resume --budget {more}")
+    lines.append(
+        f"files: {result.out}/ (params.json: the result; mean.json: the final mean; "
+        "results.csv: every rollout)"
+    )
+    return lines
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -300,15 +346,20 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     columns: dict[str, np.ndarray | None] = {"before": None}
     title = f"{args.id}: the fitted tasks (action 0)"
     meta: dict[str, Any] = {}
-    if args.best and args.params is None:
-        raise _UsageError("--best needs --params (the run whose best sample to evaluate)")
+    if (args.best or args.mean) and args.params is None:
+        flag = "--best" if args.best else "--mean"
+        raise _UsageError(f"{flag} needs --params (the run whose parameters to evaluate)")
     if args.params is not None:
-        action, meta = load_params(args.params, "best" if args.best else "mean")
+        solution = "best" if args.best else ("mean" if args.mean else "result")
+        action, meta = load_params(args.params, solution)
         if meta.get("env_id", args.id) != args.id:
             raise _UsageError(f"{args.params} holds parameters of {meta['env_id']}, not {args.id}")
         columns["best" if args.best else "after"] = action
         update = f", update {meta['update']}" if "update" in meta else ""
-        title += f" vs {args.params}{update}" + (" (its best sample)" if args.best else "")
+        title += (
+            f" vs {args.params}{update}"
+            + {"best": " (its best sample)", "mean": " (its final mean)", "result": ""}[solution]
+        )
     kwargs = _env_kwargs(args, meta.get("env_kwargs"))
     env = _spec(args.id, kwargs).make()
     try:
@@ -553,7 +604,19 @@ def _add_optimize(sub) -> None:
         help=f"{', '.join(optimizers.names())}, cma:CMAEvolutionStrategy (pycma) or ng:NAME "
         "(any optimiser of nevergrad's registry, e.g. ng:NGOpt; pip install mtof-gym[ng])",
     )
-    p.add_argument("--updates", type=_non_negative_int, default=15, help="update budget")
+    p.add_argument(
+        "--updates", type=_non_negative_int, default=None,
+        help="update budget (default 15, or none with --budget)",
+    )  # fmt: skip
+    p.add_argument(
+        "--budget", type=_positive_int, default=None,
+        help="rollout budget: stop before an update would exceed it (total, across --resume)",
+    )  # fmt: skip
+    p.add_argument(
+        "--target", type=_threshold,
+        help="stop once an evaluated action costs at most this, or 'auto' (the compatibility "
+        "threshold); the run stops at success anyway",
+    )  # fmt: skip
     p.add_argument("--popsize", type=_positive_int, default=8, help="samples per update")
     p.add_argument("--workers", type=_positive_int, help="parallel envs (default: one per core)")
     p.add_argument("--backend", choices=BACKENDS, default="process", help="evaluation backend")
@@ -577,8 +640,14 @@ def _add_optimize(sub) -> None:
     p.add_argument("--ray-address", help="Ray cluster address (--backend ray; default: local)")
     p.add_argument("--no-render", action="store_true", help="skip the render at the end")
     p.add_argument(
-        "--no-restore", action="store_true", help="skip the restore step (see mtof restore)"
+        "--keep-going", action="store_true",
+        help="do not stop at the first success: run the whole budget (the result is still the "
+        "best evaluated action, a success first)",
+    )  # fmt: skip
+    p.add_argument(
+        "--restore", action="store_true", help="run the restore step on the result (mtof restore)"
     )
+    p.add_argument("--no-restore", action="store_true", help=argparse.SUPPRESS)  # the old default
     _add_tolerance(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_optimize)
@@ -597,10 +666,16 @@ def _add_inspect(sub) -> None:
         type=_existing,
         help="a run directory, checkpoint.json or params",
     )
-    p.add_argument(
+    which = p.add_mutually_exclusive_group()
+    which.add_argument(
         "--best",
         action="store_true",
-        help="with --params: the run's best sample told (by the cost it optimised), not its mean",
+        help="with --params: the run's best sample told (by its cost alone), not its result",
+    )
+    which.add_argument(
+        "--mean",
+        action="store_true",
+        help="with --params: the run's final mean, not its result (the best evaluated action)",
     )
     _add_json(p)
     p.set_defaults(func=_cmd_evaluate)

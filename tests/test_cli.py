@@ -110,18 +110,27 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
         str(out),
         "--quiet",
     ]
+    # The short scenario's action 0 meets its rule: the run stops at once and says so.
+    assert main([*argv[:-2], str(tmp_path / "found"), "--quiet", "--no-render"]) == 0
+    text = capsys.readouterr().out
+    assert "found: an action that meets the scenario's success rule, at rollout 1 of 1" in text
+    assert "left_hand: reached at" in text and "params.json: the result" in text
+    assert not (tmp_path / "found" / "restored.json").exists()  # the restore step: when asked
+    argv += ["--keep-going", "--restore"]
     assert main(argv) == 0
     text = capsys.readouterr().out
-    for name in ("results.csv", "checkpoint.json", "params.json", "cost.png", "restored.json"):
+    for name in ("results.csv", "checkpoint.json", "params.json", "mean.json", "cost.png"):
         assert (out / name).is_file(), name
-    assert "stopped (budget) after 1 updates, 4 rollouts" in text
+    assert (out / "restored.json").is_file()
+    assert "found: an action that meets the scenario's success rule" in text
+    assert "of 4 (" in text  # 1 + 2 samples + the mean: the budget run, kept going
     assert "restored: " in text and "round 0" not in text  # the restore step, in one line
     assert (out / "render.png").is_file() or "render skipped: " in text
     # A second run into the same directory must be asked to resume (a runtime failure: 1).
     assert main(argv) == 1
     assert "--resume" in _error_line(capsys)
     (out / "restored.json").unlink()
-    assert main([*argv, "--resume", "--no-render", "--no-restore"]) == 0
+    assert main([*argv[:-1], "--resume", "--no-render"]) == 0
     assert "restored: " not in capsys.readouterr().out
     assert not (out / "restored.json").exists()
 
@@ -142,7 +151,10 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
 
     assert main(["restore", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "round 0: " in text and "restored: " in text and "restored params: " in text
+    # It starts from the run's result: here action 0 (it succeeds, and costs least), so there is
+    # nothing to restore.
+    assert json.loads((out / "params.json").read_text())["evaluation"] == 1
+    assert "restored: none" in text and "restored params: " in text
     restored = json.loads((out / "restored.json").read_text())
     assert restored["env_id"] == "MTOF-Scenario-v1" and len(restored["action"]) == 120
     assert restored["cost"] <= restored["initial_cost"] * (1 + restored["tolerance"])

@@ -35,9 +35,17 @@ from mtof_gym.run.optimize import (
     load_checkpoint,
     load_params,
     make_evaluator,
-    run_optimization,
     sigma_vector,
 )
+from mtof_gym.run.optimize import run_optimization as _run_optimization
+
+
+def run_optimization(*args, **kwargs):
+    """The loop without its default stop at success: these tests are about the loop's
+    mechanics, and the tiny scenario's action 0 already succeeds."""
+    kwargs.setdefault("stop_on_success", False)
+    return _run_optimization(*args, **kwargs)
+
 
 ID = "MTOF-Scenario-v1"
 
@@ -97,15 +105,26 @@ def test_tiny_run_records_costs_and_files(serial_run):
     assert ckpt["results_bytes"] == result.results_path.stat().st_size
     assert ckpt["optimizer"]["name"] == "pibb" and ckpt["rng"] == ckpt["optimizer"]["rng"]
     assert np.array_equal(ckpt["mean"], result.mean)
+    # params.json: the result, the best evaluated action (a success first, then the lower
+    # cost); mean.json: the final mean. The run directory loads the result.
     action, meta = load_params(result.out / PARAMS)
-    assert np.array_equal(action, result.mean) and meta["env_id"] == ID
+    assert np.array_equal(action, result.action) and meta["env_id"] == ID
+    rows = df.assign(key=~df["success"].astype(bool))
+    first = rows.sort_values(["key", "cost"], kind="stable").iloc[0]
+    assert result.result["evaluation"] == first["evaluation"] and result.success
+    assert result.result["cost"] == first["cost"]
+    assert np.array_equal(load_params(result.out)[0], result.action)
+    assert np.array_equal(load_params(result.out, "mean")[0], result.mean)
+    assert np.array_equal(load_params(result.out / "mean.json", "mean")[0], result.mean)
+    with pytest.raises(OptimizationError, match="holds the run's result, not its mean"):
+        load_params(result.out / PARAMS, "mean")
     # The best sample told, from the checkpoint: the row of results.csv with the least cost.
     best, meta = load_params(result.out, "best")
     assert np.array_equal(best, result.best.x) and meta["best_cost"] == result.best.cost
     assert meta["best_cost"] == df.loc[~df["is_mean"], "cost"].min()
     with pytest.raises(OptimizationError, match=r"only a run's checkpoint\.json holds its best"):
         load_params(result.out / PARAMS, "best")
-    with pytest.raises(OptimizationError, match="solution='last': expected 'mean' or 'best'"):
+    with pytest.raises(OptimizationError, match="solution='last': expected one of 'result'"):
         load_params(result.out, "last")
     assert not list(result.out.glob(".*.tmp"))  # atomic writes leave no temp file
 
@@ -376,6 +395,42 @@ def test_thresholds(tiny_kwargs, tmp_path):
     assert (pd.read_csv(result.results_path)["threshold"] == 1.0).all()
 
 
+def test_a_run_stops_at_its_first_success_and_returns_it(tiny_kwargs, tmp_path):
+    """The default: the tiny scenario's action 0 meets its rule, so the run stops at update 0
+    and its result is that verified action."""
+    result = _run_optimization(
+        ID, env_kwargs=tiny_kwargs, popsize=2, updates=3, backend="serial",
+        out=tmp_path / "a", progress=False,
+    )  # fmt: skip
+    assert result.stop_reason == "success" and result.updates == 0 and result.evaluations == 1
+    assert result.success and result.result["evaluation"] == 1 and result.result["is_mean"]
+    assert np.array_equal(result.action, np.zeros_like(result.mean))
+    params = json.loads((result.out / PARAMS).read_text())
+    assert params["solution"] == "result" and params["success"] is True
+    assert params["record"]["success"] and params["evaluation"] == 1
+
+
+def test_target_and_rollout_budget(tiny_kwargs, tmp_path):
+    kw = dict(env_kwargs=tiny_kwargs, popsize=2, backend="serial", progress=False)
+    # A target above action 0's cost: met by the first evaluation.
+    hit = run_optimization(ID, updates=3, target=1.0, out=tmp_path / "t", **kw)
+    assert hit.stop_reason == "target" and hit.evaluations == 1 and hit.target == 1.0
+    # A rollout budget: 1 + 3 per update, never exceeded; 8 rollouts allow 2 updates (7).
+    run = run_optimization(ID, updates=100, budget=8, out=tmp_path / "b", **kw)
+    assert run.stop_reason == "budget" and run.updates == 2 and run.evaluations == 7
+    # Resumed with a larger budget, it goes on where it stopped, as one uninterrupted run.
+    more = run_optimization(ID, updates=100, budget=14, out=tmp_path / "b", resume=True, **kw)
+    assert more.stop_reason == "budget" and more.updates == 4 and more.evaluations == 13
+    whole = run_optimization(ID, updates=100, budget=14, out=tmp_path / "w", **kw)
+    assert np.array_equal(whole.mean, more.mean) and whole.result == more.result
+    a, b = (pd.read_csv(r.results_path) for r in (whole, more))
+    np.testing.assert_array_equal(a["cost"], b["cost"])
+    with pytest.raises(OptimizationError, match="budget must be None or an integer >= 1"):
+        run_optimization(ID, budget=0, out=tmp_path / "x", **kw)
+    with pytest.raises(OptimizationError, match="target must be None, 'auto' or a number"):
+        run_optimization(ID, target="soon", out=tmp_path / "y", **kw)
+
+
 def test_callback_stops_and_run_resumes(tiny_kwargs, tmp_path):
     seen = []
     result = run_optimization(
@@ -418,7 +473,7 @@ def test_bad_settings_raise_naming_the_choices(tiny_kwargs, tmp_path, kwargs, er
 
 
 def test_bad_env_id(tmp_path):
-    with pytest.raises(OptimizationError, match="valid ids: MTOF-Configuration-v1"):
+    with pytest.raises(OptimizationError, match="valid ids: MTOF-Configuration-v2"):
         run_optimization("MTOF-Nope-v0", out=tmp_path, progress=False)
 
 

@@ -6,10 +6,14 @@ straight-line tasks), run by a backend of :mod:`mtof_gym.run.evaluators` ("seria
 
 :func:`run_optimization` is the ask/evaluate/tell loop of :func:`optimizers.drive` with the run's
 side jobs as callbacks: the history, the run directory's rows and checkpoint
-(:mod:`mtof_gym.run.rundir`), the progress bar, the threshold stop and the user's callback. It
-evaluates the initial mean (update 0), then per update a population and the new mean; it stops
-when the cost of the mean is at or below the compatibility threshold
-(:mod:`mtof_gym.run.compatibility`), when the optimiser stops itself, or at the update budget. A
+(:mod:`mtof_gym.run.rundir`), the run's result (:mod:`mtof_gym.run.outcome`), the progress bar,
+the stop rules and the user's callback. It evaluates the initial mean (update 0), then per
+update a population and the new mean. It stops as soon as an evaluated action meets the
+scenario's success rule (``stop_on_success``), or costs at most a ``target``, or when the cost
+of the mean is at or below the compatibility ``threshold`` (:mod:`mtof_gym.run.compatibility`),
+when the optimiser stops itself, or before it would exceed its budget (``budget`` rollouts or
+``updates`` updates). Its result is the best action it evaluated: a success before a failure,
+then the lower cost (``params.json``); the final mean is kept beside it (``mean.json``). A
 resumed run continues bit-identically to an uninterrupted one.
 
 Example:
@@ -55,6 +59,7 @@ from mtof_gym.run.evaluators import (
     evaluate_action,
     make_evaluator,
 )
+from mtof_gym.run.outcome import BestEvaluated, StopAtRollouts, StopAtSuccess, StopAtTarget
 from mtof_gym.run.provenance import check_scenario_unchanged, scenario_source
 from mtof_gym.run.rundir import (
     CHECKPOINT,
@@ -68,7 +73,7 @@ from mtof_gym.run.rundir import (
     plain_json,
 )
 from mtof_gym.scenarios.scenario import scenario_data
-from optimizers import Callback, History, Optimizer, Step, StopAtCost, StopByCallback, StopWhenAny
+from optimizers import Callback, History, Optimizer, Step, StopAtCost, StopByCallback
 from optimizers.base import is_number
 
 __all__ = [
@@ -218,18 +223,24 @@ class RunResult:
     """Outcome of :func:`run_optimization`.
 
     Attributes:
-        out: the run directory (``results.csv``, ``checkpoint.json``, ``params.json``).
-        mean: the final mean, the optimised action  # (dim,)
-        cost_of_mean: its cost (eq. 10).
+        out: the run directory (``results.csv``, ``checkpoint.json``, ``params.json`` (the
+            result), ``mean.json`` (the final mean)).
+        mean: the final mean  # (dim,)
+        cost_of_mean: its cost (the scenario's).
         initial_cost: the cost of action 0 (the fitted tasks).
         mean_record: the record of the final mean's evaluation (see :func:`evaluate_action`).
         best: the best sample told (``optimizers.Best``) or None before the first update.
         updates: updates done (across resumes).
         evaluations: episodes run in the loop (samples and means, across resumes).
-        stop_reason: "threshold", "optimizer", "budget", "callback" or "success".
+        stop_reason: "success", "target", "threshold", "optimizer", "budget" or "callback".
         threshold: the compatibility threshold, or None.
         history: one row per update (update 0 = the initial mean).
         worker_restarts: workers replaced after dying, in this call.
+        result: the run's result, the best evaluated action (see
+            :class:`~mtof_gym.run.outcome.BestEvaluated`: ``x``, ``cost``, ``success``,
+            ``evaluation``, ``update``, ``is_mean``, ``record``); the final mean for a run
+            resumed from a checkpoint older than results.
+        target: the target cost the run stopped at, or None.
     """
 
     out: Path
@@ -244,6 +255,18 @@ class RunResult:
     threshold: float | None
     history: pd.DataFrame
     worker_restarts: int = 0
+    result: dict[str, Any] | None = None
+    target: float | None = None
+
+    @property
+    def action(self) -> np.ndarray:
+        """The run's result: its best evaluated action  # (dim,)"""
+        return np.asarray(self.result["x"], dtype=float)
+
+    @property
+    def success(self) -> bool:
+        """Whether the run's result meets the scenario's success rule."""
+        return bool(self.result["success"])
 
     @property
     def results_path(self) -> Path:
@@ -274,7 +297,9 @@ def run_optimization(
     ray_address: str | None = None,
     callback: Callable[[dict[str, Any]], bool | None] | None = None,
     episode: Episode = evaluate_action,
-    stop_on_success: bool = False,
+    stop_on_success: bool = True,
+    budget: int | None = None,
+    target: str | float | None = None,
 ) -> RunResult:
     """Optimise the tasks of an env into a :class:`RunResult` (docs/model.md, "The MTOF loop").
 
@@ -287,6 +312,8 @@ def run_optimization(
             ``env_kwargs={"scenario": "file.toml"}``).
         optimizer: "pibb", "cmaes" or "random" (see :mod:`optimizers`).
         updates: update budget (total, across resumes).
+        budget: rollout budget (total, across resumes; None: only ``updates``): the run stops
+            before an update would exceed it.
         popsize: samples per update.
         seed: the optimiser's seed (its generator is the only RNG of the run).
         workers: parallel envs (None: one per core, at most ``popsize``).
@@ -308,9 +335,12 @@ def run_optimization(
         callback: ``callback(summary)`` after each update (and update 0) is checkpointed, with the
             history row of that update; returning True stops the run (resumable).
         episode: ``(env, action) -> record``, one evaluation (picklable; :func:`evaluate_action`).
-        stop_on_success: stop (reason "success") after the first update in which any evaluation
-            (a sample or the mean) meets the scenario's success rule: the runtime to success is
-            what a benchmark measures.
+        stop_on_success: stop (reason "success") after the first update in which an evaluation
+            (a sample or the mean) meets the scenario's success rule (the default: the
+            paper's loop "iterated until some compatibility criterion threshold is met"; the
+            runtime to success is what a benchmark measures).
+        target: stop (reason "target") once an evaluated action costs at most this, or
+            "auto" (the compatibility threshold, :func:`compatibility_threshold`).
 
     Raises:
         OptimizationError: bad settings (the message names the valid choices) or run directory;
@@ -319,7 +349,7 @@ def run_optimization(
     """
     settings = _settings(
         env_id, optimizer, updates, popsize, seed, threshold, threshold_margin, sigma,
-        env_kwargs, optimizer_options,
+        env_kwargs, optimizer_options, budget, target,
     )  # fmt: skip
     spec = EnvSpec(env_id, settings["env_kwargs"])
     env = spec.make()
@@ -348,17 +378,32 @@ def run_optimization(
         with evaluator:
             outcome, rows, state = _optimise(
                 run, opt, evaluator, checkpoint, base.base_scenario, int(updates), progress,
-                callback, stop_on_success,
+                callback, stop_on_success, budget,
             )  # fmt: skip
         mean_record = dict(outcome.last.mean_result)
-        run.write_params(env_id, settings["env_kwargs"], opt, float(mean_record["cost"]))
+        result = state.get("result") or _mean_as_result(opt, outcome.last)
+        run.write_params(env_id, settings["env_kwargs"], opt, float(mean_record["cost"]), result)
     finally:
         run.release()
     return RunResult(
         out, opt.mean, float(mean_record["cost"]), float(state["initial_cost"]), mean_record,
         opt.best, opt.n_updates, int(outcome.evaluations), outcome.reason, run.threshold,
-        pd.DataFrame(rows).astype({"update": int}), evaluator.restarts,
+        pd.DataFrame(rows).astype({"update": int}), evaluator.restarts, result,
+        (state.get("target") or {}).get("value"),
     )  # fmt: skip
+
+
+def _mean_as_result(opt, step: Step) -> dict[str, Any]:
+    """The final mean as the result of a run resumed from a checkpoint older than results."""
+    from mtof_gym.run.outcome import RESULT_KEYS
+
+    record = step.mean_result
+    return {
+        "x": [float(v) for v in opt.mean], "cost": float(record["cost"]),
+        "success": bool(record.get("success")), "evaluation": int(step.evaluations),
+        "update": int(step.update), "is_mean": True,
+        "record": {k: record.get(k) for k in RESULT_KEYS if k in record},
+    }  # fmt: skip
 
 
 def _optimise(
@@ -370,21 +415,33 @@ def _optimise(
     updates: int,
     progress: bool,
     callback: Callable[[dict[str, Any]], bool | None] | None,
-    stop_on_success: bool = False,
+    stop_on_success: bool = True,
+    budget: int | None = None,
 ) -> tuple[optimizers.DriveResult, list[dict[str, Any]], dict[str, Any]]:
     """The loop with the run's side jobs; returns its outcome, history rows and constants."""
     start, state = _start(run, checkpoint, evaluator, scenario)
     tasks = [t.name for t in scenario.tasks]
     history = History(_mean_columns(tasks), list(checkpoint["history"]) if checkpoint else [])
-    callbacks: list[Callback] = [history, RunRecorder(run, history.rows, state)]
-    with _ProgressBar(updates, opt, scenario.id, progress) as bar:
+    # The result first: the checkpoint RunRecorder writes holds it.
+    callbacks: list[Callback] = [
+        BestEvaluated(state),
+        history,
+        RunRecorder(run, history.rows, state),
+    ]
+    per_update = int(opt.popsize) + 1
+    total = updates if budget is None else min(updates, max(0, (budget - 1) // per_update))
+    with _ProgressBar(total, opt, scenario.id, progress, state) as bar:
         callbacks.append(bar)
         if callback is not None:
             callbacks.append(StopByCallback(lambda opt, row, fn=callback: fn(row), history))
+        if stop_on_success:
+            callbacks.append(StopAtSuccess(state))
+        if (state.get("target") or {}).get("value") is not None:
+            callbacks.append(StopAtTarget(state, state["target"]["value"]))
         if run.threshold is not None:
             callbacks.append(StopAtCost(run.threshold))
-        if stop_on_success:
-            callbacks.append(StopWhenAny("success"))
+        if budget is not None:
+            callbacks.append(StopAtRollouts(int(budget), per_update))
         outcome = optimizers.drive(
             opt, evaluator.map, updates, callbacks=callbacks,
             initial_mean=checkpoint is None, start=start,
@@ -403,6 +460,8 @@ def _settings(
     sigma: Any,
     env_kwargs: Mapping[str, Any] | None,
     optimizer_options: Mapping[str, Any] | None,
+    budget: int | None = None,
+    target: str | float | None = None,
 ) -> dict[str, Any]:
     """Every setting of a run checked (before anything is built or written), as JSON data."""
     try:
@@ -414,6 +473,14 @@ def _settings(
             raise OptimizationError(f"{name} must be an integer >= {low}, got {value!r}")
     if not (threshold is None or threshold == "auto" or is_number(threshold)):
         raise OptimizationError(f"threshold must be None, 'auto' or a number, got {threshold!r}")
+    if not (target is None or target == "auto" or is_number(target)):
+        raise OptimizationError(f"target must be None, 'auto' or a number, got {target!r}")
+    if budget is not None and (
+        isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 1
+    ):
+        raise OptimizationError(
+            f"budget must be None or an integer >= 1 (rollouts), got {budget!r}"
+        )
     if not (is_number(threshold_margin) and threshold_margin >= 0):
         raise OptimizationError(
             f"threshold margin must be a finite number >= 0, got {threshold_margin!r}"
@@ -439,6 +506,8 @@ def _settings(
             "threshold": threshold,
             "threshold_margin": float(threshold_margin),
             "updates": int(updates),
+            **({} if budget is None else {"budget": int(budget)}),
+            **({} if target is None else {"target": target}),
         }
     )
 
@@ -525,16 +594,24 @@ def _start(
             checkpoint["mean_record"],
             checkpoint["elapsed"],
         )
-        return start, {k: checkpoint[k] for k in ("threshold", "initial_cost")}
+        keys = ("threshold", "initial_cost", "target", "result")
+        return start, {k: checkpoint.get(k) for k in keys}
     threshold, margin = run.settings["threshold"], run.settings["threshold_margin"]
+    target = run.settings.get("target")
     value, alone = None, None
-    if threshold == "auto":
-        value, alone = compatibility_threshold(evaluator, scenario, margin)
-    elif threshold is not None:
-        value = float(threshold)
+    if "auto" in (threshold, target):
+        auto, alone = compatibility_threshold(evaluator, scenario, margin)
+    if threshold is not None:
+        value = auto if threshold == "auto" else float(threshold)
     run.threshold = value
     run.results.unlink(missing_ok=True)
-    return None, {"threshold": {"value": value, "alone_costs": alone}, "initial_cost": None}
+    goal = None if target is None else (auto if target == "auto" else float(target))
+    return None, {
+        "threshold": {"value": value, "alone_costs": alone},
+        "initial_cost": None,
+        "target": {"value": goal},
+        "result": None,
+    }
 
 
 def _mean_columns(tasks: Sequence[str]) -> Callable[[Step], dict[str, Any]]:
@@ -558,9 +635,13 @@ def _mean_columns(tasks: Sequence[str]) -> Callable[[Step], dict[str, Any]]:
 
 
 class _ProgressBar(Callback):
-    """tqdm bar of a run: update, best cost, cost of the mean, rollouts/s, ETA."""
+    """tqdm bar of a run: update, the result so far (its cost, and whether it succeeds), cost of
+    the mean, rollouts/s, ETA."""
 
-    def __init__(self, total: int, opt: Optimizer, desc: str, enabled: bool) -> None:
+    def __init__(
+        self, total: int, opt: Optimizer, desc: str, enabled: bool, state: dict | None = None
+    ) -> None:
+        self.state = {} if state is None else state
         from tqdm import tqdm
 
         self.bar = tqdm(
@@ -580,12 +661,13 @@ class _ProgressBar(Callback):
         self.bar.close()
 
     def on_step(self, optimizer: Optimizer, step: Step) -> None:
-        best = optimizer.best
+        result = self.state.get("result")
         self.rollouts += len(step.results or ()) + (step.mean_result is not None)
         rate = self.rollouts / max(time.perf_counter() - self.t0, 1e-9)
         self.bar.set_postfix(
             {
-                "best": "-" if best is None else f"{best.cost:.4g}",
+                "best": "-" if result is None else f"{result['cost']:.4g}",
+                "success": "-" if result is None else ("yes" if result["success"] else "no"),
                 "mean": f"{step.mean_result['cost']:.4g}",
                 "rollouts/s": f"{rate:.2f}",
             },
@@ -597,10 +679,11 @@ class _ProgressBar(Callback):
 
 def _check_same_settings(saved: dict, settings: dict, out: Path) -> None:
     for key in sorted(set(saved) | set(settings)):
-        if key == "updates":
+        if key in ("updates", "budget"):
             continue
         if saved.get(key) != settings.get(key):
             raise OptimizationError(
                 f"cannot resume {out}: {key}={settings.get(key)!r} differs from the "
-                f"checkpoint's {saved.get(key)!r} (only the update budget may change)"
+                f"checkpoint's {saved.get(key)!r} (only the budget, in updates or rollouts, "
+                "may change)"
             )

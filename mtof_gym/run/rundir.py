@@ -36,10 +36,12 @@ __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
     "LOCK",
+    "MEAN",
     "PARAMS",
     "READABLE_VERSIONS",
     "RESULTS",
     "RUN_COLUMNS",
+    "SOLUTIONS",
     "RunDirectory",
     "RunRecorder",
     "load_checkpoint",
@@ -52,6 +54,10 @@ __all__ = [
 RESULTS = "results.csv"
 CHECKPOINT = "checkpoint.json"
 PARAMS = "params.json"
+#: A run's final mean, beside its result (``params.json``).
+MEAN = "mean.json"
+#: What :func:`load_params` loads of a run.
+SOLUTIONS = ("result", "mean", "best")
 LOCK = ".lock"
 FORMAT = "mtof-gym-run"
 FORMAT_VERSION = 3
@@ -170,15 +176,17 @@ def _check_recorded_scenario(path: Path, data: Any) -> None:
 
 
 def load_params(
-    path: str | os.PathLike, solution: str = "mean", *, check_scenario: bool = True
+    path: str | os.PathLike, solution: str = "result", *, check_scenario: bool = True
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """The action of a run: ``path`` is a run directory, its ``checkpoint.json`` or ``params.json``
     (or any JSON file with an ``"action"`` list).
 
     Args:
         path: the run directory or file.
-        solution: "mean" (the final mean, the run's result) or "best" (the best sample told,
-            by the cost the run optimised; only a checkpoint has it).
+        solution: "result" (the run's result, its best evaluated action: a success before a
+            failure, then the lower cost; for a run older than results, its final mean),
+            "mean" (the final mean) or "best" (the best sample told, by the cost alone; only a
+            checkpoint has it).
         check_scenario: refuse a file whose recorded scenario content (``scenario_content``)
             differs from the scenario's current content (same id or file).
 
@@ -191,8 +199,10 @@ def load_params(
             "best" from a file without a best sample, or (``check_scenario``) a scenario whose
             content changed since the run (the message names the changes).
     """
-    if solution not in ("mean", "best"):
-        raise OptimizationError(f"solution={solution!r}: expected 'mean' or 'best'")
+    if solution not in SOLUTIONS:
+        raise OptimizationError(
+            f"solution={solution!r}: expected one of {', '.join(repr(s) for s in SOLUTIONS)}"
+        )
     path = Path(path)
     if path.is_dir():
         has_checkpoint = (path / CHECKPOINT).is_file()
@@ -210,7 +220,11 @@ def load_params(
         settings = data["settings"]
         meta = {"env_id": settings["env_id"], "env_kwargs": settings["env_kwargs"]}
         meta["update"] = data["update"]
-        if solution == "mean":
+        if solution == "result" and data.get("result"):
+            result = data["result"]
+            extra = {"cost": result["cost"], "success": result["success"]}
+            return np.asarray(result["x"], dtype=float), {**meta, **extra}
+        if solution in ("mean", "result"):  # a run older than results: its mean
             return np.asarray(data["mean"], dtype=float), meta
         best = (data.get("optimizer") or {}).get("best")
         if not best:
@@ -219,6 +233,12 @@ def load_params(
     if solution == "best":
         raise OptimizationError(
             f"{path}: only a run's {CHECKPOINT} holds its best sample (solution='best')"
+        )
+    held = data.get("solution") if isinstance(data, dict) else None
+    if held is not None and held != solution:
+        other = MEAN if solution == "mean" else PARAMS
+        raise OptimizationError(
+            f"{path} holds the run's {held}, not its {solution}: load {other}, or the run directory"
         )
     if isinstance(data, dict) and isinstance(data.get("action"), list):
         meta = {k: data[k] for k in ("env_id", "env_kwargs", "update") if k in data}
@@ -373,6 +393,9 @@ class RunDirectory:
                 "results_bytes": self.results.stat().st_size,
                 "threshold": state["threshold"],
                 "initial_cost": state["initial_cost"],
+                "target": state.get("target"),
+                # The run's result so far: its best evaluated action (mtof_gym.run.outcome).
+                "result": state.get("result"),
                 "elapsed": step.elapsed,
                 "mean": optimizer.mean.tolist(),
                 "mean_record": step.mean_result,
@@ -384,20 +407,49 @@ class RunDirectory:
             },
         )
 
-    def write_params(self, env_id: str, env_kwargs: Mapping, optimizer: Optimizer, cost: float):
-        """``params.json``: the final mean and its cost, the scenario's content and the versions
-        (this process's and those of earlier ones, as in the checkpoint)."""
+    def write_params(
+        self,
+        env_id: str,
+        env_kwargs: Mapping,
+        optimizer: Optimizer,
+        cost: float,
+        result: Mapping[str, Any] | None = None,
+    ):
+        """``params.json``: the run's result (its best evaluated action: ``solution`` "result",
+        with its cost, success, evaluation and record), and ``mean.json``: the final mean and
+        its cost (``solution`` "mean"); each with the scenario's content and the versions (this
+        process's and those of earlier ones, as in the checkpoint). Without ``result`` (an
+        older caller), ``params.json`` holds the mean."""
+        common = {
+            "env_id": env_id,
+            "env_kwargs": dict(env_kwargs),
+            "update": optimizer.n_updates,
+            "scenario_content": self.scenario_content,
+            "versions": self.versions,
+            "earlier_versions": self.earlier_versions,
+        }
+        mean = {
+            **common,
+            "solution": "mean",
+            "cost": cost if math.isfinite(cost) else None,
+            "action": optimizer.mean.tolist(),
+        }
+        write_json_atomic(self.out / MEAN, mean)
+        if result is None:
+            write_json_atomic(self.out / PARAMS, {k: v for k, v in mean.items() if k != "solution"})
+            return
         write_json_atomic(
             self.out / PARAMS,
             {
-                "env_id": env_id,
-                "env_kwargs": dict(env_kwargs),
-                "update": optimizer.n_updates,
-                "cost": cost if math.isfinite(cost) else None,
-                "action": optimizer.mean.tolist(),
-                "scenario_content": self.scenario_content,
-                "versions": self.versions,
-                "earlier_versions": self.earlier_versions,
+                **common,
+                "solution": "result",
+                "cost": result["cost"] if math.isfinite(result["cost"]) else None,
+                "success": result["success"],
+                "evaluation": result["evaluation"],
+                "found_at_update": result["update"],
+                "is_mean": result["is_mean"],
+                "action": list(result["x"]),
+                "record": result["record"],
             },
         )
 
