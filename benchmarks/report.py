@@ -264,6 +264,100 @@ def alignment_design() -> str:
     return "\n".join(lines) + "\n\n" + _source(path, command)
 
 
+def alignment_heldout() -> str:
+    path = RESULTS / "alignment" / "alignment.json"
+    command = "python benchmarks/alignment.py --heldout --judge"
+    data = _load(path)
+    if data is None:
+        return _missing(path, command)
+    lines = [
+        "THE HELD-OUT MEASUREMENT (in `benchmarks/alignment.py`, committed before it ran): on "
+        "instance 1 of every graded v2 scenario, the difficulty sample's 500 random actions and "
+        "every rollout of 3 CMA-ES and 3 PI^BB runs on the v2 cost (100 rollouts each). A "
+        "scenario passes with an AUC >= 0.9 and, in >= 90 % of the runs that found a success, a "
+        "success as the run's lowest-cost rollout.",
+        "",
+        "| scenario | episodes | successes (random) | AUC [95 %] | successes among the cheapest "
+        "5 % | overall | runs with a success: lowest-cost rollout a success | verdict |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for scenario, v in data["scenarios"].items():
+        lo, hi = v["auc_95"]
+        lowest = (
+            "no run found one"
+            if v["runs_with_a_success"] == 0
+            else f"{round(v['lowest_is_success_share'] * v['runs_with_a_success'])} of "
+            f"{v['runs_with_a_success']}"
+        )
+        auc = "-" if v["auc"] != v["auc"] else f"{v['auc']:.3f} [{lo:.3f}, {hi:.3f}]"
+        lines.append(
+            f"| `{scenario}` | {v['episodes']} | {v['successes']} ({v['random_successes']}) | "
+            f"{auc} | {100 * v['cheapest_5pct_success_share']:.0f} % | "
+            f"{100 * v['success_share']:.1f} % | {lowest} | "
+            f"{'passes' if v['passes'] else 'fails'} |"
+        )
+    return "\n".join(lines) + "\n\n" + _source(path, command)
+
+
+def targets() -> str:
+    path = RESULTS / "targets" / "targets.json"
+    command = "python benchmarks/targets.py"
+    data = _load(path)
+    if data is None:
+        return _missing(path, command)
+    lines = [
+        "THE LADDERS (in `benchmarks/targets.py`, committed before any suite run on v2): per "
+        "graded v2 scenario, 30 cost targets log-spaced from action 0's cost to half the lowest "
+        "marked target, with two marked: success (the witness's v2 cost) and compatibility (the "
+        "paper's auto threshold, the tasks alone x 1.1).",
+        "",
+        "| scenario | targets | action 0 | success target | compatibility target | a known "
+        "action meets the compatibility target |",
+        "|---|---|---|---|---|---|",
+    ]
+    for scenario, m in data["scenarios"].items():
+        lines.append(
+            f"| `{scenario}` | {len(m['targets'])} | {m['f0']:.4g} | {m['f_success']:.4g} | "
+            f"{m['f_compat']:.4g} | "
+            f"{'yes' if m['compat_met_by_witness'] else 'no (the witness costs more)'} |"
+        )
+    return "\n".join(lines) + "\n\n" + _source(path, command)
+
+
+def defaults() -> str:
+    path = RESULTS / "defaults" / "defaults.json"
+    command = "python benchmarks/defaults.py --run --choose"
+    data = _load(path)
+    if data is None:
+        return _missing(path, command)
+    runs = _load(RESULTS / "defaults" / "runs.json") or []
+    lines = [
+        "THE DEFAULTS RULE (in `benchmarks/defaults.py`, committed before the study ran): PI^BB "
+        "(popsize 8) against CMA-ES on instances 4 and 5 of the three iCub graded v2 scenarios, "
+        "300 rollouts, stop at success; the lower pooled ERT wins, PI^BB on a tie.",
+        "",
+        f"Chosen: `{data['candidate']}`, default budget {data['budget']} rollouts "
+        + (
+            "(90 % of its study runs succeed within it). "
+            if data["reached_90pct"]
+            else "(fewer than 90 % of its study runs succeed within any budget up to 300). "
+        )
+        + "ERT: "
+        + ", ".join(f"{k} {v:.0f}" for k, v in data["ert"].items())
+        + " rollouts.",
+        "",
+        "| scenario | instance | candidate | success | rollouts to success (of run) | wall [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in runs:
+        n = r["first_success"] if r["success"] else "-"
+        lines.append(
+            f"| `{r['scenario']}` | {r['instance']} | {r['candidate']} | "
+            f"{'yes' if r['success'] else 'no'} | {n} ({r['rollouts']}) | {r['wall_s']:.0f} |"
+        )
+    return "\n".join(lines) + "\n\n" + _source(path, command)
+
+
 def qp_settings() -> str:
     path = RESULTS / "qp_settings" / "verdicts.json"
     command = "python benchmarks/rates.py --qp-settings"
@@ -541,6 +635,9 @@ SECTIONS = (
     ("The rates the simulation runs at", rates),
     ("The QP settings", qp_settings),
     ("Alignment of the cost with success: the design set of v2", alignment_design),
+    ("Does the cost point at success? The held-out measurement of v2", alignment_heldout),
+    ("Targets on the cost (v2)", targets),
+    ("The main job's defaults, chosen by a rule", defaults),
     ("Speed", speed),
     ("The main job (README command 1)", main_job),
     ("Paper reproduction (section IV)", paper),
