@@ -5,7 +5,7 @@ whole episode in each env), the project's PI^BB started at the env's own ``recom
 bounds (-1, 1), popsize 8, 40 updates. Prints the cost of the mean before and after, and whether
 both goals are reached at the end.
 
-    python examples/gym_pibb_client.py [--env MTOF-Configuration-v1] [--updates 40] [--json]
+    python examples/gym_pibb_client.py [--env MTOF-Configuration-v2] [--updates 40] [--json]
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import optimizers
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--env", default="MTOF-Configuration-v1")
+    p.add_argument("--env", default="MTOF-Configuration-v2")
     p.add_argument("--updates", type=int, default=40)
     p.add_argument("--popsize", type=int, default=8)
     p.add_argument("--workers", type=int, default=2)

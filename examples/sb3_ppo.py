@@ -19,7 +19,7 @@ import mtof_gym  # noqa: F401  (registers the envs)
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--env", default="MTOF-Configuration-v1")
+    p.add_argument("--env", default="MTOF-Configuration-v2")
     p.add_argument("--timesteps", type=int, default=256, help="episodes in total (1 s CPU each)")
     p.add_argument("--goal-noise", type=float, default=0.03, help="goal randomisation [m]")
     p.add_argument("--envs", type=int, default=2, help="parallel envs (SubprocVecEnv)")

@@ -8,7 +8,7 @@ envs. Importing the package registers the envs (nothing heavy is built at import
     import gymnasium as gym
     import mtof_gym  # noqa: F401
 
-    env = gym.make("MTOF-Configuration-v1")
+    env = gym.make("MTOF-Configuration-v2")
 
 ``mtof_gym.to_dm_env(env_id, **kwargs)`` gives the same envs a ``dm_env.Environment`` face (see
 :mod:`mtof_gym.dm_env_face`; dm_env is imported on first use).

@@ -2,14 +2,14 @@
 
 ::
 
-    mtof optimize MTOF-Configuration-v1            # PI^BB, 15 updates of 8, then the restore step
-    mtof evaluate MTOF-Configuration-v1 --params runs/MTOF-Configuration-v1-pibb-s0
-    mtof plot runs/MTOF-Configuration-v1-pibb-s0    # cost.png from results.csv
-    mtof render runs/MTOF-Configuration-v1-pibb-s0  # render.png (time-lapse), render.mp4
-    mtof diagnose MTOF-Configuration-v1             # which tasks interfere
+    mtof optimize MTOF-Configuration-v2            # until the success rule is met, or the budget
+    mtof evaluate MTOF-Configuration-v2 --params runs/MTOF-Configuration-v2-pibb-s0
+    mtof plot runs/MTOF-Configuration-v2-pibb-s0    # cost.png from results.csv
+    mtof render runs/MTOF-Configuration-v2-pibb-s0  # render.png (time-lapse), render.mp4
+    mtof diagnose MTOF-Configuration-v2             # which tasks interfere
     mtof list [--json]                              # the scenarios
     mtof robot iCubGazeboV2_5                       # a robot's model facts and palm reach
-    mtof restore runs/MTOF-Workspace-v1-pibb-s0     # undo the changes the cost does not need
+    mtof restore runs/MTOF-Workspace-v2-pibb-s0     # undo the changes the cost does not need
 
 A usage error (unknown id, option or value) prints one line naming the valid choices and exits
 with status 2; a failure while running (a bad scenario file, a run directory in use, workers that

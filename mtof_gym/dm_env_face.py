@@ -5,7 +5,7 @@
 
     import mtof_gym
 
-    env = mtof_gym.to_dm_env("MTOF-Configuration-v1", seed=0)
+    env = mtof_gym.to_dm_env("MTOF-Configuration-v2", seed=0)
     timestep = env.reset()  # StepType.FIRST, reward and discount None
     timestep = env.step(env.action_spec().generate_value())  # StepType.LAST
     timestep.reward  # = the Gym reward, -J
@@ -177,8 +177,8 @@ def to_dm_env(env_id: str, *, seed: int | None = None, **kwargs: Any) -> DmEnvFa
     """``gymnasium.make(env_id, **kwargs)`` behind a :class:`DmEnvFace`.
 
     Args:
-        env_id: a registered id, e.g. "MTOF-Configuration-v1", "MTOF-Workspace-v1",
-            "MTOF-WorkspaceDeactivation-v1" or "MTOF-Scenario-v0" (with ``scenario=...``).
+        env_id: a registered id, e.g. "MTOF-Configuration-v2", "MTOF-Workspace-v2",
+            "MTOF-WorkspaceDeactivation-v2" or "MTOF-Scenario-v1" (with ``scenario=...``).
         seed: seed of the first Gym reset (see :class:`DmEnvFace`); None: unseeded.
         **kwargs: the env's keyword arguments (e.g. ``scenario``, ``goal_noise``,
             ``param_groups``), passed to ``gymnasium.make``.

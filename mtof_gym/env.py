@@ -2,7 +2,7 @@
 
 ``reset(seed=...)`` returns the scenario's context (start, goal, duration of each optimised
 task); ``step(action)`` maps the normalised action to DMP parameters, simulates the episode and
-returns ``reward = -J`` with ``terminated=True``. Use ``gymnasium.make("MTOF-Configuration-v1")``
+returns ``reward = -J`` with ``terminated=True``. Use ``gymnasium.make("MTOF-Configuration-v2")``
 (ids registered on ``import mtof_gym``).
 """
 
@@ -36,7 +36,7 @@ class MultiTaskEnv(gym.Env):
     """A set of simultaneous whole-body tasks on a simulated humanoid, as a one-step episode.
 
     Args:
-        scenario: a shipped scenario id (e.g. "MTOF-Configuration-v1"), a TOML file path, or a
+        scenario: a shipped scenario id (e.g. "MTOF-Configuration-v2"), a TOML file path, or a
             :class:`~mtof_gym.scenarios.scenario.Scenario`.
         render_mode: None or "rgb_array" (offscreen MuJoCo render of the last episode's end).
         control_period: QP period [s].
@@ -332,7 +332,7 @@ def scenario_env(scenario: str | Scenario | None = None, **kwargs) -> MultiTaskE
 
 
 def legacy_scenario_env(scenario: str | Scenario | None = None, **kwargs) -> MultiTaskEnv:
-    """The entry point of "MTOF-Scenario-v0", kept at its last definition: as
+    """The entry point of "MTOF-Scenario-v1", kept at its last definition: as
     "MTOF-Scenario-v1", but a file without a ``[cost]`` table gets eq. 10 alone
     (:data:`~mtof_gym.cost.LEGACY_DEFAULT_COST`), as before v2. Warns that v1 exists.
 

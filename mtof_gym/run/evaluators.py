@@ -74,7 +74,7 @@ class EnvSpec:
     Picklable, so that workers build their own env from it.
 
     Attributes:
-        env_id: a registered id, e.g. "MTOF-Configuration-v1".
+        env_id: a registered id, e.g. "MTOF-Configuration-v2".
         kwargs: keyword arguments of :class:`~mtof_gym.env.MultiTaskEnv`.
     """
 

@@ -17,7 +17,7 @@ then the lower cost (``params.json``); the final mean is kept beside it (``mean.
 resumed run continues bit-identically to an uninterrupted one.
 
 Example:
-    >>> result = run_optimization("MTOF-Configuration-v1", updates=15, popsize=8,
+    >>> result = run_optimization("MTOF-Configuration-v2", updates=15, popsize=8,
     ...                           out=Path("runs/demo"))  # doctest: +SKIP
     >>> result.cost_of_mean < result.initial_cost  # doctest: +SKIP
     True
@@ -213,7 +213,7 @@ def check_env_id(env_id: str) -> None:
 
 def default_out(scenario_id: str, optimizer: str, seed: int) -> Path:
     """The default run directory, ``runs/<ID>-<optimizer>-s<seed>`` under the working directory,
-    with ``ID`` the scenario's own id (a file's, for "MTOF-Scenario-v0") and an outside
+    with ``ID`` the scenario's own id (a file's, for "MTOF-Scenario-v1") and an outside
     optimiser's ``lib:Name`` written ``lib-Name``."""
     return Path.cwd() / "runs" / f"{scenario_id}-{optimizer.replace(':', '-')}-s{seed}"
 
@@ -308,7 +308,7 @@ def run_optimization(
     told. ``out`` is held by one process at a time (else :class:`RunDirectoryBusy`).
 
     Args:
-        env_id: a registered id, e.g. "MTOF-Configuration-v1" ("MTOF-Scenario-v0" with
+        env_id: a registered id, e.g. "MTOF-Configuration-v2" ("MTOF-Scenario-v1" with
             ``env_kwargs={"scenario": "file.toml"}``).
         optimizer: "pibb", "cmaes" or "random" (see :mod:`optimizers`).
         updates: update budget (total, across resumes).
@@ -354,7 +354,7 @@ def run_optimization(
     spec = EnvSpec(env_id, settings["env_kwargs"])
     env = spec.make()
     base = env.unwrapped
-    # Named after the scenario's own id: two files run through MTOF-Scenario-v0 never collide.
+    # Named after the scenario's own id: two files run through MTOF-Scenario-v1 never collide.
     scenario_id = base.base_scenario.id
     out = (
         Path(out) if out is not None else default_out(scenario_id, optimizer, int(seed))

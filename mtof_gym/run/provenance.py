@@ -78,7 +78,7 @@ def versions() -> dict[str, str | None]:
 
 def scenario_source(env_id: str, env_kwargs: Mapping[str, Any]) -> str:
     """What the scenario of a run is read from: its ``scenario`` option (a file, for
-    "MTOF-Scenario-v0"), else the shipped id itself."""
+    "MTOF-Scenario-v1" and "-v0"), else the shipped id itself."""
     return str(env_kwargs.get("scenario", env_id))
 
 

@@ -14,7 +14,7 @@ Loading a scenario whose goal (or explicit start) lies beyond its palm's reach w
 
 Example (``envs/configuration.toml``, installed as ``mtof_gym/envs/``)::
 
-    id = "MTOF-Configuration-v1"
+    id = "MTOF-Configuration-v2"
     description = "Test case 1: configuration interferences"
     robot = "iCubGazeboV2_5"
     hold = 1.0
@@ -115,7 +115,7 @@ class Scenario:
     """A set of simultaneous tasks and the options of their execution.
 
     Attributes:
-        id: Gymnasium id (e.g. "MTOF-Configuration-v1").
+        id: Gymnasium id (e.g. "MTOF-Configuration-v2").
         description: one line for humans.
         tasks: the tasks, in optimiser-vector order.
         robot: the robot's name (a robot file, :func:`mtof_gym.robots.spec.robot_files`).
