@@ -30,6 +30,7 @@ __all__ = [
     "RULE_FREE",
     "RULE_WORST",
     "CostBreakdown",
+    "auto_threshold",
     "balance",
     "check_cost",
     "compatibility_cost",
@@ -400,3 +401,10 @@ def weighted_cost(terms: Mapping[str, float], weights: Mapping[str, float], pena
     for name, w in weights.items():
         total += w * terms[name]
     return total + penalty
+
+
+def auto_threshold(alone: Mapping[str, float], margin: float) -> float:
+    """The paper's "auto" compatibility threshold: the sum of the tasks' costs alone (each with
+    the standing task, fitted reaches) times ``1 + margin``. The one definition: the env's
+    ``info["compatible"]``, ``mtof optimize --threshold auto`` and the target ladders use it."""
+    return float(sum(alone.values())) * (1.0 + float(margin))

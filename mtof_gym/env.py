@@ -18,7 +18,13 @@ import gymnasium as gym
 import numpy as np
 
 from mtof_gym.control.controller import ControllerConfig
-from mtof_gym.cost import FAILURE_PENALTY, GOAL_WEIGHT, LEGACY_DEFAULT_COST, check_cost
+from mtof_gym.cost import (
+    FAILURE_PENALTY,
+    GOAL_WEIGHT,
+    LEGACY_DEFAULT_COST,
+    auto_threshold,
+    check_cost,
+)
 from mtof_gym.defaults import DEFAULT_MARGIN, DEFAULT_N_BASIS
 from mtof_gym.episode import EpisodeResult, EpisodeRunner
 from mtof_gym.errors import OutdatedScenarioWarning
@@ -218,9 +224,8 @@ class MultiTaskEnv(gym.Env):
         dmps = list(self.runner.dmps)
         for i, dmp in zip(self._optimised, self.parameters.dmps_from_raw(theta), strict=True):
             dmps[i] = dmp
-        result = self.runner.run(dmps)
-        if self.compatibility:
-            result.compatible = bool(result.cost <= self.compatibility_threshold()[0])
+        threshold = self.compatibility_threshold()[0] if self.compatibility else None
+        result = self.runner.run(dmps, threshold)
         self.last_result = result
         info = {**result.to_record(), "action_clipped": clipped}
         self.last_wall_time = time.perf_counter() - start
@@ -250,7 +255,7 @@ class MultiTaskEnv(gym.Env):
                 else:
                     runner.set_scenario(single)
                 alone[task.name] = runner.run().cost
-            self._thresholds[key] = (sum(alone.values()) * (1.0 + DEFAULT_MARGIN), alone)
+            self._thresholds[key] = (auto_threshold(alone, DEFAULT_MARGIN), alone)
         return self._thresholds[key]
 
     def render(self):

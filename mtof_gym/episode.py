@@ -269,8 +269,12 @@ class EpisodeRunner:
             refs[i, self._motion, 2, :] = acc
         return refs
 
-    def run(self, dmps: tuple[DMP, ...] | list[DMP] | None = None) -> EpisodeResult:
-        """Simulate one episode with these DMPs (default: the fitted straight-line reaches)."""
+    def run(
+        self, dmps: tuple[DMP, ...] | list[DMP] | None = None, threshold: float | None = None
+    ) -> EpisodeResult:
+        """Simulate one episode with these DMPs (default: the fitted straight-line reaches);
+        ``threshold`` is the compatibility threshold its record is judged against (see
+        :meth:`score`)."""
         dmps = self.dmps if dmps is None else tuple(dmps)
         if len(dmps) != len(self.scenario.tasks):
             raise ValueError(f"got {len(dmps)} DMPs, expected {len(self.scenario.tasks)}")
@@ -285,10 +289,13 @@ class EpisodeRunner:
             else None
         )
         rec = self.simulator.rollout(refs, deactivation=deactivation)
-        return self.score(rec)
+        return self.score(rec, threshold)
 
-    def score(self, rec: Recording) -> EpisodeResult:
-        """The record of a recording of this runner's scenario."""
+    def score(self, rec: Recording, threshold: float | None = None) -> EpisodeResult:
+        """The record of a recording of this runner's scenario: the one scorer of an episode
+        (its cost and terms, success and per-task outcomes, and, given the compatibility
+        ``threshold`` (:func:`~mtof_gym.cost.auto_threshold`), whether it is compatible; None
+        without one)."""
         sc = self.scenario
         names = {t.key: t.name for t in sc.tasks}
         eq10 = compatibility_cost(
@@ -312,8 +319,9 @@ class EpisodeRunner:
             mask = rec.active[i] & (rec.t >= 0)
             err = np.linalg.norm(rec.position[i, mask] - rec.reference[i, mask], axis=1)
             tracking[task.name] = float(err.mean()) if err.size else 0.0
+        cost = float(weighted_cost(terms, weights, eq10.penalty))
         return EpisodeResult(
-            cost=float(weighted_cost(terms, weights, eq10.penalty)),
+            cost=cost,
             cost_terms=terms,
             trajectory_cost=eq10.trajectory,
             goal_cost=eq10.goal,
@@ -327,4 +335,5 @@ class EpisodeRunner:
             mean_tracking_errors=tracking,
             deactivated={n: o.deactivated for n, o in by_name.items()},
             recording=rec,
+            compatible=None if threshold is None else bool(cost <= threshold),
         )

@@ -13,6 +13,7 @@ from typing import Any
 
 import pandas as pd
 
+from mtof_gym.cost import auto_threshold
 from mtof_gym.defaults import DEFAULT_MARGIN
 from mtof_gym.errors import OptimizationError
 from mtof_gym.registration import GENERIC_ID
@@ -59,7 +60,7 @@ def compatibility_threshold(
     names = [t.name for t in scenario.optimised_tasks]
     records = evaluator.run([(_restricted(evaluator.spec, scenario, [n]), None) for n in names])
     alone = {n: r["cost"] for n, r in zip(names, records, strict=True)}
-    return sum(alone.values()) * (1.0 + margin), alone
+    return auto_threshold(alone, margin), alone
 
 
 def interference_table(evaluator: Evaluator, scenario) -> pd.DataFrame:
