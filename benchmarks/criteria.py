@@ -125,6 +125,7 @@ def run_case(name: str, args: argparse.Namespace) -> dict[str, Any]:
         resume=True,
         env_kwargs=env_kwargs,
         progress=False,
+        stop_on_success=False,  # the paper's fixed number of updates
     )
     before = measure(env_id, np.zeros_like(result.mean), args.env_kwargs)
     after = measure(env_id, result.mean, args.env_kwargs)

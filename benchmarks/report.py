@@ -447,40 +447,42 @@ def speed() -> str:
     return text + _source(path, SPEED)
 
 
-MAIN_JOBS = (
-    ("Test case 1", "main_job", "python benchmarks/main_job.py"),
-    (
-        "Test case 2 without deactivation",
-        "main_job/workspace",
-        "python benchmarks/main_job.py --id MTOF-Workspace-v1 "
-        "--out benchmarks/results/main_job/workspace",
-    ),
-)
-
-
 def main_job() -> str:
-    parts = []
-    for title, folder, command in MAIN_JOBS:
-        path = RESULTS / folder / "summary.json"
-        s = _load(path)
-        if s is None:
-            parts.append(f"{title}: " + _missing(path, command))
-            continue
-        lines = [
-            "| solution | cost | success | time to reach [s] | final errors [cm] |",
-            "|---|---|---|---|---|",
-        ]
-        for label, key in (("fitted tasks", "fitted"), ("final mean (the result)", "final_mean"),
-                           ("final mean + restore", "restored_mean")):  # fmt: skip
-            r = s[key]
-            ttr, errors = _per_task(r["time_to_reach"]), _per_task(r["final_errors"], _cm)
-            lines.append(
-                f"| {label} | {r['cost']:.4g} | {'yes' if r['success'] else 'no'} | {ttr} "
-                f"| {errors} |"
-            )
-        text = f"{title}: `{s['command']}`, {s['wall_s']:.0f} s on this machine ({s['cpu']}).\n\n"
-        parts.append(text + "\n".join(lines) + "\n\n" + _source(path, command))
-    return "\n".join(parts)
+    path = RESULTS / "main_job" / "main_job.json"
+    command = "python benchmarks/main_job.py"
+    data = _load(path)
+    if data is None:
+        return _missing(path, command)
+    lines = [
+        "| id | seed | found | rollouts | wall [s] | cost before -> after | time to reach [s] "
+        "| final errors [cm] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in data["runs"]:
+        found = f"yes, rollout {r['rollouts_to_success']}" if r["success"] else "no"
+        lines.append(
+            f"| `{r['id']}` | {r['seed']} | {found} | {r['rollouts']} | {r['wall_s']:.0f} "
+            f"| {r['initial_cost']:.4g} -> {r['result_cost']:.4g} "
+            f"| {_per_task(r['time_to_reach'])} | {_per_task(r['final_errors'], _cm)} |"
+        )
+    summary = [
+        "| id | runs | solved | median rollouts to success | median wall time to success [s] |",
+        "|---|---|---|---|---|",
+    ]
+    for env_id, s in data["summary"].items():
+        rollouts = s["median_rollouts_to_success"]
+        wall = s["median_wall_s_to_success"]
+        summary.append(
+            f"| `{env_id}` | {s['runs']} | {s['successes']} "
+            f"| {'-' if rollouts is None else f'{rollouts:g}'} "
+            f"| {'-' if wall is None else f'{wall:.0f}'} |"
+        )
+    head = (
+        "Each row is `mtof optimize ID --seed S` on its defaults (the wall time is the whole "
+        "command's, on this 2-core machine; the result is the best evaluated action, a success "
+        "before a failure).\n\n"
+    )
+    return head + "\n".join(summary) + "\n\n" + "\n".join(lines) + "\n\n" + _source(path, command)
 
 
 def paper() -> str:

@@ -69,6 +69,7 @@ def optimise(name: str, out: Path, args: argparse.Namespace) -> dict:
         resume=resume,
         progress=not args.quiet,
         env_kwargs=kwargs,
+        stop_on_success=False,  # the paper's fixed number of updates
     )
     return {"run_dir": str(run_dir), "mean": result.mean.tolist()}
 

@@ -27,7 +27,7 @@ from mtof_gym.tasks.dmp import DMP, minimum_jerk
 
 ROOT = Path(__file__).resolve().parents[1]
 
-SHIPPED = ("MTOF-Configuration-v1", "MTOF-Workspace-v1", "MTOF-WorkspaceDeactivation-v1")
+SHIPPED = ("MTOF-Configuration-v2", "MTOF-Workspace-v2", "MTOF-WorkspaceDeactivation-v2")
 ALL_IDS = (*SHIPPED, "MTOF-Scenario-v1")
 INFO_FLOATS = ("cost", "trajectory_cost", "goal_cost")
 TASKS = ("left_hand", "right_hand")
@@ -189,7 +189,7 @@ def test_same_seed_same_action_identical_shipped(env_id, envs):
 
 def test_fitted_reaches_of_a_shipped_scenario(envs):
     """One full-length episode in the default run: the fitted reaches run to the end."""
-    env = envs["MTOF-WorkspaceDeactivation-v1"]
+    env = envs["MTOF-WorkspaceDeactivation-v2"]
     env.reset(seed=0)
     _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
     assert terminated and np.isfinite(reward)
@@ -217,7 +217,7 @@ def test_fitted_reaches_run_to_the_end(env_id, envs):
 # ---------------------------------------------------------------------- action validation
 @pytest.mark.parametrize("shape", [(), (1,), (119,), (121,), (1, 120), (120, 1), (2, 60)], ids=str)
 def test_wrong_action_shape_raises_before_simulating(shape, envs, monkeypatch):
-    env = envs["MTOF-Workspace-v1"]
+    env = envs["MTOF-Workspace-v2"]
     assert env.action_space.shape == (120,)
     monkeypatch.setattr(env.runner.simulator, "rollout", NoSimulation())
     env.reset(seed=0)
@@ -343,7 +343,7 @@ def test_param_groups_subset(short_kwargs):
     assert info["termination_reason"] is None and np.isfinite(reward)
 
 
-@pytest.mark.parametrize("env_id", ["MTOF-Workspace-v1", "MTOF-WorkspaceDeactivation-v1"])
+@pytest.mark.parametrize("env_id", ["MTOF-Workspace-v2", "MTOF-WorkspaceDeactivation-v2"])
 def test_box_expresses_a_left_hand_that_waits(env_id, envs):
     """Test case 2's sequential solution needs the left hand to wait tau/2 before reaching."""
     env = envs[env_id]
@@ -504,7 +504,7 @@ def test_bad_constructor_arguments_raise(kwargs, match, short_kwargs):
 
 
 def test_unknown_scenario_raises():
-    with pytest.raises(mtof_gym.ScenarioError, match="MTOF-Configuration-v1"):
+    with pytest.raises(mtof_gym.ScenarioError, match="MTOF-Configuration-v2"):
         gym.make("MTOF-Scenario-v1", scenario="MTOF-Nowhere-v0")
 
 
@@ -579,10 +579,11 @@ def test_render_large_frame(short_kwargs):
 
 
 def test_default_cost_is_eq10_alone_to_the_last_bit():
-    """Without a [cost] table (test case 2's files), the cost is eq. 10."""
+    """Without a [cost] table (test case 2's v1 files), the cost is eq. 10."""
     from mtof_gym.cost import compatibility_cost
 
-    env = gym.make("MTOF-Workspace-v1", record=True)
+    with pytest.warns(mtof_gym.OutdatedScenarioWarning):
+        env = gym.make("MTOF-Workspace-v1", record=True)
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(env.action_space.shape))
     names = {t.key: t.name for t in env.unwrapped.scenario.tasks}
@@ -614,7 +615,7 @@ def test_cost_kwarg_adds_terms(short_kwargs):
 )
 def test_bad_cost_raises_at_construction(cost, match):
     with pytest.raises(ValueError, match=match):
-        gym.make("MTOF-Configuration-v1", cost=cost)
+        gym.make("MTOF-Configuration-v2", cost=cost)
 
 
 def test_scenario_cost_table_and_the_kwarg_wins(tmp_path, short_scenario):
@@ -643,7 +644,7 @@ def test_info_success_follows_the_scenario_criterion(short_kwargs):
 
 
 # ---------------------------------------------------------------------- a second robot
-G1_ID = "MTOF-G1-Reach-v1"
+G1_ID = "MTOF-G1-Reach-v2"
 
 
 @pytest.fixture(scope="module")
@@ -717,7 +718,7 @@ def test_every_listed_scenario_passes_check_env_and_stands_at_action_0(env_id):
         env.close()
 
 
-G1_CONFIGURATION_ID = "MTOF-G1-Configuration-v1"
+G1_CONFIGURATION_ID = "MTOF-G1-Configuration-v2"
 
 
 def test_g1_configuration_scenario_checks_and_interferes(g1_robot):
@@ -741,14 +742,14 @@ def test_g1_configuration_scenario_checks_and_interferes(g1_robot):
 def test_ids_cannot_lie():
     """A shipped id runs its own scenario only; the generic id needs one."""
     with pytest.raises(ValueError, match=r"runs its own scenario and takes no scenario="):
-        gym.make("MTOF-Workspace-v1", scenario="short.toml")
+        gym.make("MTOF-Workspace-v2", scenario="short.toml")
     with pytest.raises(ValueError, match=r"MTOF-Scenario-v1 needs scenario="):
         gym.make("MTOF-Scenario-v1")
 
 
 @pytest.mark.parametrize("env_id", mtof_gym.LEGACY_IDS)
 def test_a_legacy_id_still_works_and_names_its_current_version(env_id):
-    current = env_id.replace("-v0", "-v1")
+    current = mtof_gym.registration.latest_version(env_id)
     assert current in mtof_gym.CURRENT_IDS
     with pytest.warns(mtof_gym.OutdatedScenarioWarning, match=current):
         env = gym.make(env_id)
@@ -757,7 +758,7 @@ def test_a_legacy_id_still_works_and_names_its_current_version(env_id):
 
 
 def test_instances_are_seeded_by_their_number_alone():
-    base = mtof_gym.load_scenario("MTOF-Configuration-v1")
+    base = mtof_gym.load_scenario("MTOF-Configuration-v2")
     assert base.instance(1) is base
     two, again, three = base.instance(2), base.instance(2), base.instance(3)
     for task, moved, same, other in zip(
@@ -769,7 +770,7 @@ def test_instances_are_seeded_by_their_number_alone():
     with pytest.raises(mtof_gym.ScenarioError, match="instance 0: expected an integer >= 1"):
         base.instance(0)
     with pytest.raises(ValueError, match=r"instance=1\.5"):
-        gym.make("MTOF-Configuration-v1", instance=1.5)
+        gym.make("MTOF-Configuration-v2", instance=1.5)
 
 
 def test_vector_envs_step_a_whole_episode_in_every_env(short_kwargs):

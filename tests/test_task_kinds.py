@@ -163,18 +163,18 @@ def _checked_step(env_id: str) -> tuple[tuple[int, ...], dict]:
 
 
 def test_head_and_palms_is_shipped_and_checked():
-    sc = load_scenario("MTOF-HeadAndPalms-v1")
+    sc = load_scenario("MTOF-HeadAndPalms-v2")
     assert [t.key for t in sc.tasks] == ["left_hand", "right_hand", "head"]
     assert sc.success_goals == ("left_hand", "right_hand", "head")
-    shape, info = _checked_step("MTOF-HeadAndPalms-v1")
+    shape, info = _checked_step("MTOF-HeadAndPalms-v2")
     assert shape == (180,)
     assert info["termination_reason"] is None and not info["fell"]
 
 
 def test_g1_com_shift_is_shipped_and_checked(g1_robot):
-    sc = load_scenario("MTOF-G1-CoMShift-v1")
+    sc = load_scenario("MTOF-G1-CoMShift-v2")
     assert [t.key for t in sc.tasks] == [COM_KEY, "right_hand"]
-    _, info = _checked_step("MTOF-G1-CoMShift-v1")
+    _, info = _checked_step("MTOF-G1-CoMShift-v2")
     assert info["termination_reason"] is None and not info["fell"] and info["success"]
     for name in ("com", "right_hand"):
         alone = MultiTaskEnv(sc.with_tasks([name]))

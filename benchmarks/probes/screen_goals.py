@@ -126,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
                 out=tmp / f"run_{len(rows)}",
                 env_kwargs={"scenario": str(path)},
                 progress=False,
+                stop_on_success=False,  # the paper's fixed number of updates
             )
             rec = res.mean_record
             names = ("left_hand", "right_hand")
