@@ -384,7 +384,7 @@ def start_spreads(scenarios: list[str], names: list[str], budget: int) -> dict:
     shows how far each takes it. No rollout is run."""
     import gymnasium as gym
 
-    from mtof_gym.run.optimize import new_optimizer, sigma_vector
+    from mtof_gym.run.settings import new_optimizer, sigma_vector
 
     out: dict = {}
     for env_id in scenarios:
@@ -446,7 +446,7 @@ def _run_all(args, jobs: list[tuple]) -> list[pd.DataFrame]:
 def _check(parser: argparse.ArgumentParser, args) -> None:
     """Stop with a usage error naming the bad value before any run starts."""
     from mtof_gym.errors import OptimizationError
-    from mtof_gym.run.optimize import check_env_id
+    from mtof_gym.run.settings import check_env_id
     from optimizers import check_name
 
     if args.budget < 1:

@@ -201,7 +201,8 @@ def _add_env_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _spec(env_id: str, kwargs: dict[str, Any]):
-    from mtof_gym.run.optimize import EnvSpec, check_env_id, check_env_kwargs
+    from mtof_gym.run.evaluators import EnvSpec
+    from mtof_gym.run.settings import check_env_id, check_env_kwargs
 
     return EnvSpec(env_id, _as_usage(check_env_kwargs, kwargs, check=lambda: check_env_id(env_id)))
 
@@ -239,9 +240,10 @@ def _task_names(record: dict[str, Any]) -> list[str]:
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
-    from mtof_gym.run.optimize import check_sigma, run_optimization
+    from mtof_gym.run.optimize import run_optimization
     from mtof_gym.run.plotting import plot_results
     from mtof_gym.run.render import render_run
+    from mtof_gym.run.settings import check_sigma
 
     kwargs = _env_kwargs(args)
     _spec(args.id, kwargs)
@@ -339,7 +341,8 @@ def _summary(args: argparse.Namespace, result, seconds: float) -> list[str]:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from mtof_gym.run.optimize import evaluate_action, load_params
+    from mtof_gym.run.evaluators import evaluate_action
+    from mtof_gym.run.rundir import load_params
 
     if args.id not in ENV_ID_CHOICES:  # before reading --params, for the clearer message
         _env_kwargs(args)
@@ -536,8 +539,8 @@ def _cmd_restore(args: argparse.Namespace) -> int:
 def _cmd_diagnose(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from mtof_gym.run.compatibility import pair_verdicts
-    from mtof_gym.run.optimize import available_cores, interference_table, make_evaluator
+    from mtof_gym.run.compatibility import interference_table, pair_verdicts
+    from mtof_gym.run.evaluators import available_cores, make_evaluator
 
     spec = _spec(args.id, _env_kwargs(args))
     env = spec.make()

@@ -190,7 +190,7 @@ def to_dm_env(env_id: str, *, seed: int | None = None, **kwargs: Any) -> DmEnvFa
         ValueError: ``env_id`` is not registered (the message lists the valid MTOF ids).
         TypeError: the env's spaces are not Boxes.
     """
-    from mtof_gym.run.optimize import check_env_id
+    from mtof_gym.run.settings import check_env_id
 
     check_env_id(env_id)
     return DmEnvFace(gym.make(env_id, **kwargs), seed=seed)

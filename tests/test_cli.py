@@ -173,7 +173,7 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
 def test_optimize_checks_its_options_before_the_run_directory(capsys):
     # A run directory left by an earlier `mtof optimize` (the README's first command) in the
     # working directory must not hide a bad option behind "already holds a run".
-    from mtof_gym.run.optimize import default_out
+    from mtof_gym.run.settings import default_out
 
     out = default_out("MTOF-Configuration-v1", "pibb", 0)
     out.mkdir(parents=True)

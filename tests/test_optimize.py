@@ -19,25 +19,12 @@ import pytest
 from helpers import KillWorkerOnce
 
 import optimizers
-from mtof_gym.run.optimize import (
-    CHECKPOINT,
-    DEFAULT_SIGMA,
-    PARAMS,
-    RESULTS,
-    BackendUnavailable,
-    EnvSpec,
-    OptimizationError,
-    ProcessEvaluator,
-    SerialEvaluator,
-    compatibility_threshold,
-    default_out,
-    interference_table,
-    load_checkpoint,
-    load_params,
-    make_evaluator,
-    sigma_vector,
-)
+from mtof_gym.errors import BackendUnavailable, OptimizationError
+from mtof_gym.run.compatibility import compatibility_threshold, interference_table
+from mtof_gym.run.evaluators import EnvSpec, ProcessEvaluator, SerialEvaluator, make_evaluator
 from mtof_gym.run.optimize import run_optimization as _run_optimization
+from mtof_gym.run.rundir import CHECKPOINT, PARAMS, RESULTS, load_checkpoint, load_params
+from mtof_gym.run.settings import DEFAULT_SIGMA, default_out, sigma_vector
 
 
 def run_optimization(*args, **kwargs):

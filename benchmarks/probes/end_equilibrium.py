@@ -34,8 +34,8 @@ import numpy as np
 
 import mtof_gym
 from mtof_gym.env import MultiTaskEnv
-from mtof_gym.run.optimize import sigma_vector
 from mtof_gym.run.rundir import write_json_atomic
+from mtof_gym.run.settings import sigma_vector
 from mtof_gym.scenarios.scenario import load_scenario
 from mtof_gym.scenarios.witness import status
 

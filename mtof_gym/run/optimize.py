@@ -25,10 +25,7 @@ Example:
 
 from __future__ import annotations
 
-import inspect
-import json
 import os
-import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -39,183 +36,39 @@ import numpy as np
 import pandas as pd
 
 import optimizers
-from mtof_gym.errors import (
-    BackendUnavailable,
-    OptimizationError,
-    RunDirectoryBusy,
-    UncheckedScenarioWarning,
-    WorkerError,
-)
-from mtof_gym.run.compatibility import DEFAULT_MARGIN, compatibility_threshold, interference_table
+from mtof_gym.defaults import DEFAULT_MARGIN
+from mtof_gym.errors import OptimizationError, UncheckedScenarioWarning
+from mtof_gym.run.compatibility import compatibility_threshold
 from mtof_gym.run.evaluators import (
-    BACKENDS,
     EnvSpec,
     Episode,
     Evaluator,
-    ProcessEvaluator,
-    RayEvaluator,
-    SerialEvaluator,
     available_cores,
     evaluate_action,
     make_evaluator,
 )
 from mtof_gym.run.outcome import BestEvaluated, StopAtRollouts, StopAtSuccess, StopAtTarget
+from mtof_gym.run.progress import ProgressBar, mean_columns
 from mtof_gym.run.provenance import check_scenario_unchanged, scenario_source
 from mtof_gym.run.rundir import (
     CHECKPOINT,
     FORMAT_VERSION,
-    PARAMS,
     RESULTS,
     RunDirectory,
     RunRecorder,
     load_checkpoint,
-    load_params,
-    plain_json,
+)
+from mtof_gym.run.settings import (
+    check_same_settings,
+    default_out,
+    new_optimizer,
+    run_settings,
+    sigma_vector,
 )
 from mtof_gym.scenarios.scenario import scenario_data
 from optimizers import Callback, History, Optimizer, Step, StopAtCost, StopByCallback
-from optimizers.base import is_number
 
-__all__ = [
-    "BACKENDS",
-    "CHECKPOINT",
-    "DEFAULT_MARGIN",
-    "DEFAULT_SIGMA",
-    "PARAMS",
-    "RESULTS",
-    "BackendUnavailable",
-    "EnvSpec",
-    "Evaluator",
-    "OptimizationError",
-    "ProcessEvaluator",
-    "RayEvaluator",
-    "RunDirectoryBusy",
-    "RunResult",
-    "SerialEvaluator",
-    "UncheckedScenarioWarning",
-    "WorkerError",
-    "check_env_id",
-    "check_env_kwargs",
-    "check_sigma",
-    "compatibility_threshold",
-    "default_out",
-    "evaluate_action",
-    "interference_table",
-    "load_checkpoint",
-    "load_params",
-    "make_evaluator",
-    "new_optimizer",
-    "run_optimization",
-    "sigma_vector",
-]
-
-
-DEFAULT_SIGMA = {"a": 0.1, "b": 0.1, "c": 0.05, "sigma2": 0.05}
-"""Initial standard deviation per DMP parameter group, in action units (the action box is [-1, 1]):
-slopes and offsets of the forcing term 0.1 (10 % of their range), kernel centres 0.05 (5 % of the
-kernel spacing) and widths 0.05 (4.5 % of the fitted width): the centres and widths shape where the
-forcing acts rather than how much, and large steps in them mostly add noise."""
-
-
-def sigma_vector(
-    labels: Sequence[str], sigma: float | Mapping[str, float] | Sequence[float] | None = None
-) -> np.ndarray:
-    """The initial standard deviation of every action entry.
-
-    Args:
-        labels: parameter group of each action entry ("a", "b", "c" or "sigma2")  # (dim,)
-        sigma: None for :data:`DEFAULT_SIGMA`; a number for every entry; a dict group -> value
-            overriding some groups of :data:`DEFAULT_SIGMA`; or one value per entry  # (dim,)
-
-    Returns:
-        sigma  # (dim,), every entry finite and > 0
-
-    Raises:
-        OptimizationError: unknown group, wrong length or a non-positive value.
-    """
-    labels = np.asarray(labels)
-    if sigma is None or isinstance(sigma, Mapping):
-        unknown = sorted(set(sigma or {}) - set(DEFAULT_SIGMA))
-        if unknown:
-            raise OptimizationError(
-                f"unknown sigma group(s) {unknown}; valid groups: {', '.join(DEFAULT_SIGMA)}"
-            )
-        groups = {**DEFAULT_SIGMA, **(sigma or {})}
-        try:
-            values = np.array([float(groups[str(g)]) for g in labels])
-        except (TypeError, ValueError) as exc:
-            raise OptimizationError(f"sigma values must be numbers, got {sigma!r}") from exc
-    else:
-        try:
-            values = np.broadcast_to(np.asarray(sigma, dtype=float), labels.shape).copy()
-        except (TypeError, ValueError) as exc:
-            raise OptimizationError(
-                f"sigma must be None, a number, a dict group -> number or {labels.size} numbers, "
-                f"got {sigma!r}"
-            ) from exc
-    if not np.all(np.isfinite(values) & (values > 0)):
-        raise OptimizationError(f"sigma must be finite and > 0 everywhere, got {sigma!r}")
-    return values
-
-
-def check_sigma(sigma: float | Mapping[str, float] | Sequence[float] | None) -> None:
-    """Check a ``sigma`` setting without knowing the action's size (see :func:`sigma_vector`).
-
-    Raises:
-        OptimizationError: unknown group, or a value that is not a finite number > 0.
-    """
-    if sigma is None or isinstance(sigma, Mapping) or np.ndim(sigma) == 0:
-        sigma_vector(list(DEFAULT_SIGMA), sigma)
-    else:
-        sigma_vector(["a"] * len(sigma), sigma)
-
-
-def check_env_kwargs(env_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:
-    """The env options of a run, checked against :class:`~mtof_gym.env.MultiTaskEnv`'s
-    arguments and made JSON data (a scenario file becomes an absolute path).
-
-    Raises:
-        OptimizationError: unknown option (the message names the valid ones), or not JSON data.
-    """
-    from mtof_gym.env import MultiTaskEnv
-
-    kwargs = dict(env_kwargs or {})
-    valid = [p for p in inspect.signature(MultiTaskEnv.__init__).parameters if p != "self"]
-    unknown = sorted(set(kwargs) - set(valid))
-    if unknown:
-        raise OptimizationError(
-            f"unknown env option(s) {unknown}; valid options: {', '.join(valid)}"
-        )
-    scenario = kwargs.get("scenario")
-    if isinstance(scenario, str | os.PathLike) and Path(scenario).is_file():
-        # Recorded in the checkpoint: an absolute path resumes from any working directory.
-        kwargs["scenario"] = str(Path(scenario).resolve())
-    try:
-        json.dumps(kwargs)
-    except TypeError as exc:
-        raise OptimizationError(
-            f"env options must be JSON data (numbers, strings, lists, dicts) to be recorded in "
-            f"the checkpoint: {exc}"
-        ) from None
-    return kwargs
-
-
-def check_env_id(env_id: str) -> None:
-    """Raise :class:`OptimizationError` naming the valid ids if ``env_id`` is not registered."""
-    import gymnasium as gym
-
-    from mtof_gym.registration import ENV_ID_CHOICES
-
-    if env_id not in gym.registry:
-        valid = ", ".join(ENV_ID_CHOICES)
-        raise OptimizationError(f"unknown env id {env_id!r}; valid ids: {valid}")
-
-
-def default_out(scenario_id: str, optimizer: str, seed: int) -> Path:
-    """The default run directory, ``runs/<ID>-<optimizer>-s<seed>`` under the working directory,
-    with ``ID`` the scenario's own id (a file's, for "MTOF-Scenario-v1") and an outside
-    optimiser's ``lib:Name`` written ``lib-Name``."""
-    return Path.cwd() / "runs" / f"{scenario_id}-{optimizer.replace(':', '-')}-s{seed}"
+__all__ = ["RunResult", "run_optimization"]
 
 
 @dataclass
@@ -347,7 +200,7 @@ def run_optimization(
             its subclasses BackendUnavailable ("ray" without Ray) and RunDirectoryBusy.
         WorkerError: workers kept dying on one batch.
     """
-    settings = _settings(
+    settings = run_settings(
         env_id, optimizer, updates, popsize, seed, threshold, threshold_margin, sigma,
         env_kwargs, optimizer_options, budget, target,
     )  # fmt: skip
@@ -421,7 +274,7 @@ def _optimise(
     """The loop with the run's side jobs; returns its outcome, history rows and constants."""
     start, state = _start(run, checkpoint, evaluator, scenario)
     tasks = [t.name for t in scenario.tasks]
-    history = History(_mean_columns(tasks), list(checkpoint["history"]) if checkpoint else [])
+    history = History(mean_columns(tasks), list(checkpoint["history"]) if checkpoint else [])
     # The result first: the checkpoint RunRecorder writes holds it.
     callbacks: list[Callback] = [
         BestEvaluated(state),
@@ -430,7 +283,7 @@ def _optimise(
     ]
     per_update = int(opt.popsize) + 1
     total = updates if budget is None else min(updates, max(0, (budget - 1) // per_update))
-    with _ProgressBar(total, opt, scenario.id, progress, state) as bar:
+    with ProgressBar(total, opt, scenario.id, progress, state) as bar:
         callbacks.append(bar)
         if callback is not None:
             callbacks.append(StopByCallback(lambda opt, row, fn=callback: fn(row), history))
@@ -449,69 +302,6 @@ def _optimise(
     return outcome, history.rows, state
 
 
-def _settings(
-    env_id: str,
-    optimizer: str,
-    updates: int,
-    popsize: int,
-    seed: int,
-    threshold: str | float | None,
-    threshold_margin: float,
-    sigma: Any,
-    env_kwargs: Mapping[str, Any] | None,
-    optimizer_options: Mapping[str, Any] | None,
-    budget: int | None = None,
-    target: str | float | None = None,
-) -> dict[str, Any]:
-    """Every setting of a run checked (before anything is built or written), as JSON data."""
-    try:
-        optimizers.check_name(optimizer)  # ours, "cma:CMAEvolutionStrategy" or "ng:<name>"
-    except optimizers.OptimizerError as exc:
-        raise OptimizationError(str(exc)) from None
-    for name, value, low in (("updates", updates, 0), ("popsize", popsize, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-            raise OptimizationError(f"{name} must be an integer >= {low}, got {value!r}")
-    if not (threshold is None or threshold == "auto" or is_number(threshold)):
-        raise OptimizationError(f"threshold must be None, 'auto' or a number, got {threshold!r}")
-    if not (target is None or target == "auto" or is_number(target)):
-        raise OptimizationError(f"target must be None, 'auto' or a number, got {target!r}")
-    if budget is not None and (
-        isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 1
-    ):
-        raise OptimizationError(
-            f"budget must be None or an integer >= 1 (rollouts), got {budget!r}"
-        )
-    if not (is_number(threshold_margin) and threshold_margin >= 0):
-        raise OptimizationError(
-            f"threshold margin must be a finite number >= 0, got {threshold_margin!r}"
-        )
-    check_sigma(sigma)
-    options = dict(optimizer_options or {})
-    reserved = sorted(set(options) & {"mean", "sigma", "popsize", "seed", "bounds", "budget"})
-    if reserved:
-        raise OptimizationError(
-            f"optimizer option(s) {reserved} are set by the loop; use the arguments of "
-            "run_optimization (sigma, popsize, seed) instead"
-        )
-    check_env_id(env_id)
-    return plain_json(
-        {
-            "env_id": env_id,
-            "env_kwargs": check_env_kwargs(env_kwargs),
-            "optimizer": optimizer,
-            "optimizer_options": options,
-            "popsize": int(popsize),
-            "seed": int(seed),
-            "sigma": sigma,
-            "threshold": threshold,
-            "threshold_margin": float(threshold_margin),
-            "updates": int(updates),
-            **({} if budget is None else {"budget": int(budget)}),
-            **({} if target is None else {"target": target}),
-        }
-    )
-
-
 def _checkpoint_to_resume(run: RunDirectory, resume: bool) -> dict[str, Any] | None:
     """The checkpoint of a held run directory to continue from, or None for a new run."""
     if not run.checkpoint.is_file():
@@ -522,7 +312,7 @@ def _checkpoint_to_resume(run: RunDirectory, resume: bool) -> dict[str, Any] | N
             "choose another output directory"
         )
     checkpoint = load_checkpoint(run.out)
-    _check_same_settings(checkpoint["settings"], run.settings, run.out)
+    check_same_settings(checkpoint["settings"], run.settings, run.out)
     if checkpoint["version"] < FORMAT_VERSION:
         # The benchmarks resume their committed (finished) runs to read them: an old run goes
         # on, and its checkpoint records the scenario's content from its next update on.
@@ -553,28 +343,6 @@ def _optimizer(settings: dict, checkpoint: dict | None, sigma: np.ndarray, dim: 
     return new_optimizer(
         settings["optimizer"], sigma, popsize=settings["popsize"], seed=settings["seed"],
         updates=settings["updates"], options=settings["optimizer_options"],
-    )  # fmt: skip
-
-
-def new_optimizer(
-    name: str,
-    sigma: np.ndarray,
-    *,
-    popsize: int,
-    seed: int,
-    updates: int,
-    options: Mapping[str, Any] | None = None,
-):
-    """The optimiser a new run starts: ``name`` from action 0 in the action box, at ``sigma``
-    (dim,) (see :func:`sigma_vector`); an optimiser that plans by a budget of evaluations
-    (nevergrad's) is given ``updates * popsize``."""
-    extra = {}
-    if "budget" in optimizers.options(name):
-        # nevergrad plans by its budget of evaluations (NGOpt picks its algorithm by it).
-        extra["budget"] = updates * popsize
-    return optimizers.make(
-        name, mean=np.zeros(len(sigma)), sigma=sigma, popsize=popsize, seed=seed,
-        bounds=(-1.0, 1.0), **extra, **(options or {}),
     )  # fmt: skip
 
 
@@ -612,78 +380,3 @@ def _start(
         "target": {"value": goal},
         "result": None,
     }
-
-
-def _mean_columns(tasks: Sequence[str]) -> Callable[[Step], dict[str, Any]]:
-    """History columns of a run beyond :data:`optimizers.HISTORY_COLUMNS`: the mean's cost
-    parts (``trajectory_cost_of_mean``, ``goal_cost_of_mean``), its per-task
-    ``goals_reached.<task>`` and ``final_errors.<task>``, and ``elapsed`` [s]."""
-
-    def extra(step: Step) -> dict[str, Any]:
-        mean = step.mean_result
-        row = {
-            "trajectory_cost_of_mean": mean["trajectory_cost"],
-            "goal_cost_of_mean": mean["goal_cost"],
-        }
-        for name in tasks:
-            row[f"goals_reached.{name}"] = mean["goals_reached"].get(name)
-            row[f"final_errors.{name}"] = mean["final_errors"].get(name)
-        row["elapsed"] = step.elapsed
-        return row
-
-    return extra
-
-
-class _ProgressBar(Callback):
-    """tqdm bar of a run: update, the result so far (its cost, and whether it succeeds), cost of
-    the mean, rollouts/s, ETA."""
-
-    def __init__(
-        self, total: int, opt: Optimizer, desc: str, enabled: bool, state: dict | None = None
-    ) -> None:
-        self.state = {} if state is None else state
-        from tqdm import tqdm
-
-        self.bar = tqdm(
-            total=total,
-            initial=min(opt.n_updates, total),
-            unit="update",
-            desc=desc,
-            disable=not enabled,
-            dynamic_ncols=True,
-        )
-        self.t0, self.rollouts = time.perf_counter(), 0
-
-    def __enter__(self) -> _ProgressBar:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.bar.close()
-
-    def on_step(self, optimizer: Optimizer, step: Step) -> None:
-        result = self.state.get("result")
-        self.rollouts += len(step.results or ()) + (step.mean_result is not None)
-        rate = self.rollouts / max(time.perf_counter() - self.t0, 1e-9)
-        self.bar.set_postfix(
-            {
-                "best": "-" if result is None else f"{result['cost']:.4g}",
-                "success": "-" if result is None else ("yes" if result["success"] else "no"),
-                "mean": f"{step.mean_result['cost']:.4g}",
-                "rollouts/s": f"{rate:.2f}",
-            },
-            refresh=False,
-        )
-        if step.update > 0:
-            self.bar.update(1)
-
-
-def _check_same_settings(saved: dict, settings: dict, out: Path) -> None:
-    for key in sorted(set(saved) | set(settings)):
-        if key in ("updates", "budget"):
-            continue
-        if saved.get(key) != settings.get(key):
-            raise OptimizationError(
-                f"cannot resume {out}: {key}={settings.get(key)!r} differs from the "
-                f"checkpoint's {saved.get(key)!r} (only the budget, in updates or rollouts, "
-                "may change)"
-            )

@@ -194,9 +194,9 @@ def restore_run(
             whose scenario changed since the run (see :func:`~mtof_gym.run.rundir.load_params`).
     """
     from mtof_gym.run.evaluators import EnvSpec, make_evaluator
-    from mtof_gym.run.optimize import check_env_kwargs
     from mtof_gym.run.provenance import scenario_source, versions
     from mtof_gym.run.rundir import load_params, write_json_atomic
+    from mtof_gym.run.settings import check_env_kwargs
     from mtof_gym.scenarios.scenario import scenario_data
 
     action, meta = load_params(run)
