@@ -185,7 +185,7 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
     # pull apart (the original tasks, both active to the end); the goals are farther apart.
     span = float(_palm_distance(pd.read_csv(out / "trajectories" / "workspace__fitted.csv")).max())
     ax.axhline(span, color="k", ls="--", lw=1, label=f"maximal hand span ({span:.2f} m)")
-    from mtof_gym.scenarios.scenario import load_scenario
+    from mtof_gym.scenarios.files import load_scenario
 
     goals = [np.array(t.goal) for t in load_scenario("MTOF-Workspace-v1").tasks]
     ax.axhline(

@@ -40,7 +40,7 @@ import numpy as np
 from mtof_gym.control.controller import ControllerConfig, WholeBodyController
 from mtof_gym.episode import EpisodeRunner
 from mtof_gym.robots.assets import assets
-from mtof_gym.scenarios.scenario import load_scenario
+from mtof_gym.scenarios.files import load_scenario
 
 SCENARIO = "MTOF-Configuration-v1"
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import importlib.metadata
 from typing import Any
 
-from mtof_gym.errors import OutdatedScenarioWarning, RobotError
+from mtof_gym.errors import OutdatedScenarioWarning, ReachWarning, RobotError, ScenarioError
 from mtof_gym.registration import (
     CURRENT_IDS,
     ENV_ID_CHOICES,
@@ -28,13 +28,8 @@ from mtof_gym.registration import (
     SCENARIO_IDS,
 )
 from mtof_gym.robots.spec import load_robot, robot_files
-from mtof_gym.scenarios.scenario import (
-    ReachWarning,
-    Scenario,
-    ScenarioError,
-    load_scenario,
-    scenario_files,
-)
+from mtof_gym.scenarios.files import load_scenario, scenario_files
+from mtof_gym.scenarios.scenario import Scenario
 
 __all__ = [
     "CURRENT_IDS",

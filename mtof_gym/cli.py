@@ -402,7 +402,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from mtof_gym.registration import LEGACY_IDS
-    from mtof_gym.scenarios.scenario import load_scenario
+    from mtof_gym.scenarios.files import load_scenario
     from mtof_gym.scenarios.witness import status
     from mtof_gym.tasks.dmp import PARAM_GROUPS
 

@@ -28,7 +28,8 @@ from mtof_gym.cost import (
 from mtof_gym.defaults import DEFAULT_MARGIN, DEFAULT_N_BASIS
 from mtof_gym.episode import EpisodeResult, EpisodeRunner
 from mtof_gym.errors import OutdatedScenarioWarning
-from mtof_gym.scenarios.scenario import Scenario, TaskSpec, load_scenario
+from mtof_gym.scenarios.files import load_scenario
+from mtof_gym.scenarios.scenario import Scenario, TaskSpec
 from mtof_gym.sim.simulator import SimulationConfig
 from mtof_gym.tasks.dmp import PARAM_GROUPS
 from mtof_gym.tasks.params import ParameterSpace

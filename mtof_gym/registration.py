@@ -13,7 +13,7 @@ import re
 
 from gymnasium.envs.registration import register, registry
 
-from mtof_gym.scenarios.scenario import scenario_files
+from mtof_gym.scenarios.files import scenario_files
 
 __all__ = [
     "CURRENT_IDS",

@@ -10,8 +10,9 @@ from typing import Any
 import numpy as np
 import pytest
 
+from mtof_gym.errors import ScenarioError
 from mtof_gym.run.evaluators import evaluate_action
-from mtof_gym.scenarios.scenario import ScenarioError, parse_scenario
+from mtof_gym.scenarios.parser import parse_scenario
 from mtof_gym.sim.simulator import Recording
 
 

@@ -374,7 +374,7 @@ def test_speed_reports_the_qp_size_of_the_shipped_controller(robot_assets):
 
 @pytest.mark.slow
 def test_speed_measure_splits_a_tick():
-    from mtof_gym.scenarios.scenario import load_scenario
+    from mtof_gym.scenarios.files import load_scenario
     from mtof_gym.sim.simulator import SimulationConfig
 
     speed = load_script("speed")

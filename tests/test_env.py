@@ -621,7 +621,8 @@ def test_bad_cost_raises_at_construction(cost, match):
 def test_scenario_cost_table_and_the_kwarg_wins(tmp_path, short_scenario):
     from helpers import scenario_toml
 
-    from mtof_gym.scenarios.scenario import ScenarioError, load_scenario
+    from mtof_gym.errors import ScenarioError
+    from mtof_gym.scenarios.files import load_scenario
 
     path = tmp_path / "costed.toml"
     path.write_text(scenario_toml(short_scenario) + "\n[cost]\neq10 = 1.0\nenergy = 0.5\n")

@@ -14,19 +14,13 @@ import pytest
 from helpers import scenario_raises as raises
 
 import mtof_gym
+from mtof_gym.errors import ReachWarning, ScenarioError
 from mtof_gym.robots.reach import measure_palm_reach
 from mtof_gym.robots.spec import load_robot, robot_files
-from mtof_gym.scenarios.scenario import (
-    ReachWarning,
-    Scenario,
-    ScenarioError,
-    TaskSpec,
-    check_reach,
-    load_scenario,
-    parse_scenario,
-    scenario_data,
-    scenario_files,
-)
+from mtof_gym.scenarios.files import load_scenario, scenario_data, scenario_files
+from mtof_gym.scenarios.parser import parse_scenario
+from mtof_gym.scenarios.reach import check_reach
+from mtof_gym.scenarios.scenario import Scenario, TaskSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ("MTOF-Configuration-v1", "MTOF-Workspace-v1", "MTOF-WorkspaceDeactivation-v1")
@@ -561,11 +555,13 @@ def test_reachable_goals_do_not_warn():
 
 
 def test_robot_without_reach_data_is_not_checked(monkeypatch):
-    import mtof_gym.scenarios.scenario
+    import mtof_gym.scenarios.parser
+    import mtof_gym.scenarios.reach
 
     icub = load_robot("iCubGazeboV2_5")
     no_reach = dataclasses.replace(icub, reach={})
-    monkeypatch.setattr(mtof_gym.scenarios.scenario, "load_robot", lambda name: no_reach)
+    for module in (mtof_gym.scenarios.parser, mtof_gym.scenarios.reach):
+        monkeypatch.setattr(module, "load_robot", lambda name: no_reach)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sc = parse_scenario(far_data())

@@ -15,7 +15,10 @@ from helpers import scenario_raises as raises
 
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.episode import REACHED, EpisodeRunner
-from mtof_gym.scenarios.scenario import COM_KEY, TASK_KINDS, load_scenario, parse_scenario
+from mtof_gym.robots.spec import COM_KEY
+from mtof_gym.scenarios.files import load_scenario
+from mtof_gym.scenarios.parser import parse_scenario
+from mtof_gym.scenarios.scenario import TASK_KINDS
 
 #: Three short position tasks on the iCub: both palms forward and the head 4 cm forward, 2 cm
 #: down from where it stands (-0.001, 0, 0.853) [m].

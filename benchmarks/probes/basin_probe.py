@@ -25,7 +25,7 @@ from analysis import NOT_REACHED
 
 from mtof_gym.episode import REACHED
 from mtof_gym.run.rundir import write_json_atomic
-from mtof_gym.scenarios.scenario import load_scenario
+from mtof_gym.scenarios.files import load_scenario
 
 _ENVS: dict = {}
 

@@ -36,7 +36,7 @@ import mtof_gym
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.run.rundir import write_json_atomic
 from mtof_gym.run.settings import sigma_vector
-from mtof_gym.scenarios.scenario import load_scenario
+from mtof_gym.scenarios.files import load_scenario
 from mtof_gym.scenarios.witness import status
 
 ROOT = Path(__file__).resolve().parents[2]

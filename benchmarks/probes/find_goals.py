@@ -51,7 +51,7 @@ from variants import CONTROLLER_VARIANTS
 
 from mtof_gym.control.controller import ControllerConfig
 from mtof_gym.episode import EpisodeRunner
-from mtof_gym.scenarios.scenario import load_scenario
+from mtof_gym.scenarios.files import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -56,7 +56,8 @@ from analysis import (
 from joint_ik import hold_configuration, joint_ik
 
 from mtof_gym.episode import EpisodeRunner
-from mtof_gym.scenarios.scenario import Scenario, load_scenario
+from mtof_gym.scenarios.files import load_scenario
+from mtof_gym.scenarios.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = "MTOF-G1-Reach-v0"

@@ -47,7 +47,8 @@ from joint_ik import hold_configuration, joint_ik, pelvis_turn
 
 from mtof_gym import ENV_IDS
 from mtof_gym.episode import EpisodeRunner
-from mtof_gym.scenarios.scenario import Scenario, load_scenario
+from mtof_gym.scenarios.files import load_scenario
+from mtof_gym.scenarios.scenario import Scenario
 
 SIDES = {"left_hand": "left", "right_hand": "right"}
 JOINTS = ("pitch", "roll", "yaw")

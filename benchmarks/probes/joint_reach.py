@@ -30,7 +30,7 @@ from joint_ik import hold_configuration, holdable, joint_ik
 from mtof_gym.episode import REACHED
 from mtof_gym.robots.spec import DEFAULT_ROBOT
 from mtof_gym.run.rundir import write_json_atomic
-from mtof_gym.scenarios.scenario import load_scenario
+from mtof_gym.scenarios.files import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 

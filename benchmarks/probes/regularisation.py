@@ -35,7 +35,7 @@ from variants import CONTROLLER_VARIANTS, SHIPPED_VARIANT
 
 from mtof_gym.control.controller import ControllerConfig
 from mtof_gym.episode import EpisodeResult, EpisodeRunner
-from mtof_gym.scenarios.scenario import load_scenario
+from mtof_gym.scenarios.files import load_scenario
 from mtof_gym.sim.simulator import SimulationConfig
 
 

@@ -35,7 +35,7 @@ from analysis import (
 
 from mtof_gym.episode import REACHED
 from mtof_gym.run.optimize import run_optimization
-from mtof_gym.scenarios.scenario import load_scenario
+from mtof_gym.scenarios.files import load_scenario
 
 
 def qualifying(

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from mtof_gym.episode import EpisodeRunner
-from mtof_gym.scenarios.scenario import load_scenario
+from mtof_gym.scenarios.files import load_scenario
 from mtof_gym.scenarios.success import REACHED, SETTLE_WINDOW
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -65,7 +65,7 @@ from mtof_gym.run.settings import (
     run_settings,
     sigma_vector,
 )
-from mtof_gym.scenarios.scenario import scenario_data
+from mtof_gym.scenarios.files import scenario_data
 from optimizers import Callback, History, Optimizer, Step, StopAtCost, StopByCallback
 
 __all__ = ["RunResult", "run_optimization"]

@@ -1,7 +1,7 @@
 """What a run record holds to be reproduced, and the check that its scenario is still the same.
 
 A run's ``checkpoint.json`` and ``params.json`` keep the scenario's full content
-(:func:`~mtof_gym.scenarios.scenario.scenario_data`: the parsed TOML of its file) and the
+(:func:`~mtof_gym.scenarios.files.scenario_data`: the parsed TOML of its file) and the
 :func:`versions` of the software and the machine that wrote them. An id or a file name alone can
 lie: a scenario file edited after a run gives other episodes under the same name, so a resume,
 an evaluation, a render or a restore of the run's parameters refuses a scenario whose content
@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from mtof_gym.errors import OptimizationError, ScenarioError
-from mtof_gym.scenarios.scenario import scenario_data
+from mtof_gym.scenarios.files import scenario_data
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -126,7 +126,7 @@ def check_scenario_unchanged(recorded: Any, source: str, what: str) -> None:
     """Raise unless the scenario read from ``source`` now has the ``recorded`` content.
 
     Args:
-        recorded: the content a run recorded (:func:`~mtof_gym.scenarios.scenario.scenario_data`).
+        recorded: the content a run recorded (:func:`~mtof_gym.scenarios.files.scenario_data`).
         source: the scenario's file or shipped id (:func:`scenario_source`).
         what: the start of the message, e.g. "cannot resume runs/x".
 

@@ -197,7 +197,7 @@ def restore_run(
     from mtof_gym.run.provenance import scenario_source, versions
     from mtof_gym.run.rundir import load_params, write_json_atomic
     from mtof_gym.run.settings import check_env_kwargs
-    from mtof_gym.scenarios.scenario import scenario_data
+    from mtof_gym.scenarios.files import scenario_data
 
     action, meta = load_params(run)
     if "env_id" not in meta:

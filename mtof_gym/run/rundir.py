@@ -269,7 +269,7 @@ class RunDirectory:
         settings: the run's settings (JSON data), recorded in the checkpoint and in every row.
         scenario_id: the scenario's id, first column of every row.
         scenario_content: the scenario's full content
-            (:func:`~mtof_gym.scenarios.scenario.scenario_data`), kept in the checkpoint and
+            (:func:`~mtof_gym.scenarios.files.scenario_data`), kept in the checkpoint and
             ``params.json`` with the :func:`~mtof_gym.run.provenance.versions` of this process.
 
     Attributes:

@@ -45,7 +45,7 @@ def _candidate(alone, together, interferes=True, **extra) -> dict:
 
 def test_interference_criteria_of_a_short_scenario(short_scenario_file):
     """The short scenario's goals are easy: every hand reaches, so nothing interferes."""
-    from mtof_gym.scenarios.scenario import load_scenario
+    from mtof_gym.scenarios.files import load_scenario
 
     interference = load_script("interference")
     res = interference.run_scenario(
@@ -111,7 +111,7 @@ def test_rank_goals_workspace_scores_the_better_hand(tmp_path):
 
 
 def test_screen_goals_qualifying_and_scenario_file(tmp_path):
-    from mtof_gym.scenarios.scenario import load_scenario
+    from mtof_gym.scenarios.files import load_scenario
 
     screen_goals = load_script("screen_goals")
     margins = {"torso_end_margin_alone": [0.1, 0.1]}
