@@ -14,14 +14,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from mtof_gym.robots.assets import (
-    DEFAULT_ROBOT,
-    assets,
-    build_placo_robot,
-    initial_state,
-    state_map,
-)
-from mtof_gym.robots.spec import RobotError, robot_files
+from mtof_gym.robots.assets import assets, build_placo_robot
+from mtof_gym.robots.spec import DEFAULT_ROBOT, RobotError, robot_files
+from mtof_gym.sim.state_map import initial_state, state_map
 
 TOL = 1e-9
 N_STATES = 8

@@ -14,8 +14,9 @@ from pathlib import Path
 import pytest
 
 import mtof_gym
-from mtof_gym.robots.assets import DEFAULT_ROBOT, assets
+from mtof_gym.robots.assets import assets
 from mtof_gym.robots.spec import (
+    DEFAULT_ROBOT,
     SOLE_KINDS,
     RobotError,
     RobotSpec,

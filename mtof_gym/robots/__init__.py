@@ -1,7 +1,9 @@
 """The robots: robot files (``spec``), the models built from them (``assets``), palm reach.
 
-``spec`` reads a robot file into a :class:`RobotSpec` and builds no model; ``assets`` cleans the
-URDF and builds the placo and MuJoCo models and the state maps between them, once per process.
+``spec`` reads a robot file into a :class:`RobotSpec` and builds no model; ``urdf`` cleans its
+URDF, ``scene`` compiles the MuJoCo scene, ``standing`` places the standing pose, and ``assets``
+builds them and the placo model once per process. The state map between the two models'
+vectors is the simulator's (:mod:`mtof_gym.sim.state_map`).
 """
 
 from mtof_gym.robots.spec import (

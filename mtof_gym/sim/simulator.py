@@ -17,8 +17,9 @@ import mujoco
 import numpy as np
 
 from mtof_gym.control.controller import ControllerConfig, WholeBodyController, check_task_keys
-from mtof_gym.robots.assets import RobotAssets, state_map
+from mtof_gym.robots.assets import RobotAssets
 from mtof_gym.robots.spec import COM_KEY, SIDES
+from mtof_gym.sim.state_map import state_map
 
 __all__ = [
     "MAX_CONTACTS",
