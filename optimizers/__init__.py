@@ -17,17 +17,9 @@ Example:
 """
 
 from optimizers.adapters import Adapter, adapt, make_nevergrad, make_pycma
-from optimizers.base import (
-    REPAIRED_MODES,
-    Best,
-    Optimizer,
-    RepairedMode,
-    RepairSummary,
-    Seed,
-    from_state_dict,
-    register,
-)
+from optimizers.base import REPAIRED_MODES, Optimizer, RepairedMode, Seed
 from optimizers.cmaes import CMAES
+from optimizers.core import RepairSummary
 from optimizers.driver import (
     HISTORY_COLUMNS,
     Callback,
@@ -53,8 +45,9 @@ from optimizers.errors import (
 )
 from optimizers.minimize import minimize
 from optimizers.pibb import COVARIANCE_UPDATES, PIBB, floor_covariance, pibb_update, pibb_weights
-from optimizers.protocol import AskTell
+from optimizers.protocol import AskTell, Best
 from optimizers.random_search import RandomSearch
+from optimizers.registration import from_state_dict, register
 from optimizers.registry import check_name, make, names, options
 
 __all__ = [

@@ -1,9 +1,11 @@
 """The ask/tell protocol, written once.
 
-:class:`Optimizer` owns everything the optimisers share: argument validation, the seeded
-:class:`numpy.random.Generator`, bounds, the bookkeeping of ``ask``/``tell`` (checks, counters,
-best sample) and the JSON-able checkpoint format. A subclass implements only its sampling
-(:meth:`Optimizer._sample`), its update (:meth:`Optimizer._update`) and a few small queries.
+:class:`Optimizer` owns everything the package's optimisers share: argument validation, the
+seeded :class:`numpy.random.Generator`, bounds, ``ask``/``tell`` over the bookkeeping every
+optimiser of the protocol shares (checks, counters, best sample, repair record:
+:class:`~optimizers.core.TellCore`, the adapters' too) and the JSON-able checkpoint format. A
+subclass implements only its sampling (:meth:`Optimizer._sample`), its update
+(:meth:`Optimizer._update`) and a few small queries.
 
 Protocol:
     1. ``samples = opt.ask()``  # (popsize, dim)
@@ -27,39 +29,28 @@ bounds, if it has any.
 
 from __future__ import annotations
 
-import math
-import numbers
 import warnings
 from abc import ABC, abstractmethod
-from collections.abc import Callable
-from typing import Any, ClassVar, Literal, NamedTuple, TypeVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optimizers.errors import (
-    InvalidTellError,
-    NonFiniteCostError,
-    OptimizerError,
-    RepairedSamplesWarning,
-    UnknownOptimizerError,
+from optimizers.core import NO_REPAIR, RepairSummary, TellCore
+from optimizers.errors import InvalidTellError, OptimizerError, RepairedSamplesWarning
+from optimizers.protocol import AskTell
+from optimizers.registration import from_state_dict
+from optimizers.serialisation import (
+    bound_from_json,
+    bound_to_json,
+    new_rng_for,
+    plain,
+    rng_state,
+    set_rng_state,
 )
-from optimizers.protocol import AskTell, Best
+from optimizers.validation import check_bounds, positive_vector
 
-__all__ = [
-    "REPAIRED_MODES",
-    "Best",
-    "Counters",
-    "Optimizer",
-    "RepairSummary",
-    "RepairedMode",
-    "Seed",
-    "from_state_dict",
-    "is_number",
-    "register",
-    "register_state_loader",
-    "registered",
-]
+__all__ = ["REPAIRED_MODES", "STATE_VERSION", "Optimizer", "RepairedMode", "Seed"]
 
 Seed = int | np.random.Generator | None
 """An integer seed, an explicit generator the optimiser draws from, or None (fresh OS entropy)."""
@@ -72,228 +63,8 @@ REPAIRED_MODES = ("accept", "strict")
 
 RepairedMode = Literal["accept", "strict"]
 
-_REGISTRY: dict[str, type[Optimizer]] = {}
-_STATE_LOADERS: dict[str, Callable[[dict[str, Any]], AskTell]] = {}
 
-_T = TypeVar("_T", bound="type[Optimizer]")
-
-
-class RepairSummary(NamedTuple):
-    """What one :meth:`Optimizer.tell` got: which told samples differ from the asked ones.
-
-    Samples are matched to the asked ones row by row, so a reordered population counts as
-    repaired rows too. An unrepaired population gives ``RepairSummary((), 0.0)``.
-
-    Attributes:
-        rows: indices of the told samples that differ from the asked ones, increasing.
-        max_distance: the largest Euclidean distance between a told sample and the asked sample
-            of its row, in parameter units (0.0 when no sample differs).
-    """
-
-    rows: tuple[int, ...]
-    max_distance: float
-
-    @property
-    def n_repaired(self) -> int:
-        """Number of told samples that differ from the asked ones."""
-        return len(self.rows)
-
-
-_NO_REPAIR = RepairSummary((), 0.0)
-
-
-def register(name: str) -> Callable[[_T], _T]:
-    """Class decorator adding an optimiser to the registry used by ``make`` and checkpoints.
-
-    Args:
-        name: the registry key, also stored as ``"name"`` in :meth:`Optimizer.state_dict`.
-    """
-
-    def decorator(cls: _T) -> _T:
-        if name in _REGISTRY or name in _STATE_LOADERS:
-            raise OptimizerError(f"optimiser name {name!r} is already registered")
-        cls.name = name
-        _REGISTRY[name] = cls
-        return cls
-
-    return decorator
-
-
-def registered() -> dict[str, type[Optimizer]]:
-    """Return a copy of the registry, name -> class, sorted by name."""
-    return dict(sorted(_REGISTRY.items()))
-
-
-def register_state_loader(name: str, loader: Callable[[dict[str, Any]], AskTell]) -> None:
-    """Let :func:`from_state_dict` restore state dicts named ``name`` that no registered class
-    makes (the adapters of :mod:`optimizers.adapters` use it).
-
-    Args:
-        name: the ``"name"`` of the state dicts ``loader`` restores.
-        loader: ``loader(state) -> optimiser``.
-    """
-    if name in _REGISTRY or name in _STATE_LOADERS:
-        raise OptimizerError(f"state dict name {name!r} is already registered")
-    _STATE_LOADERS[name] = loader
-
-
-def from_state_dict(state: dict[str, Any]) -> AskTell:
-    """Rebuild an optimiser of any registered kind from its ``state_dict()`` output.
-
-    Args:
-        state: the dict, dispatched on its ``"name"`` key: a registered optimiser
-            (:meth:`Optimizer.state_dict`) or an adapted one
-            (:meth:`optimizers.adapters.Adapter.state_dict`, name ``"adapted"``).
-
-    Raises:
-        UnknownOptimizerError: if the name is not registered.
-        OptimizerError: if the dict is malformed or from another format version.
-    """
-    if not isinstance(state, dict) or "name" not in state:
-        raise OptimizerError("a state dict must be a dict with a 'name' key (from state_dict())")
-    name = state["name"]
-    if name in _STATE_LOADERS:
-        return _STATE_LOADERS[name](state)
-    if name not in _REGISTRY:
-        raise UnknownOptimizerError(
-            f"state dict names optimiser {name!r}, which is not registered; "
-            f"registered: {', '.join(sorted(_REGISTRY))}, and the state dicts of adapted "
-            f"optimisers: {', '.join(sorted(_STATE_LOADERS)) or 'none'}"
-        )
-    return _REGISTRY[name]._from_state(state)
-
-
-# ----------------------------------------------------------------------------------------------
-# validation helpers (shared by the subclasses)
-
-
-def is_number(value: object) -> bool:
-    """A finite real number that is not a bool (``True`` is an int to Python, not a setting)."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def as_vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
-    """Broadcast a scalar or a length-``dim`` sequence to a float vector, or raise.
-
-    Args:
-        name: argument name, used in the error message.
-        value: a scalar or an array of shape (dim,).
-        dim: expected length.
-
-    Returns:
-        A new float array of shape (dim,).
-    """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise OptimizerError(
-            f"{name} must be a number or an array of shape ({dim},), got {value!r}"
-        ) from exc
-    if arr.ndim == 0:
-        return np.full(dim, float(arr))
-    if arr.shape != (dim,):
-        raise OptimizerError(
-            f"{name} must be a number or an array of shape ({dim},), got shape {arr.shape}: "
-            f"{value!r}"
-        )
-    return arr.copy()
-
-
-def positive_vector(name: str, value: ArrayLike, dim: int, *, allow_zero: bool = False) -> NDArray:
-    """Like :func:`as_vector`, and every entry must be finite and positive (or zero if allowed)."""
-    arr = as_vector(name, value, dim)
-    bad = ~np.isfinite(arr) | (arr < 0 if allow_zero else arr <= 0)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        what = "non-negative" if allow_zero else "positive"
-        raise OptimizerError(
-            f"{name} must be finite and {what}, one number or one per parameter (shape ({dim},)); "
-            f"{name}[{i}] = {float(arr[i])!r}"
-        )
-    return arr
-
-
-def _rng_state(rng: np.random.Generator) -> dict[str, Any]:
-    """The bit generator's state as plain data (PCG64's 128-bit ints are Python ints: JSON-safe)."""
-    return _plain(rng.bit_generator.state)
-
-
-def _plain(obj: Any) -> Any:
-    """Recursively turn numpy containers and scalars into lists, ints and floats."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return obj
-
-
-def _set_rng_state(rng: np.random.Generator, state: dict[str, Any]) -> None:
-    kind = type(rng.bit_generator).__name__
-    if state.get("bit_generator") != kind:
-        # The generator kind follows the state (e.g. a Generator(MT19937) passed as seed).
-        raise OptimizerError(f"RNG state is for {state.get('bit_generator')!r}, expected {kind!r}")
-    rng.bit_generator.state = state
-
-
-def _new_rng_for(state: dict[str, Any]) -> np.random.Generator:
-    kind = state.get("bit_generator")
-    bit_generator_cls = getattr(np.random, str(kind), None)
-    if not (
-        isinstance(bit_generator_cls, type)
-        and issubclass(bit_generator_cls, np.random.BitGenerator)
-    ):
-        raise OptimizerError(f"unknown bit generator {kind!r} in state dict")
-    return np.random.Generator(bit_generator_cls())
-
-
-def _bound_to_json(values: NDArray[np.float64]) -> list[float | None]:
-    # Infinite bounds become None so that the state is strict JSON (no "Infinity").
-    return [float(v) if math.isfinite(v) else None for v in values]
-
-
-def _bound_from_json(values: list[float | None], fill: float) -> NDArray[np.float64]:
-    return np.array([fill if v is None else float(v) for v in values], dtype=float)
-
-
-# ----------------------------------------------------------------------------------------------
-
-
-class Counters:
-    """The counters every optimiser of the protocol exposes, read from ``_dim``, ``_popsize``,
-    ``_n_updates`` and ``_n_evaluations`` (the :class:`Optimizer` base and the adapters share
-    them)."""
-
-    _dim: int
-    _popsize: int
-    _n_updates: int
-    _n_evaluations: int
-
-    @property
-    def dim(self) -> int:
-        """Number of parameters."""
-        return self._dim
-
-    @property
-    def popsize(self) -> int:
-        """Number of samples per ``ask``."""
-        return self._popsize
-
-    @property
-    def n_updates(self) -> int:
-        """Number of completed ``tell`` calls (those of a run it was restored from included)."""
-        return self._n_updates
-
-    @property
-    def n_evaluations(self) -> int:
-        """Number of samples told."""
-        return self._n_evaluations
-
-
-class Optimizer(Counters, ABC):
+class Optimizer(TellCore, ABC):
     """Base class: the public ask/tell protocol over a subclass's sampling and update.
 
     Args:
@@ -361,7 +132,7 @@ class Optimizer(Counters, ABC):
             raise OptimizerError(
                 f"popsize must be >= {self._min_popsize()} for {type(self).__name__}, got {popsize}"
             )
-        self._popsize = int(popsize)
+        self._start_core(self._dim, int(popsize))
 
         self._lower: NDArray[np.float64] | None = None
         self._upper: NDArray[np.float64] | None = None
@@ -375,13 +146,7 @@ class Optimizer(Counters, ABC):
         else:
             raise OptimizerError(f"seed must be an int, a numpy Generator or None, got {seed!r}")
 
-        self._n_updates = 0
-        self._n_evaluations = 0
-        self._best: Best | None = None
-        self._pending: NDArray[np.float64] | None = None
         self._rng_before_ask: dict[str, Any] | None = None
-        self._n_repaired = 0
-        self._last_repair: RepairSummary | None = None
 
     # --- hooks for subclasses ----------------------------------------------------------------
 
@@ -447,26 +212,9 @@ class Optimizer(Counters, ABC):
         return np.array(self._current_sigma(), dtype=float)
 
     @property
-    def best(self) -> Best | None:
-        """Best sample told so far and its cost, or None before the first :meth:`tell`."""
-        if self._best is None:
-            return None
-        return Best(self._best.x.copy(), self._best.cost)
-
-    @property
     def repaired(self) -> RepairedMode:
         """The ``repaired`` option: ``"accept"`` or ``"strict"``."""
         return self._repaired_mode
-
-    @property
-    def last_repair(self) -> RepairSummary | None:
-        """What the last :meth:`tell` got (see :class:`RepairSummary`), None before the first."""
-        return self._last_repair
-
-    @property
-    def n_repaired(self) -> int:
-        """Number of samples told so far that differed from the asked ones (all updates)."""
-        return self._n_repaired
 
     @property
     def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
@@ -484,7 +232,7 @@ class Optimizer(Counters, ABC):
             samples, inside the bounds if any  # (popsize, dim)
         """
         if self._pending is None:
-            self._rng_before_ask = _rng_state(self._rng)
+            self._rng_before_ask = rng_state(self._rng)
             samples = np.array(self._sample(), dtype=float)
             expected = (self._popsize, self._dim)
             if samples.shape != expected:  # a bug in a subclass, not in the caller
@@ -525,44 +273,16 @@ class Optimizer(Counters, ABC):
                 have shape (popsize,). A refused call changes nothing: tell again.
             NonFiniteCostError: if a cost is NaN or infinite.
         """
-        pending = self._pending
-        if pending is None:
-            raise InvalidTellError("tell() called without a pending ask(): call ask() first")
-        try:
-            samples_arr = np.asarray(samples, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidTellError(f"samples is not a numeric array: {exc}") from exc
-        if samples_arr.shape != pending.shape:
-            raise InvalidTellError(
-                f"samples has shape {samples_arr.shape}, expected {pending.shape} "
-                "(the population returned by the last ask())"
-            )
-        if np.array_equal(samples_arr, pending):
-            told, summary = pending, _NO_REPAIR  # fast path: the asked population itself
+        pending, told, costs_arr = self._checked_tell(samples, costs)
+        if np.array_equal(told, pending):
+            told, summary = pending, NO_REPAIR  # fast path: the asked population itself
         else:
-            told, summary = self._check_repaired(samples_arr, pending)
-        try:
-            costs_arr = np.asarray(costs, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidTellError(f"costs is not a numeric array: {exc}") from exc
-        if costs_arr.shape != (self._popsize,):
-            raise InvalidTellError(
-                f"costs has shape {costs_arr.shape}, expected ({self._popsize},) "
-                "(one cost per asked sample)"
-            )
-        check_finite_costs(costs_arr)
+            told, summary = self._check_repaired(told, pending)
 
         self._update(told, costs_arr.copy())
 
         first_repair = bool(summary.rows) and self._n_repaired == 0
-        i_best = int(np.argmin(costs_arr))
-        if self._best is None or costs_arr[i_best] < self._best.cost:
-            self._best = Best(told[i_best].copy(), float(costs_arr[i_best]))
-        self._n_updates += 1
-        self._n_evaluations += self._popsize
-        self._n_repaired += summary.n_repaired
-        self._last_repair = summary
-        self._pending = None
+        self._record_tell(told, costs_arr, summary)
         self._rng_before_ask = None
         if first_repair:  # last, so that with warnings as errors the update is still complete
             warnings.warn(
@@ -582,20 +302,14 @@ class Optimizer(Counters, ABC):
         """Check told samples that differ from the asked ones; return a private copy and summary.
 
         Args:
-            samples: the told samples, of the asked shape  # (popsize, dim)
+            samples: the told samples, of the asked shape, finite  # (popsize, dim)
             pending: the asked samples  # (popsize, dim)
 
         Raises:
-            InvalidTellError: for a non-finite value, in strict mode, or outside the bounds.
+            InvalidTellError: in strict mode, or outside the bounds.
         """
-        finite = np.isfinite(samples)
-        if not finite.all():
-            i, j = (int(k) for k in np.argwhere(~finite)[0])
-            raise InvalidTellError(
-                f"samples[{i}, {j}] = {float(samples[i, j])!r} is not finite: tell() needs the "
-                "samples that were evaluated"
-            )
-        rows = np.flatnonzero((samples != pending).any(axis=1))
+        summary = self._repair_summary(samples, pending)
+        rows = np.asarray(summary.rows, dtype=int)
         if self._repaired_mode == "strict":
             raise InvalidTellError(
                 f"samples differ from the population returned by the last ask() (first at row "
@@ -614,10 +328,9 @@ class Optimizer(Counters, ABC):
                     f"bounds [{float(self._lower[j])}, {float(self._upper[j])}]: a repaired sample "
                     "must stay inside the optimiser's bounds (e.g. np.clip(x, *opt.bounds))"
                 )
-        distances = np.linalg.norm(samples[rows] - pending[rows], axis=1)
         told = samples.copy()
         told.flags.writeable = False
-        return told, RepairSummary(tuple(int(i) for i in rows), float(distances.max()))
+        return told, summary
 
     def stop(self) -> bool:
         """Whether the optimiser's own termination criteria are met (never a budget)."""
@@ -643,15 +356,10 @@ class Optimizer(Counters, ABC):
             A dict for :func:`json.dumps`; restore with :meth:`from_state_dict`.
         """
         pending = self._pending
-        rng_state = self._rng_before_ask if pending is not None else _rng_state(self._rng)
+        rng = self._rng_before_ask if pending is not None else rng_state(self._rng)
         bounds = None
         if self._lower is not None and self._upper is not None:
-            bounds = [_bound_to_json(self._lower), _bound_to_json(self._upper)]
-        best = None if self._best is None else {"x": self._best.x.tolist(), "cost": self._best.cost}
-        last_repair = None
-        if self._last_repair is not None:
-            rows, max_distance = self._last_repair
-            last_repair = {"rows": list(rows), "max_distance": max_distance}
+            bounds = [bound_to_json(self._lower), bound_to_json(self._upper)]
         return {
             "name": self.name,
             "version": STATE_VERSION,
@@ -663,16 +371,10 @@ class Optimizer(Counters, ABC):
                 "repaired": self._repaired_mode,
                 **self._options(),
             },
-            "n_updates": self._n_updates,
-            "n_evaluations": self._n_evaluations,
-            "best": best,
-            "repairs": {
-                "total": self._n_repaired,
-                "last": last_repair,
-            },
-            "rng": rng_state,
+            **self._core_state(),
+            "rng": rng,
             "pending": None if pending is None else pending.tolist(),
-            "algorithm": _plain(self._algorithm_state()),
+            "algorithm": plain(self._algorithm_state()),
         }
 
     @classmethod
@@ -701,25 +403,13 @@ class Optimizer(Counters, ABC):
         config = dict(state["config"])
         bounds = config.pop("bounds")
         if bounds is not None:
-            bounds = (_bound_from_json(bounds[0], -np.inf), _bound_from_json(bounds[1], np.inf))
-        rng = _new_rng_for(state["rng"])
+            bounds = (bound_from_json(bounds[0], -np.inf), bound_from_json(bounds[1], np.inf))
+        rng = new_rng_for(state["rng"])
         opt = cls(**config, bounds=bounds, seed=rng)
-        _set_rng_state(opt._rng, state["rng"])
+        set_rng_state(opt._rng, state["rng"])
         opt._load_algorithm_state(state["algorithm"])
-        _set_rng_state(opt._rng, state["rng"])
-        opt._n_updates = int(state["n_updates"])
-        opt._n_evaluations = int(state["n_evaluations"])
-        best = state["best"]
-        if best is not None:
-            opt._best = Best(np.array(best["x"], dtype=float), float(best["cost"]))
-        # Absent from states saved before repaired samples were accepted: none were told then.
-        repairs = state.get("repairs") or {"total": 0, "last": None}
-        opt._n_repaired = int(repairs["total"])
-        last = repairs["last"]
-        if last is not None:
-            opt._last_repair = RepairSummary(
-                tuple(int(i) for i in last["rows"]), float(last["max_distance"])
-            )
+        set_rng_state(opt._rng, state["rng"])
+        opt._load_core_state(state)
         if state["pending"] is not None:
             asked = opt.ask()
             if not np.array_equal(asked, np.asarray(state["pending"], dtype=float)):
@@ -727,61 +417,3 @@ class Optimizer(Counters, ABC):
                     "restored optimiser did not reproduce the pending population of the state dict"
                 )
         return opt
-
-
-def check_finite_costs(costs: NDArray[np.float64]) -> None:
-    """Raise :class:`NonFiniteCostError` naming the first non-finite cost, if any.
-
-    Args:
-        costs: the costs  # (n,)
-    """
-    bad = ~np.isfinite(costs)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise NonFiniteCostError(
-            f"costs[{i}] = {float(costs[i])!r} is not finite. The envs return a finite large "
-            "penalty for failed rollouts (falls, simulation errors), so a non-finite cost is a bug "
-            "in the cost function."
-        )
-
-
-def check_bounds(
-    bounds: tuple[ArrayLike, ArrayLike], mean: NDArray[np.float64], *, strict: bool = False
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Validate a box ``(lower, upper)`` for ``mean`` (dim,): numbers or arrays (dim,), no NaN,
-    lower <= upper (``strict``: lower < upper, for libraries that cannot fix a coordinate), and
-    ``mean`` inside. Returns the two bounds as arrays (dim,); raises :class:`OptimizerError`
-    naming the bad value otherwise."""
-    dim = mean.size
-    if not isinstance(bounds, tuple | list) or len(bounds) != 2:
-        raise OptimizerError(
-            f"bounds must be a (lower, upper) pair of numbers or arrays of shape ({dim},), "
-            f"got {bounds!r}"
-        )
-    lower = as_vector("bounds[0] (lower)", bounds[0], dim)
-    upper = as_vector("bounds[1] (upper)", bounds[1], dim)
-    for label, arr in (("lower", lower), ("upper", upper)):
-        if np.isnan(arr).any():
-            raise OptimizerError(f"{label} bound contains NaN: {arr.tolist()}")
-    bad = ~(lower < upper) if strict else lower > upper
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise OptimizerError(
-            f"bounds need lower {'<' if strict else '<='} upper everywhere; at index {i}: "
-            f"lower {float(lower[i])}, upper {float(upper[i])}"
-        )
-    check_inside(mean, lower, upper)
-    return lower, upper
-
-
-def check_inside(
-    mean: NDArray[np.float64], lower: NDArray[np.float64], upper: NDArray[np.float64]
-) -> None:
-    """Raise :class:`OptimizerError` naming the first coordinate of ``mean`` outside the box."""
-    outside = (mean < lower) | (mean > upper)
-    if outside.any():
-        i = int(np.flatnonzero(outside)[0])
-        raise OptimizerError(
-            f"initial mean[{i}] = {float(mean[i])} lies outside bounds "
-            f"[{float(lower[i])}, {float(upper[i])}]"
-        )

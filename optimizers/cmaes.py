@@ -49,15 +49,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optimizers.base import (
-    Optimizer,
-    RepairedMode,
-    Seed,
-    _rng_state,
-    _set_rng_state,
-    register,
-)
+from optimizers.base import Optimizer, RepairedMode, Seed
 from optimizers.errors import OptimizerError
+from optimizers.registration import register
+from optimizers.serialisation import rng_state, set_rng_state
 
 if TYPE_CHECKING:
     import cma
@@ -106,7 +101,7 @@ class CMAES(Optimizer):
                     f"CMAES needs lower < upper; both bounds are {float(self._lower[i])} at index "
                     f"{i} (leave a fixed parameter out of the search instead)"
                 )
-        self._initial_rng = _rng_state(self._rng)
+        self._initial_rng = rng_state(self._rng)
         self._told_costs: list[list[float]] = []
         self._told_repaired: list[tuple[int, int, list[float]]] = []  # (update, row, sample)
         self._asked: list[NDArray[np.float64]] | None = None
@@ -226,9 +221,9 @@ class CMAES(Optimizer):
         }
 
     def _load_algorithm_state(self, state: dict[str, Any]) -> None:
-        expected_rng = _rng_state(self._rng)
+        expected_rng = rng_state(self._rng)
         self._initial_rng = state["initial_rng"]
-        _set_rng_state(self._rng, self._initial_rng)
+        set_rng_state(self._rng, self._initial_rng)
         self._told_costs = []
         self._told_repaired = []
         self._es = self._new_strategy()
@@ -240,7 +235,7 @@ class CMAES(Optimizer):
             for i, x in repaired.get(k, []):
                 samples[i] = x
             self._update(samples, np.asarray(costs, dtype=float))
-        if _rng_state(self._rng) != expected_rng or self._fingerprint() != state["check"]:
+        if rng_state(self._rng) != expected_rng or self._fingerprint() != state["check"]:
             raise OptimizerError(
                 "CMAES state dict is inconsistent: replaying its told costs did not reproduce its "
                 "RNG state, mean and step size (was it edited, or saved with another pycma?)"

@@ -32,9 +32,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from optimizers.base import check_finite_costs
 from optimizers.errors import OptimizerError
 from optimizers.protocol import AskTell
+from optimizers.validation import check_finite_costs
 
 __all__ = [
     "HISTORY_COLUMNS",

@@ -11,16 +11,10 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optimizers.base import (
-    Optimizer,
-    RepairedMode,
-    Seed,
-    as_vector,
-    is_number,
-    positive_vector,
-    register,
-)
+from optimizers.base import Optimizer, RepairedMode, Seed
 from optimizers.errors import OptimizerError
+from optimizers.registration import register
+from optimizers.validation import as_vector, is_number, positive_vector
 
 __all__ = ["COVARIANCE_UPDATES", "PIBB", "floor_covariance", "pibb_update", "pibb_weights"]
 

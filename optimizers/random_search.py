@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optimizers.base import Optimizer, RepairedMode, Seed, register
+from optimizers.base import Optimizer, RepairedMode, Seed
+from optimizers.registration import register
 
 __all__ = ["RandomSearch"]
 

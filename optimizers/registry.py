@@ -18,9 +18,10 @@ from collections.abc import Callable
 from typing import Any
 
 from optimizers.adapters import external_builder, external_names
-from optimizers.base import Optimizer, registered
+from optimizers.base import Optimizer
 from optimizers.errors import OptimizerError, UnknownOptimizerError, UnknownOptionError
 from optimizers.protocol import AskTell
+from optimizers.registration import registered
 
 __all__ = ["check_name", "make", "names", "options"]
 

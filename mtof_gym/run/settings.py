@@ -16,7 +16,7 @@ import numpy as np
 import optimizers
 from mtof_gym.errors import OptimizationError
 from mtof_gym.run.rundir import plain_json
-from optimizers.base import is_number
+from optimizers.validation import is_number
 
 __all__ = [
     "DEFAULT_SIGMA",

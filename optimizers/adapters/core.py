@@ -26,16 +26,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from optimizers.adapters.rng import PrivateGlobalRNG, loads, preserved_global_rng
-from optimizers.base import (
-    Best,
-    Counters,
-    RepairSummary,
-    check_bounds,
-    check_finite_costs,
-    positive_vector,
-    register_state_loader,
-)
-from optimizers.errors import CheckpointError, InvalidTellError, OptimizerError
+from optimizers.core import RepairSummary, TellCore
+from optimizers.errors import CheckpointError, OptimizerError
+from optimizers.registration import register_state_loader
+from optimizers.validation import check_bounds, positive_vector
 
 __all__ = ["STATE_NAME", "STATE_VERSION", "Adapter", "check_start"]
 
@@ -78,14 +72,15 @@ def check_start(
     return x0, sigma_vec, check_bounds(bounds, x0, strict=True)
 
 
-class Adapter(Counters, ABC):
+class Adapter(TellCore, ABC):
     """An outside optimiser behind the package's ask/tell protocol (build one with
     :func:`optimizers.adapt`).
 
     The adapter keeps the pending population (``ask()`` again before ``tell()`` returns it
-    without asking the library again), checks told samples and costs like
-    :meth:`optimizers.Optimizer.tell`, counts updates and evaluations made through it, tracks the
-    best told sample, and caches :attr:`mean` and :attr:`sigma` after every update (so reading
+    without asking the library again), and checks told samples and costs, counts updates and
+    evaluations made through it, tracks the best told sample and the repaired rows with the
+    bookkeeping :class:`~optimizers.base.Optimizer` shares (:class:`~optimizers.core.TellCore`),
+    and caches :attr:`mean` and :attr:`sigma` after every update (so reading
     them never calls into the library, whose recommendation may cost or draw numbers).
 
     Args:
@@ -119,12 +114,7 @@ class Adapter(Counters, ABC):
     ) -> None:
         self._wrapped = wrapped
         self._rng = rng
-        self._dim = int(dim)
-        self._popsize = int(popsize)
-        self._n_updates = 0
-        self._n_evaluations = 0
-        self._best: Best | None = None
-        self._pending: NDArray[np.float64] | None = None
+        self._start_core(dim, popsize)
         self._handles: Any = None  # what the library's ask returned, for its tell
         self._spread: NDArray[np.float64] | None = None  # std of the last told population
         self._sigma = self._checked("sigma", sigma)
@@ -194,13 +184,6 @@ class Adapter(Counters, ABC):
         """The spread per parameter after the last update (a copy)  # (dim,)."""
         return self._sigma.copy()
 
-    @property
-    def best(self) -> Best | None:
-        """Best sample told through this adapter and its cost, or None before the first tell."""
-        if self._best is None:
-            return None
-        return Best(self._best.x.copy(), self._best.cost)
-
     def ask(self) -> NDArray[np.float64]:
         """Ask the library for the next population; again before :meth:`tell`, the same one.
 
@@ -253,44 +236,18 @@ class Adapter(Counters, ABC):
                 non-finite sample. A refused call changes nothing: tell again.
             NonFiniteCostError: a cost is NaN or infinite.
         """
-        pending = self._pending
-        if pending is None:
-            raise InvalidTellError("tell() called without a pending ask(): call ask() first")
-        try:
-            told = np.array(samples, dtype=float)
-            costs_arr = np.array(costs, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidTellError(f"samples and costs must be numeric arrays: {exc}") from exc
-        if told.shape != pending.shape:
-            raise InvalidTellError(
-                f"samples has shape {told.shape}, expected {pending.shape} "
-                "(the population returned by the last ask())"
-            )
-        if costs_arr.shape != (len(pending),):
-            raise InvalidTellError(
-                f"costs has shape {costs_arr.shape}, expected ({len(pending)},) "
-                "(one cost per asked sample)"
-            )
-        if not np.all(np.isfinite(told)):
-            i, j = (int(k) for k in np.argwhere(~np.isfinite(told))[0])
-            raise InvalidTellError(f"samples[{i}, {j}] = {float(told[i, j])!r} is not finite")
-        check_finite_costs(costs_arr)
-        rows = np.flatnonzero((told != pending).any(axis=1))
-        distance = float(np.linalg.norm(told[rows] - pending[rows], axis=1).max(initial=0.0))
+        pending, told, costs_arr = self._checked_tell(samples, costs)
+        summary = self._repair_summary(told, pending)
         with self._rng.active():
-            self._tell(told, costs_arr, rows)
-        i_best = int(np.argmin(costs_arr))
-        if self._best is None or costs_arr[i_best] < self._best.cost:
-            self._best = Best(told[i_best].copy(), float(costs_arr[i_best]))
-        self._n_updates += 1
-        self._n_evaluations += len(told)
+            self._tell(told, costs_arr, np.asarray(summary.rows, dtype=np.intp))
+        self._record_tell(told, costs_arr, summary)
         self._spread = told.std(axis=0)
-        self._pending, self._handles = None, None
+        self._handles = None
         with self._rng.active():
             mean, sigma = self._current_mean(), self._current_sigma()
         self._mean = self._checked("mean", mean)
         self._sigma = self._checked("sigma", self._spread if sigma is None else sigma)
-        return RepairSummary(tuple(int(i) for i in rows), distance)
+        return summary
 
     def stop(self) -> bool:
         """Whether the library's own termination criteria (or its budget) are met."""
@@ -350,7 +307,6 @@ class Adapter(Counters, ABC):
                 "its pending population is part of the library's state; tell it first"
             )
         data = self._dumps()
-        best = None if self._best is None else {"x": self._best.x.tolist(), "cost": self._best.cost}
         return {
             "name": STATE_NAME,
             "version": STATE_VERSION,
@@ -358,9 +314,7 @@ class Adapter(Counters, ABC):
             "type": f"{type(self._wrapped).__module__}.{type(self._wrapped).__qualname__}",
             "dim": self._dim,
             "popsize": self._popsize,
-            "n_updates": self._n_updates,
-            "n_evaluations": self._n_evaluations,
-            "best": best,
+            **self._core_state(),
             "mean": self._mean.tolist(),
             "sigma": self._sigma.tolist(),
             "spread": None if self._spread is None else self._spread.tolist(),
@@ -411,11 +365,7 @@ class Adapter(Counters, ABC):
             mean=np.asarray(state["mean"], dtype=float),
             sigma=np.asarray(state["sigma"], dtype=float),
         )
-        adapter._n_updates = int(state["n_updates"])
-        adapter._n_evaluations = int(state["n_evaluations"])
-        best = state["best"]
-        if best is not None:
-            adapter._best = Best(np.array(best["x"], dtype=float), float(best["cost"]))
+        adapter._load_core_state(state)
         if state["spread"] is not None:
             adapter._spread = np.array(state["spread"], dtype=float)
         return adapter

@@ -33,8 +33,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from optimizers.adapters.core import Adapter, check_start
 from optimizers.adapters.rng import PrivateGlobalRNG, dumps
-from optimizers.base import Best, Seed
+from optimizers.base import Seed
 from optimizers.errors import CheckpointError, OptimizerError, UnknownOptionError
+from optimizers.protocol import Best
 
 if TYPE_CHECKING:
     import cma

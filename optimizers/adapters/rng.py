@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from optimizers.base import _plain
+from optimizers.serialisation import plain
 
 __all__ = ["PrivateGlobalRNG", "dumps", "loads", "preserved_global_rng"]
 
@@ -72,7 +72,7 @@ class PrivateGlobalRNG:
 
     def to_json(self) -> dict[str, Any]:
         """The stream's state as strict-JSON data (the MT19937 key as 624 ints)."""
-        return _plain(self._state)
+        return plain(self._state)
 
 
 _GLOBAL_RNG_ID = "numpy.random.mtrand._rand"
