@@ -300,7 +300,8 @@ def profile(env_id: str = SCENARIO) -> str:
 def throughput(env_id: str = SCENARIO, population: int = 8) -> dict:
     """Rollouts per second of one population, serial, on 2 processes and on Ray (if installed),
     the speed-ups and whether the costs equal the serial ones."""
-    from mtof_gym.run.evaluators import EnvSpec, make_evaluator
+    from mtof_gym.run.backends import make_evaluator
+    from mtof_gym.run.evaluators import EnvSpec
 
     rng = np.random.default_rng(0)
     actions = list(np.clip(rng.normal(0.0, 0.05, (population, 120)), -1, 1))

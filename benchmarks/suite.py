@@ -342,8 +342,9 @@ def ioh_log(evaluations: pd.DataFrame, folder: Path, dims: dict[str, int]) -> bo
 def instance_table(scenarios: list[str], instances: list[int], runs: pd.DataFrame) -> pd.DataFrame:
     """Per scenario and instance: goals, interference of its tasks (action 0), witness known,
     whether action 0 already meets the success rule (an instance is never filtered by it)."""
+    from mtof_gym.run.backends import make_evaluator
     from mtof_gym.run.compatibility import interference_table, pair_verdicts
-    from mtof_gym.run.evaluators import EnvSpec, make_evaluator
+    from mtof_gym.run.evaluators import EnvSpec
     from mtof_gym.scenarios.witness import load_witness
 
     rows = []

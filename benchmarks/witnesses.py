@@ -50,7 +50,8 @@ from pathlib import Path
 import numpy as np
 
 import optimizers
-from mtof_gym.run.evaluators import EnvSpec, make_evaluator
+from mtof_gym.run.backends import make_evaluator
+from mtof_gym.run.evaluators import EnvSpec
 from mtof_gym.run.rundir import load_params, plain_json
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -20,9 +20,11 @@ from helpers import KillWorkerOnce
 
 import optimizers
 from mtof_gym.errors import BackendUnavailable, OptimizationError
+from mtof_gym.run.backends import make_evaluator
 from mtof_gym.run.compatibility import compatibility_threshold, interference_table
-from mtof_gym.run.evaluators import EnvSpec, ProcessEvaluator, SerialEvaluator, make_evaluator
+from mtof_gym.run.evaluators import EnvSpec, SerialEvaluator
 from mtof_gym.run.optimize import run_optimization as _run_optimization
+from mtof_gym.run.process_backend import ProcessEvaluator
 from mtof_gym.run.rundir import CHECKPOINT, PARAMS, RESULTS, load_checkpoint, load_params
 from mtof_gym.run.settings import DEFAULT_SIGMA, default_out, sigma_vector
 

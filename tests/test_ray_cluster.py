@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mtof_gym.run.evaluators import EnvSpec, make_evaluator
+from mtof_gym.run.backends import make_evaluator
+from mtof_gym.run.evaluators import EnvSpec
 
 
 @pytest.mark.slow

@@ -343,8 +343,9 @@ def _cmd_restore(args: argparse.Namespace) -> int:
 def _cmd_diagnose(args: argparse.Namespace) -> int:
     import pandas as pd
 
+    from mtof_gym.run.backends import make_evaluator
     from mtof_gym.run.compatibility import interference_table, pair_verdicts
-    from mtof_gym.run.evaluators import available_cores, make_evaluator
+    from mtof_gym.run.evaluators import available_cores
 
     spec = _spec(args.id, _env_kwargs(args))
     env = spec.make()

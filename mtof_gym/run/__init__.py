@@ -1,7 +1,8 @@
 """The optimisation run: evaluators (serial, process pool, Ray), the run directory and
 checkpoints, the MTOF loop, the compatibility threshold, the restore step, plots and renders."""
 
-from mtof_gym.run.evaluators import EnvSpec, Evaluator, evaluate_action, make_evaluator
+from mtof_gym.run.backends import make_evaluator
+from mtof_gym.run.evaluators import EnvSpec, Evaluator, evaluate_action
 from mtof_gym.run.optimize import RunResult, run_optimization
 from mtof_gym.run.rundir import load_checkpoint, load_params
 

@@ -38,15 +38,9 @@ import pandas as pd
 import optimizers
 from mtof_gym.defaults import DEFAULT_MARGIN
 from mtof_gym.errors import OptimizationError, UncheckedScenarioWarning
+from mtof_gym.run.backends import make_evaluator
 from mtof_gym.run.compatibility import compatibility_threshold
-from mtof_gym.run.evaluators import (
-    EnvSpec,
-    Episode,
-    Evaluator,
-    available_cores,
-    evaluate_action,
-    make_evaluator,
-)
+from mtof_gym.run.evaluators import EnvSpec, Episode, Evaluator, available_cores, evaluate_action
 from mtof_gym.run.outcome import BestEvaluated, StopAtRollouts, StopAtSuccess, StopAtTarget
 from mtof_gym.run.progress import ProgressBar, mean_columns
 from mtof_gym.run.provenance import check_scenario_unchanged, scenario_source

@@ -193,7 +193,8 @@ def restore_run(
         OptimizationError: unreadable parameters, parameters that do not name their env, or
             whose scenario changed since the run (see :func:`~mtof_gym.run.rundir.load_params`).
     """
-    from mtof_gym.run.evaluators import EnvSpec, make_evaluator
+    from mtof_gym.run.backends import make_evaluator
+    from mtof_gym.run.evaluators import EnvSpec
     from mtof_gym.run.provenance import scenario_source, versions
     from mtof_gym.run.rundir import load_params, write_json_atomic
     from mtof_gym.run.settings import check_env_kwargs
