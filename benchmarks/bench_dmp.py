@@ -15,7 +15,8 @@ import time
 
 import numpy as np
 
-from mtof_gym.tasks.dmp import DMP, minimum_jerk
+from mtof_gym.tasks.dmp import DMP
+from mtof_gym.tasks.minimum_jerk import minimum_jerk
 
 N_TICKS = 5000
 DT = 1e-3  # [s]

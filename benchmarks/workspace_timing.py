@@ -73,7 +73,8 @@ def _slice(env: Any, name: str) -> slice:
 
 def sequences(env: Any, delays: Sequence[float] = DELAYS) -> list[dict]:
     """Left hand rests ``delay`` s, then reaches by minimum jerk; the right keeps its fit."""
-    from mtof_gym.tasks.dmp import DMP, minimum_jerk
+    from mtof_gym.tasks.dmp import DMP
+    from mtof_gym.tasks.minimum_jerk import minimum_jerk
 
     runner = env.runner
     i = _index(env, "left_hand")

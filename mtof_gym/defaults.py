@@ -8,7 +8,6 @@ from __future__ import annotations
 __all__ = [
     "BACKENDS",
     "DEFAULT_MARGIN",
-    "DEFAULT_N_BASIS",
     "DEFAULT_TOLERANCE",
     "PREVIOUS_QP_SETTINGS",
 ]
@@ -18,9 +17,6 @@ BACKENDS = ("serial", "process", "ray")
 
 DEFAULT_MARGIN = 0.1
 """Margin of the "auto" compatibility threshold: sum of the tasks' costs alone times 1 + margin."""
-
-DEFAULT_N_BASIS = 5
-"""Kernels per DMP dimension (the env's ``n_basis``)."""
 
 DEFAULT_TOLERANCE = 0.01
 """Restore step: a task's change is "needed" if undoing it raises the cost by more than this."""

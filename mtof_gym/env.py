@@ -25,13 +25,13 @@ from mtof_gym.cost import (
     auto_threshold,
     check_cost,
 )
-from mtof_gym.defaults import DEFAULT_MARGIN, DEFAULT_N_BASIS
+from mtof_gym.defaults import DEFAULT_MARGIN
 from mtof_gym.episode import EpisodeResult, EpisodeRunner
 from mtof_gym.errors import OutdatedScenarioWarning
 from mtof_gym.scenarios.files import load_scenario
 from mtof_gym.scenarios.scenario import Scenario, TaskSpec
 from mtof_gym.sim.simulator import SimulationConfig
-from mtof_gym.tasks.dmp import PARAM_GROUPS
+from mtof_gym.tasks.dmp import DEFAULT_N_BASIS, PARAM_GROUPS
 from mtof_gym.tasks.params import ParameterSpace
 
 __all__ = ["MultiTaskEnv", "scenario_env", "shipped_env", "vector_env"]

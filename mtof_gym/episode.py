@@ -23,12 +23,12 @@ from mtof_gym.cost import (
     support_margins,
     weighted_cost,
 )
-from mtof_gym.defaults import DEFAULT_N_BASIS
 from mtof_gym.robots.assets import assets
 from mtof_gym.scenarios.scenario import Scenario
 from mtof_gym.scenarios.success import REACHED, episode_success, outcomes
 from mtof_gym.sim.simulator import Recording, SimulationConfig, Simulator
-from mtof_gym.tasks.dmp import DMP, minimum_jerk
+from mtof_gym.tasks.dmp import DEFAULT_N_BASIS, DMP
+from mtof_gym.tasks.minimum_jerk import minimum_jerk
 
 __all__ = [
     "AT_STOP",

@@ -56,7 +56,7 @@ def _min_jerk_references(sim, goals, durations, motion: float) -> np.ndarray:
         durations: per hand, reach time [s].
         motion: motion time of the episode (after the settle) [s].
     """
-    from mtof_gym.tasks.dmp import minimum_jerk
+    from mtof_gym.tasks.minimum_jerk import minimum_jerk
 
     t = sim.tick_times(motion)
     refs = np.zeros((len(sim.tasks), len(t), 3, 3))

@@ -13,16 +13,9 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from mtof_gym.tasks.dmp import (
-    ALPHA_GOAL,
-    DAMPING,
-    DMP,
-    GATING_D,
-    PARAM_GROUPS,
-    STIFFNESS,
-    default_kernels,
-    minimum_jerk,
-)
+from mtof_gym.tasks.dmp import ALPHA_GOAL, DAMPING, DMP, GATING_D, PARAM_GROUPS, STIFFNESS
+from mtof_gym.tasks.kernels import default_kernels
+from mtof_gym.tasks.minimum_jerk import minimum_jerk
 
 Y0 = np.array([0.2, 0.1, 0.6])
 GOAL = np.array([0.45, 0.0, 0.8])
@@ -420,15 +413,20 @@ def test_minimum_jerk_profile():
     assert scalar.shape == (1, 1) and scalar[0, 0] == pytest.approx(0.5)
 
 
-def test_module_imports_only_numpy_scipy_and_stdlib():
-    import mtof_gym.tasks.dmp as mod
+@pytest.mark.parametrize("name", ["dmp", "arrays", "kernels", "minimum_jerk"])
+def test_module_imports_only_numpy_scipy_and_stdlib(name):
+    """The DMP code stands alone: numpy, scipy, the stdlib and its own modules."""
+    import importlib
 
+    mod = importlib.import_module(f"mtof_gym.tasks.{name}")
     tree = ast.parse(Path(mod.__file__).read_text())
     roots = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             roots |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module:
-            roots.add(node.module.split(".")[0])
-    assert roots - set(sys.stdlib_module_names) <= {"numpy", "scipy"}
+            own = node.module in {f"mtof_gym.tasks.{m}" for m in ("arrays", "kernels")}
+            roots.add("own" if own or node.module == "mtof_gym.tasks.minimum_jerk" else
+                      node.module.split(".")[0])  # fmt: skip
+    assert roots - set(sys.stdlib_module_names) <= {"numpy", "scipy", "own"}
     assert set(mod.__all__) <= set(dir(mod))

@@ -23,7 +23,8 @@ import mtof_gym
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.render import RenderUnavailable
 from mtof_gym.sim.simulator import Recording
-from mtof_gym.tasks.dmp import DMP, minimum_jerk
+from mtof_gym.tasks.dmp import DMP
+from mtof_gym.tasks.minimum_jerk import minimum_jerk
 
 ROOT = Path(__file__).resolve().parents[1]
 

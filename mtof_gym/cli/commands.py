@@ -12,7 +12,6 @@ from typing import Any
 import numpy as np
 
 from mtof_gym.cli.args import _as_usage, _env_kwargs, _one_line, _spec, _UsageError
-from mtof_gym.defaults import DEFAULT_N_BASIS
 from mtof_gym.errors import RenderUnavailable, VideoUnavailable
 from mtof_gym.registration import ENV_ID_CHOICES, GENERIC_ID, SCENARIO_IDS
 
@@ -208,7 +207,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
     from mtof_gym.registration import LEGACY_IDS
     from mtof_gym.scenarios.files import load_scenario
     from mtof_gym.scenarios.witness import status
-    from mtof_gym.tasks.dmp import PARAM_GROUPS
+    from mtof_gym.tasks.dmp import DEFAULT_N_BASIS, PARAM_GROUPS
 
     rows = []
     for env_id in SCENARIO_IDS:  # the generic ids take a file

@@ -30,11 +30,21 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
+
+from mtof_gym.tasks.arrays import (
+    as_float_array,
+    check_groups,
+    check_n_basis,
+    fmt_shape,
+    positive_duration,
+    times,
+    to_float,
+)
+from mtof_gym.tasks.kernels import default_kernels, normalised_kernels
 
 __all__ = [
     "ALPHA_GOAL",
@@ -43,11 +53,8 @@ __all__ = [
     "DMP",
     "GATING_D",
     "GATING_RATIO",
-    "INTERSECTION_HEIGHT",
     "PARAM_GROUPS",
     "STIFFNESS",
-    "default_kernels",
-    "minimum_jerk",
 ]
 
 DAMPING: float = 20.0
@@ -60,9 +67,8 @@ GATING_RATIO: float = 0.1
 """Value of the gating term v at t = tau (DmpBbo's ``y_tau_0_ratio``)."""
 GATING_D: float = 1e-6
 """Logistic gating: v_max = 1 + d."""
-INTERSECTION_HEIGHT: float = 0.5
-"""Height at which neighbouring fitted kernels intersect."""
 DEFAULT_N_BASIS: int = 5
+"""Kernels per output dimension of a fitted DMP (also the env's default ``n_basis``)."""
 PARAM_GROUPS: tuple[str, ...] = ("a", "b", "c", "sigma2")
 """The parameter order: slopes, offsets, centres, widths (variances), per output dimension."""
 
@@ -78,104 +84,6 @@ _SERIES_TERMS = 12
 _GRID_SNAP = 1e-9
 
 FloatArray = NDArray[np.float64]
-
-
-def _fmt_shape(shape: tuple[int, ...]) -> str:
-    return "(" + ", ".join(str(s) for s in shape) + (",)" if len(shape) == 1 else ")")
-
-
-def _to_float(name: str, value: ArrayLike) -> FloatArray:
-    """A float copy of ``value``, or a ValueError naming it."""
-    try:
-        return np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be an array of numbers, got {value!r}") from exc
-
-
-def _as_float_array(name: str, value: ArrayLike, shape: tuple[int, ...], what: str) -> FloatArray:
-    """Convert ``value`` to a finite float array of ``shape`` or raise a ValueError saying why."""
-    arr = _to_float(name, value)
-    if arr.shape != shape:
-        raise ValueError(
-            f"{name} has shape {_fmt_shape(arr.shape)}, expected {_fmt_shape(shape)} {what}"
-        )
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        idx = [tuple(int(i) for i in ix) for ix in np.argwhere(bad)[:5]]
-        raise ValueError(f"{name} must be finite, got non-finite values at indices {idx}")
-    return arr
-
-
-def _positive_duration(name: str, value: Any) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a finite duration > 0 [s], got {value!r}") from exc
-    if not (math.isfinite(out) and out > 0.0):
-        raise ValueError(f"{name} must be a finite duration > 0 [s], got {out!r}")
-    return out
-
-
-def _times(name: str, ts: ArrayLike, min_len: int = 1) -> FloatArray:
-    """Validate a strictly increasing 1-D vector of finite times [s]."""
-    arr = _to_float(name, ts)
-    if arr.ndim != 1 or arr.size < min_len:
-        raise ValueError(
-            f"{name} has shape {_fmt_shape(arr.shape)}, expected (n_ticks,) with n_ticks >= "
-            f"{min_len}"
-        )
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be finite, got non-finite values")
-    steps = np.diff(arr)
-    if (steps <= 0.0).any():
-        k = int(np.argmax(steps <= 0.0))
-        raise ValueError(
-            f"{name} must be strictly increasing, got {name}[{k}] = {float(arr[k])!r} followed "
-            f"by {float(arr[k + 1])!r}"
-        )
-    return arr
-
-
-def _check_groups(groups: str | Sequence[str]) -> tuple[str, ...]:
-    """Normalise a group selection; it must be non-empty, unique and in the parameter order."""
-    sel = (groups,) if isinstance(groups, str) else tuple(groups)
-    unknown = [g for g in sel if g not in PARAM_GROUPS]
-    if unknown:
-        raise ValueError(
-            f"unknown parameter group(s) {unknown}, valid groups are {list(PARAM_GROUPS)}"
-        )
-    if not sel:
-        raise ValueError(f"groups must name at least one of {list(PARAM_GROUPS)}")
-    ordered = tuple(g for g in PARAM_GROUPS if g in sel)
-    if sel != ordered:
-        raise ValueError(
-            f"groups must be unique and listed in the order {list(PARAM_GROUPS)} (slopes, "
-            f"offsets, centres, widths), got {list(sel)}"
-        )
-    return sel
-
-
-def default_kernels(
-    n_basis: int, x_min: float = 0.0, x_max: float = 1.0
-) -> tuple[FloatArray, FloatArray]:
-    """Kernel centres equally spaced on [x_min, x_max], neighbours intersecting at height 0.5.
-
-    Args:
-        n_basis: number of kernels (>= 1).
-        x_min: lowest phase value of the data.
-        x_max: highest phase value of the data.
-
-    Returns:
-        centres, sigma2: each shape (n_basis,). A single kernel gets ``sigma2 = 1`` (as DmpBbo);
-        with normalised kernels its width has no effect anyway.
-    """
-    centres = np.linspace(x_min, x_max, n_basis)
-    if n_basis > 1:
-        spacing = centres[1] - centres[0]
-        sigma2 = np.full(n_basis, spacing**2 / (-8.0 * math.log(INTERSECTION_HEIGHT)))
-    else:
-        sigma2 = np.ones(1)
-    return centres, sigma2
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,24 +112,24 @@ class DMP:
     sigma2: FloatArray
 
     def __post_init__(self) -> None:
-        tau = _positive_duration("tau", self.tau)
-        y0 = _to_float("y0", self.y0)
+        tau = positive_duration("tau", self.tau)
+        y0 = to_float("y0", self.y0)
         if y0.ndim != 1 or y0.size == 0:
-            raise ValueError(f"y0 has shape {_fmt_shape(y0.shape)}, expected (n_dims,) >= (1,)")
+            raise ValueError(f"y0 has shape {fmt_shape(y0.shape)}, expected (n_dims,) >= (1,)")
         n_dims = y0.size
-        y0 = _as_float_array("y0", y0, (n_dims,), "(n_dims,)")
-        goal = _as_float_array("goal", self.goal, (n_dims,), "(n_dims,) like y0")
-        a = _to_float("a", self.a)
+        y0 = as_float_array("y0", y0, (n_dims,), "(n_dims,)")
+        goal = as_float_array("goal", self.goal, (n_dims,), "(n_dims,) like y0")
+        a = to_float("a", self.a)
         if a.ndim != 2 or a.shape[0] != n_dims or a.shape[1] == 0:
             raise ValueError(
-                f"a has shape {_fmt_shape(a.shape)}, expected (n_dims, n_basis) = ({n_dims}, "
+                f"a has shape {fmt_shape(a.shape)}, expected (n_dims, n_basis) = ({n_dims}, "
                 "n_basis) with n_basis >= 1"
             )
         shape = a.shape
-        what = f"(n_dims, n_basis) = {_fmt_shape(shape)} like a"
+        what = f"(n_dims, n_basis) = {fmt_shape(shape)} like a"
         arrays = {"tau": tau, "y0": y0, "goal": goal}
         for name in PARAM_GROUPS:
-            arrays[name] = _as_float_array(name, getattr(self, name), shape, what)
+            arrays[name] = as_float_array(name, getattr(self, name), shape, what)
         bad = arrays["sigma2"] <= 0.0
         if bad.any():
             d, i = (int(k) for k in np.argwhere(bad)[0])
@@ -247,8 +155,8 @@ class DMP:
             goal: goal, shape (n_dims,).
             n_basis: number of kernels per dimension (default kernels, zero lines).
         """
-        y0 = np.atleast_1d(_to_float("y0", y0))
-        n_basis = _check_n_basis(n_basis)
+        y0 = np.atleast_1d(to_float("y0", y0))
+        n_basis = check_n_basis(n_basis)
         centres, sigma2 = default_kernels(n_basis)
         zeros = np.zeros((y0.size, n_basis))
         return cls(tau, y0, goal, zeros, zeros, zeros + centres, zeros + sigma2)
@@ -280,26 +188,26 @@ class DMP:
         Returns:
             The fitted DMP.
         """
-        ts = _times("ts", ts, min_len=3)
-        ys = _to_float("ys", ys)
+        ts = times("ts", ts, min_len=3)
+        ys = to_float("ys", ys)
         if ys.ndim != 2 or ys.shape[0] != ts.size or ys.shape[1] == 0:
             raise ValueError(
-                f"ys has shape {_fmt_shape(ys.shape)}, expected (n_ticks, n_dims) = ({ts.size}, "
+                f"ys has shape {fmt_shape(ys.shape)}, expected (n_ticks, n_dims) = ({ts.size}, "
                 "n_dims) with n_dims >= 1"
             )
         shape = ys.shape
-        what = f"(n_ticks, n_dims) = {_fmt_shape(shape)}"
-        ys = _as_float_array("ys", ys, shape, what)
-        n_basis = _check_n_basis(n_basis)
+        what = f"(n_ticks, n_dims) = {fmt_shape(shape)}"
+        ys = as_float_array("ys", ys, shape, what)
+        n_basis = check_n_basis(n_basis)
         t = ts - ts[0]
         if yds is None:
             yds = np.gradient(ys, t, axis=0, edge_order=2)
         else:
-            yds = _as_float_array("yds", yds, shape, what)
+            yds = as_float_array("yds", yds, shape, what)
         if ydds is None:
             ydds = np.gradient(yds, t, axis=0, edge_order=2)
         else:
-            ydds = _as_float_array("ydds", ydds, shape, what)
+            ydds = as_float_array("ydds", ydds, shape, what)
 
         centres, sigma2 = default_kernels(n_basis)
         n_dims = shape[1]
@@ -312,7 +220,7 @@ class DMP:
         ) / dmp.gating(t)[:, None]
 
         # One weighted least-squares line per kernel, all kernels and dimensions at once.
-        phi = _normalised_kernels(xs, centres, sigma2).T  # (n_ticks, n_basis)
+        phi = normalised_kernels(xs, centres, sigma2).T  # (n_ticks, n_basis)
         design = np.stack([xs, np.ones_like(xs)], axis=1)  # (n_ticks, 2)
         normal = np.einsum("tk,ti,tj->kij", phi, design, design)  # (n_basis, 2, 2)
         rhs = np.einsum("tk,ti,td->kid", phi, design, f_target)  # (n_basis, 2, n_dims)
@@ -333,7 +241,7 @@ class DMP:
     # ------------------------------------------------------------------ parameters
     def n_params(self, groups: str | Sequence[str] = PARAM_GROUPS) -> int:
         """Length of the parameter vector restricted to ``groups``."""
-        return self.n_dims * len(_check_groups(groups)) * self.n_basis
+        return self.n_dims * len(check_groups(groups, PARAM_GROUPS)) * self.n_basis
 
     @property
     def params(self) -> FloatArray:
@@ -350,7 +258,7 @@ class DMP:
             For each dimension, the chosen groups in the parameter order, each n_basis values;
             shape (n_dims * len(groups) * n_basis,).
         """
-        sel = _check_groups(groups)
+        sel = check_groups(groups, PARAM_GROUPS)
         return np.stack([getattr(self, g) for g in sel], axis=1).ravel()
 
     def with_params(self, theta: ArrayLike, groups: str | Sequence[str] = PARAM_GROUPS) -> DMP:
@@ -360,12 +268,12 @@ class DMP:
             ValueError: on a wrong shape, a non-finite value, a width sigma2 <= 0 or an unknown
                 group name.
         """
-        sel = _check_groups(groups)
+        sel = check_groups(groups, PARAM_GROUPS)
         n = self.n_dims * len(sel) * self.n_basis
-        arr = _to_float("theta", theta)
+        arr = to_float("theta", theta)
         if arr.shape != (n,):
             raise ValueError(
-                f"theta has shape {_fmt_shape(arr.shape)}, expected ({n},) = {self.n_dims} dims "
+                f"theta has shape {fmt_shape(arr.shape)}, expected ({n},) = {self.n_dims} dims "
                 f"x {len(sel)} groups x {self.n_basis} basis"
             )
         if not np.isfinite(arr).all():
@@ -380,7 +288,7 @@ class DMP:
         Returns:
             Array of strings, shape (n_dims * len(groups) * n_basis,).
         """
-        sel = _check_groups(groups)
+        sel = check_groups(groups, PARAM_GROUPS)
         return np.tile(np.repeat(np.array(sel), self.n_basis), self.n_dims)
 
     # ------------------------------------------------------------------ subsystems
@@ -407,7 +315,7 @@ class DMP:
             xs: phases, shape (n_ticks,).
         """
         xs = np.asarray(xs, dtype=float).reshape(-1)
-        phi = _normalised_kernels(xs, self.c, self.sigma2)  # (n_dims, n_basis, n)
+        phi = normalised_kernels(xs, self.c, self.sigma2)  # (n_dims, n_basis, n)
         lines = self.a[..., None] * xs + self.b[..., None]  # (n_dims, n_basis, n)
         return np.einsum("dkn,dkn->nd", phi, lines)
 
@@ -423,7 +331,7 @@ class DMP:
             positions, velocities [/s], accelerations [/s^2], each shape (n_ticks, n_dims).
             Accelerations are the ODE's right-hand side at the sampled state, not differences.
         """
-        ts = _times("ts", ts)
+        ts = times("ts", ts)
         if ts[0] < 0.0:
             raise ValueError(f"ts must be >= 0 (time since the DMP's start) [s], got {ts[0]!r}")
         tau = self.tau
@@ -527,63 +435,3 @@ class DMP:
         g0 = np.stack([steps**2 * j1, steps * (j0 + mu * j1)], axis=1)
         b1 = np.stack([steps**2 * (j1 - j2), steps * (j0 - j1 + mu * (j1 - j2))], axis=1)
         return phi, g0 - b1, b1
-
-
-def _normalised_kernels(xs: FloatArray, centres: FloatArray, sigma2: FloatArray) -> FloatArray:
-    """Normalised Gaussian activations phi_i(x), basis axis first: shape centres.shape + xs.shape.
-
-    Args:
-        xs: phases, shape (n,).
-        centres: kernel centres, shape (..., n_basis); sigma2 likewise.
-
-    Computed as a softmax of the log-activations: the same function where the activations are
-    representable, and still finite (the nearest kernel dominates) where they all underflow.
-    The basis axis comes first so that the reductions over it are elementwise over long arrays.
-    """
-    c = np.moveaxis(centres, -1, 0)[..., None]
-    s2 = np.moveaxis(sigma2, -1, 0)[..., None]
-    logits = (xs - c) ** 2
-    logits *= -0.5 / s2
-    logits -= logits.max(axis=0)
-    w = np.exp(logits, out=logits)
-    w /= w.sum(axis=0)
-    return np.moveaxis(w, 0, -2)
-
-
-def _check_n_basis(n_basis: Any) -> int:
-    if isinstance(n_basis, bool) or not isinstance(n_basis, int | np.integer) or n_basis < 1:
-        raise ValueError(f"n_basis must be an integer >= 1, got {n_basis!r}")
-    return int(n_basis)
-
-
-def minimum_jerk(
-    y0: ArrayLike, g: ArrayLike, duration: float, ts: ArrayLike
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Minimum-jerk straight-line move from y0 to g, analytic.
-
-    Args:
-        y0: start, shape (n_dims,) (a scalar is one dimension).
-        g: goal, shape (n_dims,).
-        duration: movement time T [s]; before t = 0 the move rests at y0, after T at g.
-        ts: sample times [s], shape (n_ticks,).
-
-    Returns:
-        positions, velocities [/s], accelerations [/s^2], each shape (n_ticks, n_dims).
-    """
-    y0 = np.atleast_1d(_to_float("y0", y0))
-    if y0.ndim != 1:
-        raise ValueError(f"y0 has shape {_fmt_shape(y0.shape)}, expected (n_dims,)")
-    y0 = _as_float_array("y0", y0, y0.shape, "(n_dims,)")
-    g = _as_float_array("g", np.atleast_1d(_to_float("g", g)), y0.shape, "(n_dims,) like y0")
-    duration = _positive_duration("duration", duration)
-    ts = _to_float("ts", ts)
-    if ts.ndim != 1:
-        raise ValueError(f"ts has shape {_fmt_shape(ts.shape)}, expected (n_ticks,)")
-    ts = _as_float_array("ts", ts, ts.shape, "(n_ticks,)")
-    # Clipping s holds the ends: velocity and acceleration vanish at s = 0 and s = 1.
-    s = np.clip(ts / duration, 0.0, 1.0)[:, None]
-    amp = g - y0
-    pos = y0 + amp * s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
-    vel = amp * s**2 * (30.0 - 60.0 * s + 30.0 * s**2) / duration
-    acc = amp * s * (60.0 - 180.0 * s + 120.0 * s**2) / duration**2
-    return pos, vel, acc
