@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-if TYPE_CHECKING:  # the recording's module imports the simulator; scenarios import this one
-    from mtof_gym.sim.simulator import Recording
+if TYPE_CHECKING:  # a type only: the scenario parser imports this module, and needs no MuJoCo
+    from mtof_gym.sim.recording import Recording
 
 __all__ = [
     "BALANCE_BAND",

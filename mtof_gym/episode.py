@@ -26,7 +26,8 @@ from mtof_gym.cost import (
 from mtof_gym.robots.assets import assets
 from mtof_gym.scenarios.scenario import Scenario
 from mtof_gym.scenarios.success import REACHED, episode_success, outcomes
-from mtof_gym.sim.simulator import Recording, SimulationConfig, Simulator
+from mtof_gym.sim.recording import Recording
+from mtof_gym.sim.simulator import SimulationConfig, Simulator
 from mtof_gym.tasks.dmp import DEFAULT_N_BASIS, DMP
 from mtof_gym.tasks.minimum_jerk import minimum_jerk
 

@@ -13,7 +13,7 @@ import pytest
 from mtof_gym.errors import ScenarioError
 from mtof_gym.run.evaluators import evaluate_action
 from mtof_gym.scenarios.parser import parse_scenario
-from mtof_gym.sim.simulator import Recording
+from mtof_gym.sim.recording import Recording
 
 
 class KillWorkerOnce:

@@ -13,7 +13,8 @@ from mtof_gym.control.controller import (
     WholeBodyController,
 )
 from mtof_gym.episode import AT_STOP, torso_margins
-from mtof_gym.sim.simulator import Recording, SimulationConfig, Simulator
+from mtof_gym.sim.recording import Recording
+from mtof_gym.sim.simulator import SimulationConfig, Simulator
 
 NO_SETTLE = SimulationConfig(settle=0.0)
 

@@ -22,7 +22,7 @@ from gymnasium.utils.env_checker import check_env, data_equivalence
 import mtof_gym
 from mtof_gym.env import MultiTaskEnv
 from mtof_gym.render import RenderUnavailable
-from mtof_gym.sim.simulator import Recording
+from mtof_gym.sim.recording import Recording
 from mtof_gym.tasks.dmp import DMP
 from mtof_gym.tasks.minimum_jerk import minimum_jerk
 

@@ -13,14 +13,8 @@ import pytest
 
 import mtof_gym.sim.simulator as simulation
 from mtof_gym.cost import compatibility_cost
-from mtof_gym.sim.simulator import (
-    MAX_CONTACTS,
-    TORSO_COLUMNS,
-    Recording,
-    SimulationConfig,
-    Simulator,
-    _Ticks,
-)
+from mtof_gym.sim.recording import MAX_CONTACTS, TORSO_COLUMNS, Recording, TickBuffer
+from mtof_gym.sim.simulator import SimulationConfig, Simulator
 
 SHORT = SimulationConfig(settle=0.1)
 LEFT_GOAL = np.array([0.30, 0.15, 0.70])  # reachable: 10 cm forward and up of the left palm
@@ -152,7 +146,7 @@ def test_recorded_contact_forces_match_mujoco(standing_sim):
             if body in bodies:
                 mujoco.mj_contactForce(m, d, i, force)
                 expected[k] += force[0]
-    buf = _Ticks(sim, 1)
+    buf = TickBuffer(sim, 1)
     buf.read_contacts(d, 0)
     rec = buf.recording(sim, np.zeros((0, 1, 3, 3)), 1)
     got = rec.contact_force[0]

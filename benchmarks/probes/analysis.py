@@ -31,7 +31,8 @@ from mtof_gym.cost import compatibility_cost
 from mtof_gym.episode import REACHED, EpisodeResult
 from mtof_gym.robots.assets import assets, build_placo_robot, import_placo
 from mtof_gym.robots.spec import DEFAULT_ROBOT
-from mtof_gym.sim.simulator import Recording, SimulationConfig, Simulator
+from mtof_gym.sim.recording import Recording
+from mtof_gym.sim.simulator import SimulationConfig, Simulator
 
 __all__ = [
     "END_MARGIN",
