@@ -27,7 +27,7 @@ from mtof_gym.registration import (
     LEGACY_IDS,
     SCENARIO_IDS,
 )
-from mtof_gym.robots.spec import load_robot, robot_files
+from mtof_gym.robots.robot_files import load_robot, robot_files
 from mtof_gym.scenarios.files import load_scenario, scenario_files
 from mtof_gym.scenarios.scenario import Scenario
 

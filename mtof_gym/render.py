@@ -19,8 +19,8 @@ import mujoco
 import numpy as np
 
 from mtof_gym.errors import RenderUnavailable, VideoUnavailable
+from mtof_gym.robots.robot_files import load_robot
 from mtof_gym.robots.scene import build_mujoco_model
-from mtof_gym.robots.spec import load_robot
 from mtof_gym.robots.urdf import clean_urdf
 
 __all__ = [

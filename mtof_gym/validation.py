@@ -3,8 +3,9 @@ file's place, the bad key or value, and what is expected."""
 
 from __future__ import annotations
 
+import difflib
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 if sys.version_info >= (3, 11):
@@ -12,7 +13,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["check_keys", "read_toml"]
+__all__ = ["check_keys", "close_matches", "read_toml"]
 
 
 def read_toml(path: Path, error: type[ValueError]) -> dict:
@@ -41,3 +42,11 @@ def check_keys(
     missing = sorted(required - set(table))
     if missing:
         raise error(f"{where}: missing key(s) {missing}; required keys: {sorted(required)}")
+
+
+def close_matches(name: str, choices: Sequence[str], what: str) -> str:
+    """The tail of an unknown-name message: close matches, or every choice if they are few."""
+    if len(choices) <= 40:
+        return f"valid {what}: {sorted(choices)}"
+    near = difflib.get_close_matches(name, choices, n=5, cutoff=0.5)
+    return f"close {what}: {near}" if near else f"none of the {len(choices)} {what} is close"

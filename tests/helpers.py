@@ -113,7 +113,7 @@ def robot_or_skip(name: str):
     (``importlib.metadata`` says so); any other failure to build the robot fails the test.
     """
     from mtof_gym.robots.assets import assets
-    from mtof_gym.robots.spec import load_robot
+    from mtof_gym.robots.robot_files import load_robot
 
     spec = load_robot(name)
     if spec.distribution is not None:

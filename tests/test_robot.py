@@ -14,8 +14,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from mtof_gym.errors import RobotError
 from mtof_gym.robots.assets import assets, build_placo_robot
-from mtof_gym.robots.spec import DEFAULT_ROBOT, RobotError, robot_files
+from mtof_gym.robots.robot_files import robot_files
+from mtof_gym.robots.spec import DEFAULT_ROBOT
 from mtof_gym.sim.state_map import initial_state, state_map
 
 TOL = 1e-9

@@ -1,4 +1,5 @@
-"""Tests of mtof_gym.robots.spec: the robot files, their registry and their validation messages.
+"""Tests of mtof_gym.robots.spec and robot_files: the robot files, their registry and their
+validation messages.
 
 A robot file is read without its model; :func:`mtof_gym.robots.assets.assets` then checks its names
 against the URDF. Each error names the file, the key and the valid choices (or what to install).
@@ -14,17 +15,10 @@ from pathlib import Path
 import pytest
 
 import mtof_gym
+from mtof_gym.errors import RobotError
 from mtof_gym.robots.assets import assets
-from mtof_gym.robots.spec import (
-    DEFAULT_ROBOT,
-    SOLE_KINDS,
-    RobotError,
-    RobotSpec,
-    SoleRectangle,
-    load_robot,
-    parse_robot,
-    robot_files,
-)
+from mtof_gym.robots.robot_files import load_robot, parse_robot, robot_files
+from mtof_gym.robots.spec import DEFAULT_ROBOT, SOLE_KINDS, RobotSpec, SoleRectangle
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -16,7 +16,7 @@ from helpers import scenario_raises as raises
 import mtof_gym
 from mtof_gym.errors import ReachWarning, ScenarioError
 from mtof_gym.robots.reach import measure_palm_reach
-from mtof_gym.robots.spec import load_robot, robot_files
+from mtof_gym.robots.robot_files import load_robot, robot_files
 from mtof_gym.scenarios.files import load_scenario, scenario_data, scenario_files
 from mtof_gym.scenarios.parser import parse_scenario
 from mtof_gym.scenarios.reach import check_reach

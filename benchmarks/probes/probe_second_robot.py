@@ -41,7 +41,7 @@ from variants import CONTROLLER_VARIANTS
 
 from mtof_gym.control.controller import ControllerConfig
 from mtof_gym.robots.assets import RobotAssets, assets, build_placo_robot
-from mtof_gym.robots.spec import robot_files
+from mtof_gym.robots.robot_files import robot_files
 from mtof_gym.sim.simulator import SimulationConfig, Simulator
 from mtof_gym.sim.state_map import initial_state, state_map
 from mtof_gym.tasks.minimum_jerk import minimum_jerk

@@ -6,15 +6,8 @@ builds them and the placo model once per process. The state map between the two 
 vectors is the simulator's (:mod:`mtof_gym.sim.state_map`).
 """
 
-from mtof_gym.robots.spec import (
-    COM_KEY,
-    DEFAULT_ROBOT,
-    SIDES,
-    PalmReach,
-    RobotSpec,
-    load_robot,
-    robot_files,
-)
+from mtof_gym.robots.robot_files import load_robot, robot_files
+from mtof_gym.robots.spec import COM_KEY, DEFAULT_ROBOT, SIDES, PalmReach, RobotSpec
 
 __all__ = [
     "COM_KEY",

@@ -20,10 +20,12 @@ import mujoco
 import numpy as np
 
 from mtof_gym.errors import RobotError
+from mtof_gym.robots.robot_files import load_robot
 from mtof_gym.robots.scene import build_mujoco_model
-from mtof_gym.robots.spec import DEFAULT_ROBOT, RobotSpec, close_matches, load_robot
+from mtof_gym.robots.spec import DEFAULT_ROBOT, RobotSpec
 from mtof_gym.robots.standing import standing_configuration
 from mtof_gym.robots.urdf import FootContact, clean_urdf
+from mtof_gym.validation import close_matches
 
 __all__ = ["RobotAssets", "assets", "build_placo_robot", "import_placo"]
 
@@ -124,8 +126,8 @@ def assets(robot: str = DEFAULT_ROBOT) -> RobotAssets:
     """Load (once per process) a robot's cleaned URDF, its names checked, and its standing pose.
 
     Args:
-        robot: the name of a shipped robot file (:func:`mtof_gym.robots.spec.robot_files`) or the
-            path of a robot file.
+        robot: the name of a shipped robot file
+            (:func:`mtof_gym.robots.robot_files.robot_files`) or the path of a robot file.
 
     Raises:
         RobotError: unknown robot (the message lists the shipped ones), its model not installed

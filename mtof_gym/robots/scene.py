@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 
 from mtof_gym.errors import RobotError
-from mtof_gym.robots.spec import close_matches
+from mtof_gym.validation import close_matches
 
 __all__ = ["build_mujoco_model"]
 

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mtof_gym.errors import RobotError
-from mtof_gym.robots.spec import RobotSpec, SoleRectangle, close_matches
+from mtof_gym.robots.spec import RobotSpec, SoleRectangle
+from mtof_gym.validation import close_matches
 
 __all__ = ["FootContact", "clean_urdf"]
 

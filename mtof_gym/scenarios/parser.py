@@ -13,7 +13,8 @@ import numpy as np
 
 from mtof_gym.cost import DEFAULT_COST, check_cost
 from mtof_gym.errors import RobotError, ScenarioError
-from mtof_gym.robots.spec import COM_KEY, DEFAULT_ROBOT, RobotSpec, load_robot, robot_files
+from mtof_gym.robots.robot_files import load_robot, robot_files
+from mtof_gym.robots.spec import COM_KEY, DEFAULT_ROBOT, RobotSpec
 from mtof_gym.scenarios import reach
 from mtof_gym.scenarios.scenario import (
     INSTANCE_RADIUS,

@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 
 from mtof_gym.errors import ReachWarning
-from mtof_gym.robots.spec import load_robot
+from mtof_gym.robots.robot_files import load_robot
 from mtof_gym.scenarios.scenario import Scenario
 
 __all__ = ["check_reach", "warn_unreachable"]

@@ -86,7 +86,7 @@ class Scenario:
         id: Gymnasium id (e.g. "MTOF-Configuration-v2").
         description: one line for humans.
         tasks: the tasks, in optimiser-vector order.
-        robot: the robot's name (a robot file, :func:`mtof_gym.robots.spec.robot_files`).
+        robot: the robot's name (a robot file, :func:`mtof_gym.robots.robot_files.robot_files`).
         hold: time after the longest task before the episode ends [s].
         deactivation: remove a task from the QP once its duration is over and its point (palm,
             frame or CoM) is within ``deactivation_margin`` of the goal (test case 2, second
