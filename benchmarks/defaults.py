@@ -71,9 +71,8 @@ def _popsize(name: str, popsize: int | None, env_id: str) -> int:
 
 def run_one(env_id: str, instance: int, candidate: str, workers: int) -> dict:
     """One study run (resumed from its checkpoint if it has one); its summary row."""
-    import pandas as pd
-
     from mtof_gym.run.optimize import run_optimization
+    from mtof_gym.run.readers import read_results
 
     name, popsize = CANDIDATES[candidate]
     popsize = _popsize(name, popsize, env_id)
@@ -84,8 +83,8 @@ def run_one(env_id: str, instance: int, candidate: str, workers: int) -> dict:
         resume=(out / "checkpoint.json").is_file(), progress=False,
         env_kwargs={"instance": instance, "compatibility": False},
     )  # fmt: skip
-    rows = pd.read_csv(result.results_path)
-    hit = rows[rows["success"].astype(str) == "True"]
+    rows = read_results(result.out)
+    hit = rows[rows["success"].astype(bool)]
     first = int(hit["evaluation"].min()) if len(hit) else None
     return {
         "scenario": env_id, "instance": instance, "candidate": candidate,

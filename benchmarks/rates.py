@@ -177,7 +177,7 @@ def solution_probes(qp: float, dt: float, options: dict | None = None) -> list[d
     import gymnasium as gym
 
     import mtof_gym  # noqa: F401
-    from mtof_gym.run.rundir import load_params
+    from mtof_gym.run.readers import load_params
 
     rows = []
     for name, file, solution in committed_solutions():

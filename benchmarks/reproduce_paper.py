@@ -133,13 +133,15 @@ def fig5(out: Path, figdir: Path) -> Path:
     """Cost of the mean vs update of the three optimisations."""
     import matplotlib.pyplot as plt
 
+    from mtof_gym.run.readers import read_results
+
     fig, ax = plt.subplots(figsize=(6.4, 4), dpi=110)
     for name, (env_id, kwargs) in RUNS.items():
         csv = out / name / "results.csv"
         if not csv.exists():
             continue
-        df = pd.read_csv(csv)
-        mean = df[df.is_mean.astype(str).str.lower() == "true"].groupby("update")["cost"].last()
+        df = read_results(csv)
+        mean = df[df["is_mean"].astype(bool)].groupby("update")["cost"].last()
         label = env_id + (" (eq. 10 alone)" if kwargs else "")
         ax.plot(mean.index, mean.values, "o-", ms=3, label=label)
     ax.set(
@@ -265,9 +267,11 @@ def _row(name: str, case: str, s: dict, df: pd.DataFrame) -> dict:
 
 def table(out: Path, summaries: dict, figdir: Path) -> Path:
     """One row per run and case; "reached" by the scenario's own rule."""
+    from mtof_gym.run.readers import read_results
+
     rows = []
     for name in RUNS:
-        df = pd.read_csv(out / name / "results.csv")
+        df = read_results(out / name)
         for case in CASES:
             if case in summaries[name]:
                 rows.append(_row(name, case, summaries[name][case], df))

@@ -108,12 +108,13 @@ def run_dir(out: Path, job: tuple) -> Path:
 
 def finished(path: Path, budget: int) -> bool:
     """The run in ``path`` is over: its budget spent, or a success found."""
-    from mtof_gym.run.rundir import CHECKPOINT, load_checkpoint
+    from mtof_gym.run.readers import load_checkpoint, read_results
+    from mtof_gym.run.rundir import CHECKPOINT
 
     if not (path / CHECKPOINT).is_file():
         return False
-    done = pd.read_csv(path / "results.csv")
-    return _over(load_checkpoint(path)["update"], _truthy(done["success"]).any(), budget)
+    done = read_results(path)
+    return _over(load_checkpoint(path)["update"], bool(done["success"].any()), budget)
 
 
 def _over(update: int, solved: bool, budget: int) -> bool:
@@ -162,9 +163,9 @@ def run_one(args: tuple) -> pd.DataFrame | None:
             seed=seed, backend="serial", out=path, resume=True, progress=False,
             stop_on_success=True, env_kwargs={"instance": instance, "compatibility": False},
         )  # fmt: skip
-    from mtof_gym.run.rundir import load_checkpoint
+    from mtof_gym.run.readers import load_checkpoint, read_results
 
-    df = pd.read_csv(path / "results.csv")
+    df = read_results(path)
     return pd.DataFrame(
         {
             "scenario": env_id,
@@ -173,9 +174,9 @@ def run_one(args: tuple) -> pd.DataFrame | None:
             "seed": seed,
             "rollouts": df["evaluation"].astype(int),
             "update": df["update"].astype(int),
-            "is_mean": _truthy(df["is_mean"]),
+            "is_mean": df["is_mean"].astype(bool),
             "cost": df["cost"].astype(float),
-            "success": _truthy(df["success"]),
+            "success": df["success"].astype(bool),
             "wall_time": df["wall_time"].astype(float),
             # The machine the run was made on (a suite may be finished on another).
             "platform": load_checkpoint(path)["versions"]["platform"],

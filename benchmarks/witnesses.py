@@ -52,7 +52,8 @@ import numpy as np
 import optimizers
 from mtof_gym.run.backends import make_evaluator
 from mtof_gym.run.evaluators import EnvSpec
-from mtof_gym.run.rundir import load_params, plain_json
+from mtof_gym.run.readers import load_params
+from mtof_gym.run.rundir import plain_json
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "envs" / "witnesses"

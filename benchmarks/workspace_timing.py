@@ -103,7 +103,7 @@ def sequences(env: Any, delays: Sequence[float] = DELAYS) -> list[dict]:
 
 def flatness(env: Any, run_dirs: Sequence[Path]) -> list[dict]:
     """Each run's mean as is, with the right task restored, and with the left task restored."""
-    from mtof_gym.run.rundir import load_params
+    from mtof_gym.run.readers import load_params
 
     rows = []
     for run in run_dirs:

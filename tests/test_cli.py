@@ -241,7 +241,7 @@ def test_a_stopped_run_ends_its_workers_and_keeps_its_checkpoint(
 
     import psutil
 
-    from mtof_gym.run.rundir import load_checkpoint
+    from mtof_gym.run.readers import load_checkpoint
 
     out = tmp_path / "run"
     argv = ["optimize", "MTOF-Scenario-v1", "--scenario", scenario, "--env", "settle=0.1"]

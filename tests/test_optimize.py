@@ -25,7 +25,8 @@ from mtof_gym.run.compatibility import compatibility_threshold, interference_tab
 from mtof_gym.run.evaluators import EnvSpec, SerialEvaluator
 from mtof_gym.run.optimize import run_optimization as _run_optimization
 from mtof_gym.run.process_backend import ProcessEvaluator
-from mtof_gym.run.rundir import CHECKPOINT, PARAMS, RESULTS, load_checkpoint, load_params
+from mtof_gym.run.readers import load_checkpoint, load_params, read_results
+from mtof_gym.run.rundir import CHECKPOINT, PARAMS, RESULTS
 from mtof_gym.run.settings import DEFAULT_SIGMA, default_out, sigma_vector
 
 
@@ -72,8 +73,10 @@ def test_tiny_run_records_costs_and_files(serial_run):
     assert result.best is not None and result.best.cost <= result.history["cost_best_sample"].min()
     assert list(result.history["update"]) == [0, 1, 2]
 
-    df = pd.read_csv(result.results_path)
+    df = read_results(result.out)  # the one reader of results.csv
+    assert df.equals(read_results(result.results_path))
     assert len(df) == result.evaluations
+    assert df["is_mean"].dtype == bool and df["success"].dtype == bool
     assert list(df["evaluation"]) == list(range(1, len(df) + 1))
     assert list(df["update"]) == [0] + [1] * 4 + [2] * 4
     assert list(df["sample"]) == [-1, 0, 1, 2, -1, 0, 1, 2, -1]
@@ -683,3 +686,11 @@ def test_a_shipped_ids_tasks_alone_run_through_the_generic_id_at_its_instance():
     assert task.name == "right_hand"
     assert task.goal == scenario.task("right_hand").goal  # instance 2's goal, moved once
     restricted.close()
+
+
+def test_read_results_names_what_is_wrong(tmp_path):
+    with pytest.raises(OptimizationError, match=r"no results\.csv"):
+        read_results(tmp_path)
+    (tmp_path / "results.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(OptimizationError, match=r"missing columns \['cost', 'evaluation'"):
+        read_results(tmp_path)

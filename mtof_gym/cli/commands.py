@@ -145,7 +145,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from mtof_gym.run.evaluators import evaluate_action
-    from mtof_gym.run.rundir import load_params
+    from mtof_gym.run.readers import load_params
 
     if args.id not in ENV_ID_CHOICES:  # before reading --params, for the clearer message
         _env_kwargs(args)

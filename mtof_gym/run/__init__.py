@@ -4,7 +4,7 @@ checkpoints, the MTOF loop, the compatibility threshold, the restore step, plots
 from mtof_gym.run.backends import make_evaluator
 from mtof_gym.run.evaluators import EnvSpec, Evaluator, evaluate_action
 from mtof_gym.run.optimize import RunResult, run_optimization
-from mtof_gym.run.rundir import load_checkpoint, load_params
+from mtof_gym.run.readers import load_checkpoint, load_params
 
 __all__ = [
     "EnvSpec",

@@ -44,14 +44,8 @@ from mtof_gym.run.evaluators import EnvSpec, Episode, Evaluator, available_cores
 from mtof_gym.run.outcome import BestEvaluated, StopAtRollouts, StopAtSuccess, StopAtTarget
 from mtof_gym.run.progress import ProgressBar, mean_columns
 from mtof_gym.run.provenance import check_scenario_unchanged, scenario_source
-from mtof_gym.run.rundir import (
-    CHECKPOINT,
-    FORMAT_VERSION,
-    RESULTS,
-    RunDirectory,
-    RunRecorder,
-    load_checkpoint,
-)
+from mtof_gym.run.readers import load_checkpoint
+from mtof_gym.run.rundir import CHECKPOINT, FORMAT_VERSION, RESULTS, RunDirectory, RunRecorder
 from mtof_gym.run.settings import (
     check_same_settings,
     default_out,

@@ -31,25 +31,15 @@ def plot_results(results: str | os.PathLike, png: str | os.PathLike | None = Non
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import pandas as pd
+
+    from mtof_gym.run.readers import read_results
 
     path = Path(results)
     csv_path = path / RESULTS if path.is_dir() else path
-    if not csv_path.is_file():
-        raise OptimizationError(f"{path}: no results file (expected a run directory or {RESULTS})")
-    try:
-        df = pd.read_csv(csv_path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise OptimizationError(f"{csv_path}: not a readable CSV file ({exc})") from None
-    needed = {"update", "evaluation", "is_mean", "cost"}
-    missing = sorted(needed - set(df.columns))
-    if missing or df.empty:
-        raise OptimizationError(
-            f"{csv_path}: not an mtof results file (missing columns {missing})"
-            if missing
-            else f"{csv_path}: no rows yet"
-        )
-    is_mean = df["is_mean"].astype(str).str.lower() == "true"
+    df = read_results(path)
+    if df.empty:
+        raise OptimizationError(f"{csv_path}: no rows yet")
+    is_mean = df["is_mean"].astype(bool)
     rollouts = df.groupby("update")["evaluation"].max()
     mean_cost = df[is_mean].groupby("update")["cost"].last()
     samples = df[~is_mean]

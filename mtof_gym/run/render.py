@@ -10,7 +10,7 @@ import numpy as np
 from mtof_gym.errors import OptimizationError
 from mtof_gym.render import Renderer, check_video_encoder, timelapse, write_video
 from mtof_gym.run.evaluators import EnvSpec
-from mtof_gym.run.rundir import load_params
+from mtof_gym.run.readers import load_params
 from mtof_gym.run.settings import check_env_id, check_env_kwargs
 
 __all__ = ["render_run"]

@@ -191,12 +191,13 @@ def restore_run(
 
     Raises:
         OptimizationError: unreadable parameters, parameters that do not name their env, or
-            whose scenario changed since the run (see :func:`~mtof_gym.run.rundir.load_params`).
+            whose scenario changed since the run (see :func:`~mtof_gym.run.readers.load_params`).
     """
     from mtof_gym.run.backends import make_evaluator
     from mtof_gym.run.evaluators import EnvSpec
     from mtof_gym.run.provenance import scenario_source, versions
-    from mtof_gym.run.rundir import load_params, write_json_atomic
+    from mtof_gym.run.readers import load_params
+    from mtof_gym.run.rundir import write_json_atomic
     from mtof_gym.run.settings import check_env_kwargs
     from mtof_gym.scenarios.files import scenario_data
 
@@ -250,7 +251,7 @@ def load_or_restore(
     Returns:
         The file's contents (see :func:`restore_run`).
     """
-    from mtof_gym.run.rundir import load_params
+    from mtof_gym.run.readers import load_params
 
     action, _ = load_params(run)
     base = Path(run) if Path(run).is_dir() else Path(run).parent
