@@ -19,7 +19,14 @@ from __future__ import annotations
 import importlib.metadata
 from typing import Any
 
-from mtof_gym.errors import OutdatedScenarioWarning, ReachWarning, RobotError, ScenarioError
+from mtof_gym.errors import (
+    InvalidArgument,
+    MtofError,
+    OutdatedScenarioWarning,
+    ReachWarning,
+    RobotError,
+    ScenarioError,
+)
 from mtof_gym.registration import (
     CURRENT_IDS,
     ENV_ID_CHOICES,
@@ -37,6 +44,8 @@ __all__ = [
     "ENV_ID_CHOICES",
     "LEGACY_IDS",
     "SCENARIO_IDS",
+    "InvalidArgument",
+    "MtofError",
     "OutdatedScenarioWarning",
     "ReachWarning",
     "RobotError",

@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mtof_gym.errors import InvalidArgument
+
 if TYPE_CHECKING:  # a type only: the scenario parser imports this module, and needs no MuJoCo
     from mtof_gym.sim.recording import Recording
 
@@ -96,7 +98,7 @@ def compatibility_cost(
         The cost and its parts.
     """
     if not (np.isfinite(goal_weight) and goal_weight >= 0):
-        raise ValueError(f"goal_weight={goal_weight!r} must be finite and >= 0")
+        raise InvalidArgument(f"goal_weight={goal_weight!r} must be finite and >= 0")
     names = task_names or {key: key for key in rec.tasks}
     per_task: dict[str, tuple[float, float]] = {}
     final: dict[str, float] = {}
@@ -162,18 +164,18 @@ def check_cost(weights: Any, where: str = "cost") -> dict[str, float]:
     """
     valid = ", ".join(COST_TERMS)
     if not isinstance(weights, Mapping) or not weights:
-        raise ValueError(f"{where} must be a non-empty mapping term -> weight; terms: {valid}")
+        raise InvalidArgument(f"{where} must be a non-empty mapping term -> weight; terms: {valid}")
     out: dict[str, float] = {}
     for name, w in weights.items():
         if name not in COST_TERMS:
-            raise ValueError(f"{where}: unknown term {name!r}; valid terms: {valid}")
+            raise InvalidArgument(f"{where}: unknown term {name!r}; valid terms: {valid}")
         if isinstance(w, bool) or not isinstance(w, int | float | np.number):
-            raise ValueError(f"{where}.{name} must be a number >= 0, got {w!r}")
+            raise InvalidArgument(f"{where}.{name} must be a number >= 0, got {w!r}")
         if not (math.isfinite(w) and w >= 0):
-            raise ValueError(f"{where}.{name} must be a finite number >= 0, got {w!r}")
+            raise InvalidArgument(f"{where}.{name} must be a finite number >= 0, got {w!r}")
         out[str(name)] = float(w)
     if not any(out.values()):
-        raise ValueError(f"{where}: every weight is 0; give at least one term a weight > 0")
+        raise InvalidArgument(f"{where}: every weight is 0; give at least one term a weight > 0")
     return out
 
 
@@ -388,10 +390,12 @@ def cost_terms(
             out[name] = balance(rec)
         elif name == "rule":
             if rule_errors is None:
-                raise ValueError("the 'rule' term needs the needed goals' rule errors")
+                raise InvalidArgument("the 'rule' term needs the needed goals' rule errors")
             out[name] = rule_shortfall(rule_errors, rec.termination_reason is None)
         else:
-            raise ValueError(f"unknown cost term {name!r}; valid terms: {', '.join(COST_TERMS)}")
+            raise InvalidArgument(
+                f"unknown cost term {name!r}; valid terms: {', '.join(COST_TERMS)}"
+            )
     return out
 
 

@@ -27,7 +27,7 @@ from mtof_gym.cost import (
 )
 from mtof_gym.defaults import DEFAULT_MARGIN
 from mtof_gym.episode import EpisodeResult, EpisodeRunner
-from mtof_gym.errors import OutdatedScenarioWarning
+from mtof_gym.errors import InvalidArgument, OutdatedScenarioWarning
 from mtof_gym.scenarios.files import load_scenario
 from mtof_gym.scenarios.scenario import Scenario, TaskSpec
 from mtof_gym.sim.simulator import SimulationConfig
@@ -101,16 +101,16 @@ class MultiTaskEnv(gym.Env):
         compatibility: bool = True,
     ) -> None:
         if isinstance(instance, bool) or not isinstance(instance, int) or instance < 1:
-            raise ValueError(
+            raise InvalidArgument(
                 f"instance={instance!r}: expected an integer >= 1 (1: the shipped one)"
             )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
+            raise InvalidArgument(
                 f"render_mode={render_mode!r}; expected None or one of "
                 f"{self.metadata['render_modes']}"
             )
         if not (np.isfinite(goal_noise) and goal_noise >= 0):
-            raise ValueError(f"goal_noise={goal_noise!r} must be a finite distance >= 0 [m]")
+            raise InvalidArgument(f"goal_noise={goal_noise!r} must be a finite distance >= 0 [m]")
         sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         sc = _variant(sc, deactivation, deactivation_margin, cost, instance)
         options = dict(controller_options or {})
@@ -181,13 +181,13 @@ class MultiTaskEnv(gym.Env):
         arr = np.asarray(action, dtype=float)
         dim = self.parameters.dim
         if arr.shape != (dim,):
-            raise ValueError(
+            raise InvalidArgument(
                 f"{name} has shape {arr.shape}, expected ({dim},): the concatenated DMP "
                 f"parameters of {len(self._optimised)} task(s), groups {list(self.param_groups)}"
             )
         if not np.all(np.isfinite(arr)):
             idx = np.flatnonzero(~np.isfinite(arr))[:5].tolist()
-            raise ValueError(f"{name} must be finite; non-finite entries at indices {idx}")
+            raise InvalidArgument(f"{name} must be finite; non-finite entries at indices {idx}")
         return arr
 
     # ------------------------------------------------------------------ gym API
@@ -203,7 +203,9 @@ class MultiTaskEnv(gym.Env):
         if options:
             unknown = sorted(set(options) - {"goals"})
             if unknown:
-                raise ValueError(f"unknown reset option(s) {unknown}; valid options: ['goals']")
+                raise InvalidArgument(
+                    f"unknown reset option(s) {unknown}; valid options: ['goals']"
+                )
         goals = {}
         if self.goal_noise > 0:
             for i in self._optimised:
@@ -304,7 +306,7 @@ def shipped_env(env_id: str, **kwargs) -> MultiTaskEnv:
         ValueError: ``scenario=`` given (the id would then name a scenario it does not run).
     """
     if "scenario" in kwargs:
-        raise ValueError(
+        raise InvalidArgument(
             f"{env_id} runs its own scenario and takes no scenario={kwargs['scenario']!r}; "
             "use gymnasium.make('MTOF-Scenario-v1', scenario=...) for a scenario file or object"
         )
@@ -330,7 +332,7 @@ def scenario_env(scenario: str | Scenario | None = None, **kwargs) -> MultiTaskE
         ValueError: no ``scenario=``.
     """
     if scenario is None:
-        raise ValueError(
+        raise InvalidArgument(
             "MTOF-Scenario-v1 needs scenario= a scenario TOML file or a Scenario; the shipped "
             "scenarios have ids of their own (mtof list)"
         )
@@ -346,7 +348,7 @@ def legacy_scenario_env(scenario: str | Scenario | None = None, **kwargs) -> Mul
         ValueError: no ``scenario=``.
     """
     if scenario is None:
-        raise ValueError(
+        raise InvalidArgument(
             "MTOF-Scenario-v0 needs scenario= a scenario TOML file or a Scenario; the shipped "
             "scenarios have ids of their own (mtof list)"
         )
@@ -388,7 +390,9 @@ def vector_env(
         **kwargs: the env's options (those of :class:`MultiTaskEnv`).
     """
     if vectorization not in VECTORIZATIONS:
-        raise ValueError(f"vectorization={vectorization!r}; expected one of {list(VECTORIZATIONS)}")
+        raise InvalidArgument(
+            f"vectorization={vectorization!r}; expected one of {list(VECTORIZATIONS)}"
+        )
     make = shipped_env if "env_id" in kwargs else scenario_env
     fns = [functools.partial(make, **kwargs) for _ in range(int(num_envs))]
     cls = gym.vector.SyncVectorEnv if vectorization == "sync" else gym.vector.AsyncVectorEnv

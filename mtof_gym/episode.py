@@ -23,6 +23,7 @@ from mtof_gym.cost import (
     support_margins,
     weighted_cost,
 )
+from mtof_gym.errors import InvalidArgument
 from mtof_gym.robots.assets import assets
 from mtof_gym.scenarios.scenario import Scenario
 from mtof_gym.scenarios.success import REACHED, episode_success, outcomes
@@ -236,9 +237,9 @@ class EpisodeRunner:
     def set_scenario(self, scenario: Scenario) -> None:
         """Switch to a scenario with the same tasks but other goals/starts and refit the DMPs."""
         if tuple(t.key for t in scenario.tasks) != self.simulator.tasks:
-            raise ValueError("set_scenario needs the same tasks, in the same order")
+            raise InvalidArgument("set_scenario needs the same tasks, in the same order")
         if scenario.duration != self.scenario.duration:
-            raise ValueError("set_scenario needs the same episode duration")
+            raise InvalidArgument("set_scenario needs the same episode duration")
         self.scenario = scenario
         self.starts = np.array(
             [
@@ -278,7 +279,7 @@ class EpisodeRunner:
         :meth:`score`)."""
         dmps = self.dmps if dmps is None else tuple(dmps)
         if len(dmps) != len(self.scenario.tasks):
-            raise ValueError(f"got {len(dmps)} DMPs, expected {len(self.scenario.tasks)}")
+            raise InvalidArgument(f"got {len(dmps)} DMPs, expected {len(self.scenario.tasks)}")
         refs = self.references(dmps)
         sc = self.scenario
         deactivation = (

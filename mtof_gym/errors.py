@@ -1,9 +1,19 @@
-"""The errors of the env package, in one place (the optimiser package has its own)."""
+"""The errors of the env package, in one tree (the optimiser package has its own,
+:class:`optimizers.OptimizerError`).
+
+Every error the package raises is an :class:`MtofError`, so a caller (the ``mtof`` command
+among them) catches the whole family at once; each is also the built-in kind it stands for
+(a bad value is a :class:`ValueError`, a failure while running a :class:`RuntimeError`), so
+``except ValueError`` keeps working. Every message names the bad value and what was expected.
+The DMP module (:mod:`mtof_gym.tasks.dmp`) stands alone and raises plain ``ValueError``.
+"""
 
 from __future__ import annotations
 
 __all__ = [
     "BackendUnavailable",
+    "InvalidArgument",
+    "MtofError",
     "OptimizationError",
     "OutdatedScenarioWarning",
     "ReachWarning",
@@ -17,7 +27,16 @@ __all__ = [
 ]
 
 
-class OptimizationError(ValueError):
+class MtofError(Exception):
+    """Base of every error mtof-gym raises."""
+
+
+class InvalidArgument(MtofError, ValueError):
+    """A bad value given to the package (an option, a shape, a name); the message names it and
+    what was expected."""
+
+
+class OptimizationError(MtofError, ValueError):
     """An invalid setting, file or run directory; the message names the valid choices."""
 
 
@@ -29,15 +48,15 @@ class RunDirectoryBusy(OptimizationError):
     """Another process holds the run directory (a run or a resume in progress)."""
 
 
-class WorkerError(RuntimeError):
+class WorkerError(MtofError, RuntimeError):
     """Workers kept dying while evaluating the same batch (more than ``max_restarts`` times)."""
 
 
-class ScenarioError(ValueError):
+class ScenarioError(MtofError, ValueError):
     """A scenario file or value is invalid; the message names the key and the valid choices."""
 
 
-class RobotError(ValueError):
+class RobotError(MtofError, ValueError):
     """A robot file, name or model is invalid or missing; the message names the key and the valid
     choices (or what to install)."""
 
@@ -46,7 +65,7 @@ class ReachWarning(UserWarning):
     """A task's goal or start lies beyond its palm's reach: no episode can get the palm there."""
 
 
-class RenderUnavailable(RuntimeError):
+class RenderUnavailable(MtofError, RuntimeError):
     """Offscreen rendering does not work here (the message says what to install or set)."""
 
 

@@ -18,7 +18,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mtof_gym.errors import RenderUnavailable, VideoUnavailable
+from mtof_gym.errors import InvalidArgument, RenderUnavailable, VideoUnavailable
 from mtof_gym.robots.robot_files import load_robot
 from mtof_gym.robots.scene import build_mujoco_model
 from mtof_gym.robots.urdf import clean_urdf
@@ -102,7 +102,9 @@ class Renderer:
             [span(self.model, self.model.joint(src.joint(j).name).id) for j in range(src.njnt)]
         )
         if not (0 < width <= 1920 and 0 < height <= 1080):
-            raise ValueError(f"render size {width}x{height}: expected at most 1920x1080 pixels")
+            raise InvalidArgument(
+                f"render size {width}x{height}: expected at most 1920x1080 pixels"
+            )
         backend = _ensure_offscreen_backend()
         if "glfw" in backend and not os.environ.get("DISPLAY"):
             raise RenderUnavailable(

@@ -146,3 +146,26 @@ def test_importing_the_package_leaves_the_process_alone():
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
     )
     assert out.stdout.strip() == "None"
+
+
+def test_every_error_of_the_package_is_one_family():
+    """Every exception class mtof_gym defines is an MtofError (the CLI catches that base)."""
+    import inspect
+
+    import mtof_gym.cli.args
+    import mtof_gym.errors
+    from mtof_gym.errors import MtofError
+
+    for module in (mtof_gym.errors, mtof_gym.cli.args):
+        for name, obj in vars(module).items():
+            ours = inspect.isclass(obj) and obj.__module__ == module.__name__
+            if ours and issubclass(obj, Exception) and not issubclass(obj, Warning):
+                assert issubclass(obj, MtofError), name
+    raised = []
+    for path in (ROOT / "mtof_gym").rglob("*.py"):
+        if path.parent.name == "tasks":  # the DMP code stands alone (numpy, scipy, the stdlib)
+            continue
+        text = path.read_text()
+        raised += [f"{path.name}: {w}" for w in ("raise ValueError(", "raise RuntimeError(")
+                   if w in text]  # fmt: skip
+    assert raised == []

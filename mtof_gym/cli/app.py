@@ -13,7 +13,8 @@ from typing import Any
 
 from mtof_gym.cli.args import _one_line, _UsageError
 from mtof_gym.cli.parser import _parser
-from mtof_gym.errors import WorkerError
+from mtof_gym.errors import MtofError
+from optimizers.errors import OptimizerError
 
 
 class _Terminated(KeyboardInterrupt):
@@ -52,7 +53,9 @@ def _run(args: argparse.Namespace) -> int:
     except _UsageError as exc:
         print(f"mtof {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except (ValueError, OSError, WorkerError) as exc:  # OptimizationError, ScenarioError, ...
+    # The package's errors are one tree; the optimiser package (its own) and the operating
+    # system (a file that cannot be written) are the two others a command can meet.
+    except (MtofError, OptimizerError, OSError) as exc:
         if os.environ.get("MTOF_DEBUG"):
             raise
         print(f"mtof {args.command}: error: {_one_line(exc)}", file=sys.stderr)

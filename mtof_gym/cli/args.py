@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 import optimizers
+from mtof_gym.errors import MtofError
 from mtof_gym.registration import ENV_ID_CHOICES, GENERIC_ID, GENERIC_IDS
 
 
@@ -25,7 +26,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
 
 
-class _UsageError(ValueError):
+class _UsageError(MtofError, ValueError):
     """A bad command-line value found after parsing (exit status 2)."""
 
 

@@ -6,6 +6,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from mtof_gym.errors import InvalidArgument
+
 __all__ = [
     "CONSTRAINT_FAMILIES",
     "REGULARISATIONS",
@@ -107,21 +109,21 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         if self.regularisation not in REGULARISATIONS:
-            raise ValueError(
+            raise InvalidArgument(
                 f"regularisation={self.regularisation!r} is not valid; expected one of "
                 f"{list(REGULARISATIONS)}"
             )
         if self.torque_reference not in TORQUE_REFERENCES:
-            raise ValueError(
+            raise InvalidArgument(
                 f"torque_reference={self.torque_reference!r} is not valid; expected one of "
                 f"{list(TORQUE_REFERENCES)}"
             )
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, float) and not np.isfinite(value):
-                raise ValueError(f"{f.name}={value!r} must be finite")
+                raise InvalidArgument(f"{f.name}={value!r} must be finite")
             if isinstance(value, float) and value < 0:
-                raise ValueError(f"{f.name}={value!r} must be >= 0")
+                raise InvalidArgument(f"{f.name}={value!r} must be >= 0")
 
     @classmethod
     def from_dict(cls, values: dict) -> ControllerConfig:
@@ -129,7 +131,7 @@ class ControllerConfig:
         valid = [f.name for f in fields(cls)]
         unknown = sorted(set(values) - set(valid))
         if unknown:
-            raise ValueError(f"unknown controller option(s) {unknown}; valid options: {valid}")
+            raise InvalidArgument(f"unknown controller option(s) {unknown}; valid options: {valid}")
         return cls(
             **{
                 k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v

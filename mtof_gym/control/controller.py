@@ -57,6 +57,7 @@ from mtof_gym.control.limits import LimitAvoidance
 from mtof_gym.control.regularisation import JointDamping, TorqueRate
 from mtof_gym.control.standing import Standing
 from mtof_gym.control.tasks import ScenarioTasks, check_task_keys
+from mtof_gym.errors import InvalidArgument
 from mtof_gym.robots.assets import RobotAssets, build_placo_robot, import_placo
 from mtof_gym.robots.spec import COM_KEY
 
@@ -205,7 +206,7 @@ class WholeBodyController:
         """Relax constraint families of the QP for the ``with`` block, then put them back."""
         unknown = sorted(set(families) - set(CONSTRAINT_FAMILIES))
         if unknown:
-            raise ValueError(
+            raise InvalidArgument(
                 f"unknown constraint family {unknown}; expected among {list(CONSTRAINT_FAMILIES)}"
             )
         solver, cfg = self.solver, self.config

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from mtof_gym.control.config import ControllerConfig
+from mtof_gym.errors import InvalidArgument
 from mtof_gym.robots.assets import RobotAssets
 
 __all__ = ["LimitAvoidance"]
@@ -27,7 +28,7 @@ class LimitAvoidance:
         joints = robot.torso_joints if config.limit_joints is None else config.limit_joints
         for name in joints:
             if name not in robot.joint_names:
-                raise ValueError(
+                raise InvalidArgument(
                     f"limit_joints: unknown joint {name!r}; expected names among "
                     f"{list(robot.joint_names)}"
                 )

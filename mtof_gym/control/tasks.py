@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mtof_gym.errors import InvalidArgument
 from mtof_gym.robots.assets import RobotAssets
 from mtof_gym.robots.spec import COM_KEY
 
@@ -78,6 +79,6 @@ def check_task_keys(robot: RobotAssets, keys: tuple[str, ...]) -> None:
     valid = [*robot.frames, COM_KEY]
     for key in keys:
         if key not in valid:
-            raise ValueError(f"unknown task {key!r}; expected one of {valid}")
+            raise InvalidArgument(f"unknown task {key!r}; expected one of {valid}")
     if len(set(keys)) != len(keys):
-        raise ValueError(f"task keys must be unique, got {list(keys)}")
+        raise InvalidArgument(f"task keys must be unique, got {list(keys)}")

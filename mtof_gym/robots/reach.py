@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mtof_gym.errors import InvalidArgument
 from mtof_gym.robots.spec import PalmReach
 
 if TYPE_CHECKING:
@@ -64,7 +65,7 @@ def measure_palm_reach(robot: RobotAssets, frame: str) -> PalmReach:
     for contact in contact_frames:
         for joint in (*palm_chain, *joints_above(contact)):
             if not model.joints[joint].shortname().startswith("JointModelR"):
-                raise ValueError(
+                raise InvalidArgument(
                     f"joint {model.names[joint]!r} is not revolute: the chain bound needs every "
                     "joint's origin on its axis"
                 )

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from mtof_gym.defaults import DEFAULT_TOLERANCE
-from mtof_gym.errors import OptimizationError
+from mtof_gym.errors import InvalidArgument, OptimizationError
 
 __all__ = [
     "DEFAULT_TOLERANCE",
@@ -118,10 +118,12 @@ def restore_unneeded(
     """
     action = np.asarray(action, dtype=float).copy()
     if not (np.isfinite(tolerance) and tolerance >= 0):
-        raise ValueError(f"tolerance={tolerance!r}: expected a finite number >= 0")
+        raise InvalidArgument(f"tolerance={tolerance!r}: expected a finite number >= 0")
     for name, sl in slices.items():
         if not (0 <= sl.start < sl.stop <= action.size):
-            raise ValueError(f"task {name!r}: slice {sl} outside an action of size {action.size}")
+            raise InvalidArgument(
+                f"task {name!r}: slice {sl} outside an action of size {action.size}"
+            )
     if initial_record is None:
         initial_record = evaluate([action])[0]
     best, record = action, initial_record

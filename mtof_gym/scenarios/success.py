@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtof_gym.errors import InvalidArgument
+
 __all__ = ["REACHED", "RULES", "SETTLE_WINDOW", "TaskOutcome", "episode_success", "outcomes"]
 
 #: A goal is within reach when the task's point is closer to it than this [m].
@@ -89,7 +91,7 @@ def outcomes(
         ValueError: unknown rule (the message lists the valid ones).
     """
     if rule not in RULES:
-        raise ValueError(f"unknown success rule {rule!r}; valid rules: {', '.join(RULES)}")
+        raise InvalidArgument(f"unknown success rule {rule!r}; valid rules: {', '.join(RULES)}")
     out = []
     n = len(t)
     for dist, duration, k_deact in zip(distances, durations, deactivated_at, strict=True):

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from mtof_gym.control.controller import ControllerConfig, WholeBodyController, check_task_keys
+from mtof_gym.errors import InvalidArgument
 from mtof_gym.robots.assets import RobotAssets
 from mtof_gym.robots.spec import COM_KEY, SIDES
 from mtof_gym.sim.recording import Recording, TickBuffer
@@ -54,17 +55,17 @@ class SimulationConfig:
         for name in ("physics_dt", "control_period"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name}={value!r} must be a positive finite time [s]")
+                raise InvalidArgument(f"{name}={value!r} must be a positive finite time [s]")
         ratio = self.control_period / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(
+            raise InvalidArgument(
                 f"control_period={self.control_period!r} must be a positive multiple of "
                 f"physics_dt={self.physics_dt!r}"
             )
         if not (np.isfinite(self.settle) and self.settle >= 0):
-            raise ValueError(f"settle={self.settle!r} must be a finite time >= 0 [s]")
+            raise InvalidArgument(f"settle={self.settle!r} must be a finite time >= 0 [s]")
         if self.fall_height is not None and not np.isfinite(self.fall_height):
-            raise ValueError(
+            raise InvalidArgument(
                 f"fall_height={self.fall_height!r} must be a finite height [m] or None"
             )
 
@@ -173,7 +174,7 @@ class Simulator:
         if start is not None:
             start = np.asarray(start, dtype=float)
             if start.shape != self._q.shape or not np.all(np.isfinite(start)):
-                raise ValueError(
+                raise InvalidArgument(
                     f"start has shape {start.shape} (finite: {bool(np.all(np.isfinite(start)))}),"
                     f" expected a finite configuration of shape {self._q.shape}"
                 )
@@ -198,16 +199,18 @@ class Simulator:
         refs = np.asarray(references, dtype=float)
         n_tasks = len(self.tasks)
         if refs.ndim != 4 or refs.shape[0] != n_tasks or refs.shape[2:] != (3, 3):
-            raise ValueError(
+            raise InvalidArgument(
                 f"references have shape {refs.shape}, expected (n_tasks={n_tasks}, n_ticks, 3, 3)"
             )
         if not np.all(np.isfinite(refs)):
             bad = np.argwhere(~np.isfinite(refs))[0]
-            raise ValueError(f"references contain a non-finite value at index {tuple(bad)}")
+            raise InvalidArgument(f"references contain a non-finite value at index {tuple(bad)}")
         deactivation = deactivation or {}
         unknown = sorted(set(deactivation) - set(self.tasks))
         if unknown:
-            raise ValueError(f"deactivation for unknown task(s) {unknown}; tasks: {self.tasks}")
+            raise InvalidArgument(
+                f"deactivation for unknown task(s) {unknown}; tasks: {self.tasks}"
+            )
         return refs, deactivation
 
     def rollout(
