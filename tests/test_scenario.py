@@ -160,7 +160,7 @@ def test_workspace_scenarios(env_id):
     sc = load_scenario(env_id)
     left, right = sc.task("left_hand"), sc.task("right_hand")
     assert (left.duration, right.duration) == (4.0, 3.0)
-    # At the robot's sides (the exact goals come from benchmarks/find_goals.py).
+    # At the robot's sides (the exact goals come from benchmarks/probes/find_goals.py).
     assert left.goal[1] > 0.4 and right.goal[1] < -0.4
     assert sc.deactivation == (env_id == "MTOF-WorkspaceDeactivation-v1")
     assert sc.deactivation_margin == 0.02

@@ -20,8 +20,8 @@ configuration interference exists at all. For each candidate regularisation (a n
 
 Every run's episode record and every candidate pair go to
 ``<out>/find_goals_<scenario>.json`` (rewritten after each regularisation); the summary prints
-the pairs ending farthest off per regularisation. ``benchmarks/rank_goals.py`` and
-``benchmarks/screen_goals.py`` read that file. Run:
+the pairs ending farthest off per regularisation. ``benchmarks/probes/rank_goals.py`` and
+``benchmarks/probes/screen_goals.py`` read that file. Run:
 
     python benchmarks/probes/find_goals.py --scenario configuration_v2 --workers 2
     python benchmarks/probes/find_goals.py --scenario workspace_v2 --workers 2
@@ -82,7 +82,7 @@ GRIDS = {
         "right": goal_grid((-0.02, -0.05, -0.08), (-0.15, -0.10, -0.05, 0.0), (0.78, 0.82, 0.86)),
     },
     # Round 3: around the pairs of the fine stage that the controller can hold together (the
-    # pelvis held, benchmarks/joint_reach.py): right goals farther behind and lower.
+    # pelvis held, benchmarks/probes/joint_reach.py): right goals farther behind and lower.
     "configuration_v3": {
         "base": "MTOF-Configuration-v0",
         "left": goal_grid((0.33, 0.36, 0.39), (-0.20, -0.15), (0.80, 0.85, 0.90)),

@@ -28,7 +28,7 @@ grid names the interference it looks for (``kind``; configuration unless it says
 Every run's record goes to ``<out>/find_goals_g1_<grid>.json``. One process, serial (a G1
 episode of 4 s takes about 0.6 s here). Run:
 
-    python benchmarks/find_goals_g1.py --grid opposed --pairs 150
+    python benchmarks/probes/find_goals_g1.py --grid opposed --pairs 150
 """
 
 from __future__ import annotations

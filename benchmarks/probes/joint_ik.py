@@ -15,7 +15,7 @@ Only a holdable pair can be solved by reshaping the references: the hold at the 
 episode settles into an equilibrium of the controller, and if none has both palms on their
 goals, no reference leads there. An IK that lets the pelvis turn finds postures the controller
 does not keep (it holds the pelvis orientation): for test case 1's goals of the first releases
-it turned the pelvis by 70 degrees on the hip yaws (``benchmarks/joint_reach.py``).
+it turned the pelvis by 70 degrees on the hip yaws (``benchmarks/probes/joint_reach.py``).
 """
 
 from __future__ import annotations
