@@ -2,11 +2,15 @@
 
 Everything expensive (URDF cleaning, model compilation, env construction) is built once per
 session here or once per module in the test files; episodes are kept short (about 1 s of motion)
-so that the default run stays fast. Long end-to-end runs are marked ``slow``.
+so that the default run stays fast. Long end-to-end runs are marked ``slow``; a test that starts a
+process pool is marked ``processes`` and one that runs a subprocess ``subprocess`` (both found
+from its source at collection), so ``-m "not slow and not processes and not subprocess"`` cuts
+the run further.
 """
 
 from __future__ import annotations
 
+import inspect
 import signal
 from pathlib import Path
 
@@ -112,3 +116,25 @@ def sigint_raises():
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     yield
     signal.signal(signal.SIGINT, previous)
+
+
+#: What in a test's source marks it (see the module's docstring).
+_MARKED_BY = {
+    "processes": ("ProcessEvaluator(", 'backend="process"', '"--backend", "process"',
+                  "ProcessPoolExecutor("),
+    "subprocess": ("subprocess.run(", "subprocess.Popen(", "subprocess.check_"),
+}  # fmt: skip
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        function = getattr(item, "function", None)
+        if function is None:
+            continue
+        try:
+            source = inspect.getsource(function)
+        except (OSError, TypeError):
+            continue
+        for marker, needles in _MARKED_BY.items():
+            if any(n in source for n in needles):
+                item.add_marker(getattr(pytest.mark, marker))

@@ -280,11 +280,26 @@ def test_process_backend_gives_the_serial_costs(tiny_kwargs):
         got = pool.map(actions)
         # A worker killed while idle is replaced at the next batch.
         os.kill(pool.pids[0], signal.SIGKILL)
-        time.sleep(0.5)
+        _wait_until_dead(pool.pids[0])
         again = pool.map(actions[:2])
         assert pool.restarts == 1
     for e, g in zip(expected + expected[:2], got + again, strict=True):
         assert {**e, "wall_time": 0} == {**g, "wall_time": 0}
+
+
+def _wait_until_dead(pid: int, timeout: float = 30.0) -> None:
+    """Until ``pid`` has exited (a zombie not yet reaped counts: it runs no more)."""
+    import psutil
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
+                return
+        except psutil.NoSuchProcess:
+            return
+        time.sleep(0.01)
+    raise AssertionError(f"process {pid} still runs {timeout} s after SIGKILL")
 
 
 def _assert_nothing_of_the_pool_is_left(workers: list[int]) -> None:
