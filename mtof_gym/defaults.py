@@ -7,10 +7,24 @@ from __future__ import annotations
 
 __all__ = [
     "BACKENDS",
+    "DEFAULT_BUDGET",
     "DEFAULT_MARGIN",
+    "DEFAULT_OPTIMIZER",
+    "DEFAULT_POPSIZES",
     "DEFAULT_TOLERANCE",
     "PREVIOUS_QP_SETTINGS",
 ]
+
+DEFAULT_OPTIMIZER = "pibb"
+"""The optimiser ``mtof optimize`` and ``run_optimization`` use by default (chosen by THE
+DEFAULTS RULE of ``benchmarks/defaults.py``, on held-out instances; ``--optimizer pibb`` is the
+paper's)."""
+
+DEFAULT_POPSIZES = {"pibb": 8}
+"""Samples per update by default, per optimiser; one not listed uses its own default."""
+
+DEFAULT_BUDGET: int | None = None
+"""The rollout budget of ``mtof optimize`` by default (None: 15 updates)."""
 
 BACKENDS = ("serial", "process", "ray")
 """Evaluation backends (:mod:`mtof_gym.run.evaluators`)."""

@@ -709,3 +709,17 @@ def test_read_results_names_what_is_wrong(tmp_path):
     (tmp_path / "results.csv").write_text("a,b\n1,2\n")
     with pytest.raises(OptimizationError, match=r"missing columns \['cost', 'evaluation'"):
         read_results(tmp_path)
+
+
+def test_default_popsize_is_the_packages_then_the_optimisers_own():
+    from mtof_gym.defaults import DEFAULT_POPSIZES
+    from mtof_gym.run.settings import default_popsize
+
+    assert default_popsize("cmaes", 5, 120) == 5  # given: kept
+    for name, size in DEFAULT_POPSIZES.items():
+        assert default_popsize(name, None, 120) == size
+    own = {"pibb": 10, "random": 10, "cmaes": 18}  # pycma's 4 + 3 ln(120) = 18.4
+    for name, size in own.items():
+        if name not in DEFAULT_POPSIZES:
+            assert default_popsize(name, None, 120) == size
+    assert default_popsize("ng:NGOpt", None, 120) == 8

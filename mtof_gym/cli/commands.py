@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from mtof_gym.cli.args import _as_usage, _env_kwargs, _one_line, _spec, _UsageError
+from mtof_gym.defaults import DEFAULT_BUDGET
 from mtof_gym.errors import RenderUnavailable, VideoUnavailable
 from mtof_gym.registration import ENV_ID_CHOICES, GENERIC_ID, SCENARIO_IDS
 
@@ -53,14 +54,16 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     _as_usage(check_sigma, args.sigma)
     out = Path(args.out) if args.out else None  # None: runs/<the scenario's own id>-...
     start = time.perf_counter()
-    updates = args.updates
+    budget, updates = args.budget, args.updates
+    if budget is None and updates is None:
+        budget = DEFAULT_BUDGET
     if updates is None:  # a rollout budget alone bounds the run
-        updates = _UNBOUNDED_UPDATES if args.budget is not None else 15
+        updates = _UNBOUNDED_UPDATES if budget is not None else 15
     result = run_optimization(
         args.id,
         optimizer=args.optimizer,
         updates=updates,
-        budget=args.budget,
+        budget=budget,
         target=args.target,
         stop_on_success=not args.keep_going,
         popsize=args.popsize,

@@ -18,7 +18,14 @@ from mtof_gym.cli.args import (
     _size,
     _threshold,
 )
-from mtof_gym.defaults import BACKENDS, DEFAULT_MARGIN, DEFAULT_TOLERANCE
+from mtof_gym.defaults import (
+    BACKENDS,
+    DEFAULT_BUDGET,
+    DEFAULT_MARGIN,
+    DEFAULT_OPTIMIZER,
+    DEFAULT_POPSIZES,
+    DEFAULT_TOLERANCE,
+)
 
 
 def _add_tolerance(p: argparse.ArgumentParser) -> None:
@@ -44,24 +51,32 @@ def _add_optimize(sub) -> None:
     p.add_argument(
         "--optimizer",
         type=_optimizer_name,
-        default="pibb",
+        default=DEFAULT_OPTIMIZER,
         help=f"{', '.join(optimizers.names())}, cma:CMAEvolutionStrategy (pycma) or ng:NAME "
-        "(any optimiser of nevergrad's registry, e.g. ng:NGOpt; pip install mtof-gym[ng])",
+        "(any optimiser of nevergrad's registry, e.g. ng:NGOpt; pip install mtof-gym[ng]); "
+        "pibb is the paper's",
     )
     p.add_argument(
         "--updates", type=_non_negative_int, default=None,
-        help="update budget (default 15, or none with --budget)",
+        help="update budget (default: none, the rollout budget bounds the run; 15 if the "
+        "default budget is none)",
     )  # fmt: skip
     p.add_argument(
         "--budget", type=_positive_int, default=None,
-        help="rollout budget: stop before an update would exceed it (total, across --resume)",
+        help="rollout budget: stop before an update would exceed it (total, across --resume; "
+        f"default: {DEFAULT_BUDGET}, unless --updates is given)",
     )  # fmt: skip
     p.add_argument(
         "--target", type=_threshold,
         help="stop once an evaluated action costs at most this, or 'auto' (the compatibility "
         "threshold); the run stops at success anyway",
     )  # fmt: skip
-    p.add_argument("--popsize", type=_positive_int, default=8, help="samples per update")
+    p.add_argument(
+        "--popsize", type=_positive_int, default=None,
+        help="samples per update (default: "
+        + ", ".join(f"{k} {v}" for k, v in DEFAULT_POPSIZES.items())
+        + ", the optimiser's own for the others)",
+    )  # fmt: skip
     p.add_argument("--workers", type=_positive_int, help="parallel envs (default: one per core)")
     p.add_argument("--backend", choices=BACKENDS, default="process", help="evaluation backend")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="the optimiser's seed")

@@ -36,7 +36,7 @@ import numpy as np
 import pandas as pd
 
 import optimizers
-from mtof_gym.defaults import DEFAULT_MARGIN
+from mtof_gym.defaults import DEFAULT_MARGIN, DEFAULT_OPTIMIZER
 from mtof_gym.errors import OptimizationError, UncheckedScenarioWarning
 from mtof_gym.run.backends import make_evaluator
 from mtof_gym.run.compatibility import compatibility_threshold
@@ -49,6 +49,7 @@ from mtof_gym.run.rundir import CHECKPOINT, FORMAT_VERSION, RESULTS, RunDirector
 from mtof_gym.run.settings import (
     check_same_settings,
     default_out,
+    default_popsize,
     new_optimizer,
     run_settings,
     sigma_vector,
@@ -121,9 +122,9 @@ class RunResult:
 def run_optimization(
     env_id: str,
     *,
-    optimizer: str = "pibb",
+    optimizer: str = DEFAULT_OPTIMIZER,
     updates: int = 15,
-    popsize: int = 8,
+    popsize: int | None = None,
     seed: int = 0,
     workers: int | None = None,
     backend: str = "process",
@@ -151,11 +152,13 @@ def run_optimization(
     Args:
         env_id: a registered id, e.g. "MTOF-Configuration-v2" ("MTOF-Scenario-v1" with
             ``env_kwargs={"scenario": "file.toml"}``).
-        optimizer: "pibb", "cmaes" or "random" (see :mod:`optimizers`).
+        optimizer: "pibb", "cmaes" or "random" (see :mod:`optimizers`), or an outside one
+            ("cma:...", "ng:..."); the default is :data:`~mtof_gym.defaults.DEFAULT_OPTIMIZER`.
         updates: update budget (total, across resumes).
         budget: rollout budget (total, across resumes; None: only ``updates``): the run stops
             before an update would exceed it.
-        popsize: samples per update.
+        popsize: samples per update (None: :func:`~mtof_gym.run.settings.default_popsize`,
+            the package's default for the optimiser).
         seed: the optimiser's seed (its generator is the only RNG of the run).
         workers: parallel envs (None: one per core, at most ``popsize``).
         backend: "serial", "process" or "ray".
@@ -195,6 +198,7 @@ def run_optimization(
     spec = EnvSpec(env_id, settings["env_kwargs"])
     env = spec.make()
     base = env.unwrapped
+    popsize = settings["popsize"] = default_popsize(optimizer, popsize, int(base.parameters.dim))
     # Named after the scenario's own id: two files run through MTOF-Scenario-v1 never collide.
     scenario_id = base.base_scenario.id
     out = (

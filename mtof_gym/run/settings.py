@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 import optimizers
+from mtof_gym.defaults import DEFAULT_POPSIZES
 from mtof_gym.errors import OptimizationError
 from mtof_gym.run.rundir import plain_json
 from optimizers.validation import is_number
@@ -25,6 +26,7 @@ __all__ = [
     "check_same_settings",
     "check_sigma",
     "default_out",
+    "default_popsize",
     "new_optimizer",
     "run_settings",
     "sigma_vector",
@@ -143,7 +145,7 @@ def run_settings(
     env_id: str,
     optimizer: str,
     updates: int,
-    popsize: int,
+    popsize: int | None,
     seed: int,
     threshold: str | float | None,
     threshold_margin: float,
@@ -158,7 +160,10 @@ def run_settings(
         optimizers.check_name(optimizer)  # ours, "cma:CMAEvolutionStrategy" or "ng:<name>"
     except optimizers.OptimizerError as exc:
         raise OptimizationError(str(exc)) from None
-    for name, value, low in (("updates", updates, 0), ("popsize", popsize, 1), ("seed", seed, 0)):
+    checked = [("updates", updates, 0), ("seed", seed, 0)]
+    if popsize is not None:  # None: the optimiser's default, once the action's size is known
+        checked.append(("popsize", popsize, 1))
+    for name, value, low in checked:
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
             raise OptimizationError(f"{name} must be an integer >= {low}, got {value!r}")
     if not (threshold is None or threshold == "auto" or is_number(threshold)):
@@ -190,7 +195,7 @@ def run_settings(
             "env_kwargs": check_env_kwargs(env_kwargs),
             "optimizer": optimizer,
             "optimizer_options": options,
-            "popsize": int(popsize),
+            "popsize": None if popsize is None else int(popsize),
             "seed": int(seed),
             "sigma": sigma,
             "threshold": threshold,
@@ -200,6 +205,20 @@ def run_settings(
             **({} if target is None else {"target": target}),
         }
     )
+
+
+def default_popsize(optimizer: str, popsize: int | None, dim: int) -> int:
+    """The population size of a run: ``popsize`` if given, else the package's default for
+    ``optimizer`` (:data:`~mtof_gym.defaults.DEFAULT_POPSIZES`), else the optimiser's own
+    default for ``dim`` parameters (PI^BB and random search 10, CMA-ES pycma's
+    ``4 + 3 ln(dim)``), else (an outside optimiser) 8."""
+    if popsize is not None:
+        return int(popsize)
+    if optimizer in DEFAULT_POPSIZES:
+        return DEFAULT_POPSIZES[optimizer]
+    if optimizer in optimizers.names():
+        return int(optimizers.make(optimizer, mean=np.zeros(dim), sigma=1.0, seed=0).popsize)
+    return 8
 
 
 def new_optimizer(
