@@ -133,13 +133,15 @@ def fig5(out: Path, figdir: Path) -> Path:
     """Cost of the mean vs update of the three optimisations."""
     import matplotlib.pyplot as plt
 
+    from mtof_gym.run.readers import read_results
+
     fig, ax = plt.subplots(figsize=(6.4, 4), dpi=110)
     for name, (env_id, kwargs) in RUNS.items():
         csv = out / name / "results.csv"
         if not csv.exists():
             continue
-        df = pd.read_csv(csv)
-        mean = df[df.is_mean.astype(str).str.lower() == "true"].groupby("update")["cost"].last()
+        df = read_results(csv)
+        mean = df[df["is_mean"].astype(bool)].groupby("update")["cost"].last()
         label = env_id + (" (eq. 10 alone)" if kwargs else "")
         ax.plot(mean.index, mean.values, "o-", ms=3, label=label)
     ax.set(
@@ -185,7 +187,7 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
     # pull apart (the original tasks, both active to the end); the goals are farther apart.
     span = float(_palm_distance(pd.read_csv(out / "trajectories" / "workspace__fitted.csv")).max())
     ax.axhline(span, color="k", ls="--", lw=1, label=f"maximal hand span ({span:.2f} m)")
-    from mtof_gym.scenarios.scenario import load_scenario
+    from mtof_gym.scenarios.files import load_scenario
 
     goals = [np.array(t.goal) for t in load_scenario("MTOF-Workspace-v1").tasks]
     ax.axhline(
@@ -265,9 +267,11 @@ def _row(name: str, case: str, s: dict, df: pd.DataFrame) -> dict:
 
 def table(out: Path, summaries: dict, figdir: Path) -> Path:
     """One row per run and case; "reached" by the scenario's own rule."""
+    from mtof_gym.run.readers import read_results
+
     rows = []
     for name in RUNS:
-        df = pd.read_csv(out / name / "results.csv")
+        df = read_results(out / name)
         for case in CASES:
             if case in summaries[name]:
                 rows.append(_row(name, case, summaries[name][case], df))

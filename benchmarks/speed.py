@@ -40,7 +40,7 @@ import numpy as np
 from mtof_gym.control.controller import ControllerConfig, WholeBodyController
 from mtof_gym.episode import EpisodeRunner
 from mtof_gym.robots.assets import assets
-from mtof_gym.scenarios.scenario import load_scenario
+from mtof_gym.scenarios.files import load_scenario
 
 SCENARIO = "MTOF-Configuration-v1"
 
@@ -300,7 +300,8 @@ def profile(env_id: str = SCENARIO) -> str:
 def throughput(env_id: str = SCENARIO, population: int = 8) -> dict:
     """Rollouts per second of one population, serial, on 2 processes and on Ray (if installed),
     the speed-ups and whether the costs equal the serial ones."""
-    from mtof_gym.run.optimize import EnvSpec, make_evaluator
+    from mtof_gym.run.backends import make_evaluator
+    from mtof_gym.run.evaluators import EnvSpec
 
     rng = np.random.default_rng(0)
     actions = list(np.clip(rng.normal(0.0, 0.05, (population, 120)), -1, 1))

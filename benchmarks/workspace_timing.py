@@ -73,7 +73,8 @@ def _slice(env: Any, name: str) -> slice:
 
 def sequences(env: Any, delays: Sequence[float] = DELAYS) -> list[dict]:
     """Left hand rests ``delay`` s, then reaches by minimum jerk; the right keeps its fit."""
-    from mtof_gym.tasks.dmp import DMP, minimum_jerk
+    from mtof_gym.tasks.dmp import DMP
+    from mtof_gym.tasks.minimum_jerk import minimum_jerk
 
     runner = env.runner
     i = _index(env, "left_hand")
@@ -102,7 +103,7 @@ def sequences(env: Any, delays: Sequence[float] = DELAYS) -> list[dict]:
 
 def flatness(env: Any, run_dirs: Sequence[Path]) -> list[dict]:
     """Each run's mean as is, with the right task restored, and with the left task restored."""
-    from mtof_gym.run.optimize import load_params
+    from mtof_gym.run.readers import load_params
 
     rows = []
     for run in run_dirs:

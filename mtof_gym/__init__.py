@@ -19,7 +19,14 @@ from __future__ import annotations
 import importlib.metadata
 from typing import Any
 
-from mtof_gym.errors import OutdatedScenarioWarning, RobotError
+from mtof_gym.errors import (
+    InvalidArgument,
+    MtofError,
+    OutdatedScenarioWarning,
+    ReachWarning,
+    RobotError,
+    ScenarioError,
+)
 from mtof_gym.registration import (
     CURRENT_IDS,
     ENV_ID_CHOICES,
@@ -27,14 +34,9 @@ from mtof_gym.registration import (
     LEGACY_IDS,
     SCENARIO_IDS,
 )
-from mtof_gym.robots.spec import load_robot, robot_files
-from mtof_gym.scenarios.scenario import (
-    ReachWarning,
-    Scenario,
-    ScenarioError,
-    load_scenario,
-    scenario_files,
-)
+from mtof_gym.robots.robot_files import load_robot, robot_files
+from mtof_gym.scenarios.files import load_scenario, scenario_files
+from mtof_gym.scenarios.scenario import Scenario
 
 __all__ = [
     "CURRENT_IDS",
@@ -42,6 +44,8 @@ __all__ = [
     "ENV_ID_CHOICES",
     "LEGACY_IDS",
     "SCENARIO_IDS",
+    "InvalidArgument",
+    "MtofError",
     "OutdatedScenarioWarning",
     "ReachWarning",
     "RobotError",

@@ -7,20 +7,30 @@ from __future__ import annotations
 
 __all__ = [
     "BACKENDS",
+    "DEFAULT_BUDGET",
     "DEFAULT_MARGIN",
-    "DEFAULT_N_BASIS",
+    "DEFAULT_OPTIMIZER",
+    "DEFAULT_POPSIZES",
     "DEFAULT_TOLERANCE",
     "PREVIOUS_QP_SETTINGS",
 ]
+
+DEFAULT_OPTIMIZER = "pibb"
+"""The optimiser ``mtof optimize`` and ``run_optimization`` use by default (chosen by THE
+DEFAULTS RULE of ``benchmarks/defaults.py``, on held-out instances; ``--optimizer pibb`` is the
+paper's)."""
+
+DEFAULT_POPSIZES = {"pibb": 8}
+"""Samples per update by default, per optimiser; one not listed uses its own default."""
+
+DEFAULT_BUDGET: int | None = None
+"""The rollout budget of ``mtof optimize`` by default (None: 15 updates)."""
 
 BACKENDS = ("serial", "process", "ray")
 """Evaluation backends (:mod:`mtof_gym.run.evaluators`)."""
 
 DEFAULT_MARGIN = 0.1
 """Margin of the "auto" compatibility threshold: sum of the tasks' costs alone times 1 + margin."""
-
-DEFAULT_N_BASIS = 5
-"""Kernels per DMP dimension (the env's ``n_basis``)."""
 
 DEFAULT_TOLERANCE = 0.01
 """Restore step: a task's change is "needed" if undoing it raises the cost by more than this."""

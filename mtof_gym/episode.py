@@ -23,12 +23,14 @@ from mtof_gym.cost import (
     support_margins,
     weighted_cost,
 )
-from mtof_gym.defaults import DEFAULT_N_BASIS
+from mtof_gym.errors import InvalidArgument
 from mtof_gym.robots.assets import assets
 from mtof_gym.scenarios.scenario import Scenario
 from mtof_gym.scenarios.success import REACHED, episode_success, outcomes
-from mtof_gym.sim.simulator import Recording, SimulationConfig, Simulator
-from mtof_gym.tasks.dmp import DMP, minimum_jerk
+from mtof_gym.sim.recording import Recording
+from mtof_gym.sim.simulator import SimulationConfig, Simulator
+from mtof_gym.tasks.dmp import DEFAULT_N_BASIS, DMP
+from mtof_gym.tasks.minimum_jerk import minimum_jerk
 
 __all__ = [
     "AT_STOP",
@@ -235,9 +237,9 @@ class EpisodeRunner:
     def set_scenario(self, scenario: Scenario) -> None:
         """Switch to a scenario with the same tasks but other goals/starts and refit the DMPs."""
         if tuple(t.key for t in scenario.tasks) != self.simulator.tasks:
-            raise ValueError("set_scenario needs the same tasks, in the same order")
+            raise InvalidArgument("set_scenario needs the same tasks, in the same order")
         if scenario.duration != self.scenario.duration:
-            raise ValueError("set_scenario needs the same episode duration")
+            raise InvalidArgument("set_scenario needs the same episode duration")
         self.scenario = scenario
         self.starts = np.array(
             [
@@ -277,7 +279,7 @@ class EpisodeRunner:
         :meth:`score`)."""
         dmps = self.dmps if dmps is None else tuple(dmps)
         if len(dmps) != len(self.scenario.tasks):
-            raise ValueError(f"got {len(dmps)} DMPs, expected {len(self.scenario.tasks)}")
+            raise InvalidArgument(f"got {len(dmps)} DMPs, expected {len(self.scenario.tasks)}")
         refs = self.references(dmps)
         sc = self.scenario
         deactivation = (

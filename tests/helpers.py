@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 import pytest
 
+from mtof_gym.errors import ScenarioError
 from mtof_gym.run.evaluators import evaluate_action
-from mtof_gym.scenarios.scenario import ScenarioError, parse_scenario
-from mtof_gym.sim.simulator import Recording
+from mtof_gym.scenarios.parser import parse_scenario
+from mtof_gym.sim.recording import Recording
 
 
 class KillWorkerOnce:
@@ -112,7 +113,7 @@ def robot_or_skip(name: str):
     (``importlib.metadata`` says so); any other failure to build the robot fails the test.
     """
     from mtof_gym.robots.assets import assets
-    from mtof_gym.robots.spec import load_robot
+    from mtof_gym.robots.robot_files import load_robot
 
     spec = load_robot(name)
     if spec.distribution is not None:

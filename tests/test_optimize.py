@@ -19,25 +19,15 @@ import pytest
 from helpers import KillWorkerOnce
 
 import optimizers
-from mtof_gym.run.optimize import (
-    CHECKPOINT,
-    DEFAULT_SIGMA,
-    PARAMS,
-    RESULTS,
-    BackendUnavailable,
-    EnvSpec,
-    OptimizationError,
-    ProcessEvaluator,
-    SerialEvaluator,
-    compatibility_threshold,
-    default_out,
-    interference_table,
-    load_checkpoint,
-    load_params,
-    make_evaluator,
-    sigma_vector,
-)
+from mtof_gym.errors import BackendUnavailable, OptimizationError
+from mtof_gym.run.backends import make_evaluator
+from mtof_gym.run.compatibility import compatibility_threshold, interference_table
+from mtof_gym.run.evaluators import EnvSpec, SerialEvaluator
 from mtof_gym.run.optimize import run_optimization as _run_optimization
+from mtof_gym.run.process_backend import ProcessEvaluator
+from mtof_gym.run.readers import load_checkpoint, load_params, read_results
+from mtof_gym.run.rundir import CHECKPOINT, PARAMS, RESULTS
+from mtof_gym.run.settings import DEFAULT_SIGMA, default_out, sigma_vector
 
 
 def run_optimization(*args, **kwargs):
@@ -83,8 +73,10 @@ def test_tiny_run_records_costs_and_files(serial_run):
     assert result.best is not None and result.best.cost <= result.history["cost_best_sample"].min()
     assert list(result.history["update"]) == [0, 1, 2]
 
-    df = pd.read_csv(result.results_path)
+    df = read_results(result.out)  # the one reader of results.csv
+    assert df.equals(read_results(result.results_path))
     assert len(df) == result.evaluations
+    assert df["is_mean"].dtype == bool and df["success"].dtype == bool
     assert list(df["evaluation"]) == list(range(1, len(df) + 1))
     assert list(df["update"]) == [0] + [1] * 4 + [2] * 4
     assert list(df["sample"]) == [-1, 0, 1, 2, -1, 0, 1, 2, -1]
@@ -288,11 +280,26 @@ def test_process_backend_gives_the_serial_costs(tiny_kwargs):
         got = pool.map(actions)
         # A worker killed while idle is replaced at the next batch.
         os.kill(pool.pids[0], signal.SIGKILL)
-        time.sleep(0.5)
+        _wait_until_dead(pool.pids[0])
         again = pool.map(actions[:2])
         assert pool.restarts == 1
     for e, g in zip(expected + expected[:2], got + again, strict=True):
         assert {**e, "wall_time": 0} == {**g, "wall_time": 0}
+
+
+def _wait_until_dead(pid: int, timeout: float = 30.0) -> None:
+    """Until ``pid`` has exited (a zombie not yet reaped counts: it runs no more)."""
+    import psutil
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
+                return
+        except psutil.NoSuchProcess:
+            return
+        time.sleep(0.01)
+    raise AssertionError(f"process {pid} still runs {timeout} s after SIGKILL")
 
 
 def _assert_nothing_of_the_pool_is_left(workers: list[int]) -> None:
@@ -694,3 +701,25 @@ def test_a_shipped_ids_tasks_alone_run_through_the_generic_id_at_its_instance():
     assert task.name == "right_hand"
     assert task.goal == scenario.task("right_hand").goal  # instance 2's goal, moved once
     restricted.close()
+
+
+def test_read_results_names_what_is_wrong(tmp_path):
+    with pytest.raises(OptimizationError, match=r"no results\.csv"):
+        read_results(tmp_path)
+    (tmp_path / "results.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(OptimizationError, match=r"missing columns \['cost', 'evaluation'"):
+        read_results(tmp_path)
+
+
+def test_default_popsize_is_the_packages_then_the_optimisers_own():
+    from mtof_gym.defaults import DEFAULT_POPSIZES
+    from mtof_gym.run.settings import default_popsize
+
+    assert default_popsize("cmaes", 5, 120) == 5  # given: kept
+    for name, size in DEFAULT_POPSIZES.items():
+        assert default_popsize(name, None, 120) == size
+    own = {"pibb": 10, "random": 10, "cmaes": 18}  # pycma's 4 + 3 ln(120) = 18.4
+    for name, size in own.items():
+        if name not in DEFAULT_POPSIZES:
+            assert default_popsize(name, None, 120) == size
+    assert default_popsize("ng:NGOpt", None, 120) == 8

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from mtof_gym.defaults import DEFAULT_TOLERANCE
-from mtof_gym.errors import OptimizationError
+from mtof_gym.errors import InvalidArgument, OptimizationError
 
 __all__ = [
     "DEFAULT_TOLERANCE",
@@ -118,10 +118,12 @@ def restore_unneeded(
     """
     action = np.asarray(action, dtype=float).copy()
     if not (np.isfinite(tolerance) and tolerance >= 0):
-        raise ValueError(f"tolerance={tolerance!r}: expected a finite number >= 0")
+        raise InvalidArgument(f"tolerance={tolerance!r}: expected a finite number >= 0")
     for name, sl in slices.items():
         if not (0 <= sl.start < sl.stop <= action.size):
-            raise ValueError(f"task {name!r}: slice {sl} outside an action of size {action.size}")
+            raise InvalidArgument(
+                f"task {name!r}: slice {sl} outside an action of size {action.size}"
+            )
     if initial_record is None:
         initial_record = evaluate([action])[0]
     best, record = action, initial_record
@@ -191,13 +193,15 @@ def restore_run(
 
     Raises:
         OptimizationError: unreadable parameters, parameters that do not name their env, or
-            whose scenario changed since the run (see :func:`~mtof_gym.run.rundir.load_params`).
+            whose scenario changed since the run (see :func:`~mtof_gym.run.readers.load_params`).
     """
-    from mtof_gym.run.evaluators import EnvSpec, make_evaluator
-    from mtof_gym.run.optimize import check_env_kwargs
+    from mtof_gym.run.backends import make_evaluator
+    from mtof_gym.run.evaluators import EnvSpec
     from mtof_gym.run.provenance import scenario_source, versions
-    from mtof_gym.run.rundir import load_params, write_json_atomic
-    from mtof_gym.scenarios.scenario import scenario_data
+    from mtof_gym.run.readers import load_params
+    from mtof_gym.run.rundir import write_json_atomic
+    from mtof_gym.run.settings import check_env_kwargs
+    from mtof_gym.scenarios.files import scenario_data
 
     action, meta = load_params(run)
     if "env_id" not in meta:
@@ -249,7 +253,7 @@ def load_or_restore(
     Returns:
         The file's contents (see :func:`restore_run`).
     """
-    from mtof_gym.run.rundir import load_params
+    from mtof_gym.run.readers import load_params
 
     action, _ = load_params(run)
     base = Path(run) if Path(run).is_dir() else Path(run).parent

@@ -1,4 +1,5 @@
-"""Scenarios as data: a TOML file per scenario, loaded into frozen, validated dataclasses.
+"""Scenarios as data: a scenario's frozen, validated dataclasses (:class:`Scenario`,
+:class:`TaskSpec`).
 
 A scenario declares its robot, its tasks (kind, frame, start, goal, duration, optimised or not)
 and its options. A task's ``kind`` is "position" (the default: the position of a frame the robot
@@ -9,58 +10,25 @@ replaces its CoM x-y part); it is never optimised and is the same everywhere, so
 declared per file. Coordinates are in the world frame: +x forward, +y left, +z up, the midpoint
 of the feet at the origin.
 
-Loading a scenario whose goal (or explicit start) lies beyond its palm's reach warns with a
-:class:`ReachWarning` (see :func:`check_reach`); it builds no model and costs microseconds.
-
-Example (``envs/configuration.toml``, installed as ``mtof_gym/envs/``)::
-
-    id = "MTOF-Configuration-v2"
-    description = "Test case 1: configuration interferences"
-    robot = "iCubGazeboV2_5"
-    hold = 1.0
-    deactivation = false
-
-    [[tasks]]
-    name = "left_hand"
-    frame = "l_hand"
-    goal = [0.45, 0.0, 0.81]
-    duration = 4.0
+The files are read by :mod:`mtof_gym.scenarios.files` (by id or path) and checked by
+:mod:`mtof_gym.scenarios.parser`; :mod:`mtof_gym.scenarios.reach` checks goals against the
+robot's reach.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import os
 import re
-import warnings
 import zlib
-from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 
-from mtof_gym.cost import DEFAULT_COST, check_cost
-from mtof_gym.errors import ReachWarning, RobotError, ScenarioError
-from mtof_gym.robots.spec import COM_KEY, DEFAULT_ROBOT, SIDES, RobotSpec, load_robot, robot_files
-from mtof_gym.scenarios.success import RULES, SETTLE_WINDOW
-from mtof_gym.validation import check_keys, read_toml
+from mtof_gym.cost import DEFAULT_COST
+from mtof_gym.errors import ScenarioError
+from mtof_gym.robots.spec import DEFAULT_ROBOT, SIDES
+from mtof_gym.scenarios.success import SETTLE_WINDOW
 
-__all__ = [
-    "COM_KEY",
-    "TASK_KINDS",
-    "ReachWarning",
-    "Scenario",
-    "ScenarioError",
-    "TaskSpec",
-    "check_reach",
-    "load_scenario",
-    "parse_scenario",
-    "scenario_data",
-    "scenario_files",
-]
+__all__ = ["INSTANCE_RADIUS", "SCENARIO_ID_RE", "TASK_KINDS", "Scenario", "TaskSpec"]
 
 
 #: How far a seeded instance moves each optimised goal at most, unless the file says [m].
@@ -118,7 +86,7 @@ class Scenario:
         id: Gymnasium id (e.g. "MTOF-Configuration-v2").
         description: one line for humans.
         tasks: the tasks, in optimiser-vector order.
-        robot: the robot's name (a robot file, :func:`mtof_gym.robots.spec.robot_files`).
+        robot: the robot's name (a robot file, :func:`mtof_gym.robots.robot_files.robot_files`).
         hold: time after the longest task before the episode ends [s].
         deactivation: remove a task from the QP once its duration is over and its point (palm,
             frame or CoM) is within ``deactivation_margin`` of the goal (test case 2, second
@@ -256,350 +224,3 @@ def _vec3(value, key: str) -> tuple[float, float, float]:
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ScenarioError(f"{key} = {value!r}: expected 3 finite numbers [m] (x, y, z)")
     return (float(arr[0]), float(arr[1]), float(arr[2]))
-
-
-def _positive(value, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{key} = {value!r}: expected a number")
-    if not (np.isfinite(value) and value > 0):
-        raise ScenarioError(f"{key} = {value!r}: expected a positive finite number")
-    return float(value)
-
-
-def _text(value, key: str) -> str:
-    if not isinstance(value, str):
-        raise ScenarioError(f"{key} = {value!r}: expected a string (in quotes)")
-    return value
-
-
-def _scenario_id(value, where: str) -> str:
-    if not isinstance(value, str) or not SCENARIO_ID_RE.match(value):
-        raise ScenarioError(
-            f"{where}: id = {value!r}: expected a Gymnasium id with a version, "
-            "[namespace/]Name-v<k> (letters, digits, '_', '-', '.', ':'), e.g. 'MTOF-MyTask-v0'"
-        )
-    return value
-
-
-def _sigma(value, where: str) -> float:
-    number = isinstance(value, int | float) and not isinstance(value, bool)
-    if not (number and 0 < value <= 1):
-        raise ScenarioError(
-            f"{where}: recommended_sigma = {value!r}: expected a number in (0, 1] (a step in "
-            "action units; the action box is [-1, 1])"
-        )
-    return float(value)
-
-
-def _fmt_point(point: tuple[float, float, float] | np.ndarray) -> str:
-    return "(" + ", ".join(f"{float(v):.2f}" for v in point) + ")"
-
-
-def check_reach(scenario: Scenario) -> list[str]:
-    """Why some palm tasks cannot succeed: goals or explicit starts beyond their palm's reach.
-
-    A palm's reach (the robot file's ``[reach]`` table) bounds its distance from the world origin,
-    the midpoint of the feet, in any configuration that keeps a foot where it stands: the leg,
-    the torso and the arm stretched out in a line (docs/model.md, "Reach"). A point beyond it is
-    clearly unreachable; a point within it may still be out of reach. Robots without reach data,
-    and tasks other than the palms', are not checked.
-
-    Args:
-        scenario: the scenario to check.
-
-    Returns:
-        One message per point beyond reach, naming the task, the point, its distance from the
-        midpoint of the feet, the reach and the distance from the task's start; empty if none.
-    """
-    reach = load_robot(scenario.robot).reach
-    where = scenario.source or f"scenario {scenario.id!r}"
-    problems = []
-    for task in scenario.tasks:
-        palm = reach.get(task.hand)
-        if palm is None:
-            continue
-        start = palm.standing if task.start is None else task.start
-        points = [("goal", task.goal)] + ([] if task.start is None else [("start", task.start)])
-        for what, point in points:
-            distance = float(np.linalg.norm(point))
-            if distance <= palm.radius:
-                continue
-            message = (
-                f"{where}: task {task.name!r} ({task.frame}): its {what} {_fmt_point(point)} "
-                f"is {distance:.2f} m from the midpoint of the feet, beyond the palm's reach of "
-                f"{palm.radius:.2f} m (leg, torso and arm stretched out from a foot on the floor)"
-            )
-            if what == "goal":
-                travel = float(np.linalg.norm(np.subtract(point, start)))
-                origin = _fmt_point(start)
-                if task.start is None:
-                    origin = f"(the palm in the standing pose, {origin})"
-                message += f"; it lies {travel:.2f} m from the task's start {origin}"
-            problems.append(message + ". No episode can reach it.")
-    return problems
-
-
-def _warn_unreachable(scenario: Scenario) -> None:
-    for message in check_reach(scenario):
-        # Points at the code that asked for the scenario, past load_scenario / parse_scenario.
-        warnings.warn(message, ReachWarning, stacklevel=3)
-
-
-def parse_scenario(
-    data: dict, source: str | None = None, default_cost: Mapping[str, float] = DEFAULT_COST
-) -> Scenario:
-    """Validate a scenario mapping (as read from TOML) and build the :class:`Scenario`.
-
-    ``default_cost`` is the cost of a mapping without a ``cost`` table.
-
-    Warns:
-        ReachWarning: a task's goal or explicit start lies beyond its palm's reach
-            (:func:`check_reach`).
-    """
-    scenario = _parse(data, source, default_cost)
-    _warn_unreachable(scenario)
-    return scenario
-
-
-def _parse(data: dict, source: str | None, default_cost=DEFAULT_COST) -> Scenario:
-    where = source or "scenario"
-    check_keys(
-        data,
-        {"id", "tasks"},
-        {
-            "description",
-            "robot",
-            "hold",
-            "deactivation",
-            "deactivation_margin",
-            "recommended_sigma",
-            "cost",
-            "success",
-            "instances",
-        },
-        where,
-        ScenarioError,
-    )
-    robot = _robot(data.get("robot", DEFAULT_ROBOT), where)
-    tasks = _tasks(data["tasks"], robot, where)
-    names = [t.name for t in tasks]
-    hold = data.get("hold", 1.0)
-    if isinstance(hold, bool) or not isinstance(hold, (int, float)) or not 0 <= hold < np.inf:
-        raise ScenarioError(f"{where}: hold = {hold!r}: expected a number >= 0 [s]")
-    deactivation = data.get("deactivation", False)
-    if not isinstance(deactivation, bool):
-        raise ScenarioError(f"{where}: deactivation = {deactivation!r}: expected true or false")
-    return Scenario(
-        id=_scenario_id(data["id"], where),
-        description=_text(data.get("description", ""), f"{where}: description"),
-        tasks=tuple(tasks),
-        robot=robot.name,
-        hold=float(hold),
-        deactivation=deactivation,
-        deactivation_margin=_positive(
-            data.get("deactivation_margin", 0.02), f"{where}: deactivation_margin"
-        ),
-        recommended_sigma=_sigma(data.get("recommended_sigma", 0.05), where),
-        cost=_cost(data.get("cost", default_cost), where),
-        **_success(data.get("success", {}), names, where),
-        **_instances(data.get("instances", {}), where),
-        source=source,
-    )
-
-
-def _tasks(raw_tasks, robot: RobotSpec, where: str) -> list[TaskSpec]:
-    """The ``[[tasks]]`` tables, checked: one task per frame, unique names."""
-    if not isinstance(raw_tasks, list) or not raw_tasks:
-        raise ScenarioError(f"{where}: 'tasks' must be a non-empty list of [[tasks]] tables")
-    tasks = [_task(raw, robot, f"{where}: tasks[{i}]") for i, raw in enumerate(raw_tasks)]
-    names = [t.name for t in tasks]
-    if len(set(names)) != len(names):
-        raise ScenarioError(f"{where}: task names must be unique, got {names}")
-    keys = [t.key for t in tasks]
-    if len(set(keys)) != len(keys):
-        targets = [t.frame or f"({COM_KEY})" for t in tasks]
-        raise ScenarioError(
-            f"{where}: one task per frame and at most one {COM_KEY!r} task, got {targets}"
-        )
-    return tasks
-
-
-def _task(raw, robot: RobotSpec, key: str) -> TaskSpec:
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"{key} must be a table")
-    check_keys(
-        raw, {"name", "goal", "duration"}, {"kind", "frame", "start", "optimised"}, key,
-        ScenarioError,
-    )  # fmt: skip
-    kind, frame, task_key = _kind_and_frame(raw, robot, key)
-    optimised = raw.get("optimised", True)
-    if not isinstance(optimised, bool):
-        raise ScenarioError(f"{key}.optimised = {optimised!r}: expected true or false")
-    start = raw.get("start", "initial")
-    return TaskSpec(
-        name=_text(raw["name"], f"{key}.name"),
-        frame=frame,
-        goal=_vec3(raw["goal"], f"{key}.goal"),
-        duration=_positive(raw["duration"], f"{key}.duration"),
-        start=None if start == "initial" else _vec3(start, f"{key}.start"),
-        optimised=optimised,
-        key=task_key,
-        kind=kind,
-    )
-
-
-def _kind_and_frame(raw: dict, robot: RobotSpec, key: str) -> tuple[str, str | None, str]:
-    """A task table's kind, frame (None for the CoM) and task key, checked."""
-    kind = raw.get("kind", "position")
-    if kind not in TASK_KINDS:
-        raise ScenarioError(
-            f"{key}.kind = {kind!r}: unknown task kind; valid kinds: {list(TASK_KINDS)}"
-        )
-    frames = robot.task_frames
-    if kind == COM_KEY:
-        if "frame" in raw:
-            raise ScenarioError(
-                f"{key}.frame = {raw['frame']!r}: a {COM_KEY!r} task drives the centre of mass "
-                f"and names no frame; remove 'frame', or use kind = 'position' with one of "
-                f"robot {robot.name!r}'s frames: {sorted(frames)}"
-            )
-        return kind, None, COM_KEY
-    if "frame" not in raw:
-        raise ScenarioError(
-            f"{key}: missing key(s) ['frame']; required keys of a 'position' task: "
-            f"['duration', 'frame', 'goal', 'name']; valid frames of robot {robot.name!r}: "
-            f"{sorted(frames)}"
-        )
-    frame = raw["frame"]
-    if not isinstance(frame, str) or frame not in frames:
-        raise ScenarioError(
-            f"{key}.frame = {frame!r}: unknown frame of robot {robot.name!r}; "
-            f"valid frames: {sorted(frames)}"
-        )
-    return kind, frame, frames[frame]
-
-
-#: When a scenario's success criterion looks at the goals (``[success]`` table, key ``at``).
-SUCCESS_AT = RULES
-
-
-def _robot(name, where: str) -> RobotSpec:
-    """The scenario's robot: the name of a shipped robot file."""
-    shipped = robot_files()
-    if not isinstance(name, str) or name not in shipped:
-        raise ScenarioError(
-            f"{where}: robot = {name!r}: unknown robot; valid robots: {sorted(shipped)}"
-        )
-    try:
-        return load_robot(name)
-    except RobotError as exc:
-        raise ScenarioError(f"{where}: robot = {name!r}: {exc}") from None
-
-
-def _success(table, names: list[str], where: str) -> dict:
-    key = f"{where}: [success]"
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{key} must be a table with keys goals, at")
-    check_keys(table, set(), {"goals", "at"}, key, ScenarioError)
-    at = table.get("at", "end")
-    if at not in SUCCESS_AT:
-        raise ScenarioError(f"{key}.at = {at!r}; valid choices: {', '.join(SUCCESS_AT)}")
-    goals = table.get("goals")
-    if goals is not None:
-        if not isinstance(goals, list) or not goals or not all(isinstance(g, str) for g in goals):
-            raise ScenarioError(f"{key}.goals must be a non-empty list of task names")
-        unknown = [g for g in goals if g not in names]
-        if unknown:
-            raise ScenarioError(f"{key}.goals: unknown task(s) {unknown}; tasks: {names}")
-        goals = tuple(goals)
-    return {"success": goals, "success_at": at}
-
-
-def _instances(table, where: str) -> dict:
-    key = f"{where}: [instances]"
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{key} must be a table with keys radius, seed_id")
-    check_keys(table, set(), {"radius", "seed_id"}, key, ScenarioError)
-    radius = table.get("radius", INSTANCE_RADIUS)
-    if isinstance(radius, bool) or not isinstance(radius, int | float) or not 0 <= radius < 1:
-        raise ScenarioError(f"{key}.radius = {radius!r}: expected a distance in [0, 1) [m]")
-    seed = table.get("seed_id")
-    if seed is not None:
-        seed = _scenario_id(seed, f"{key}.seed_id")
-    return {"instance_radius": float(radius), "instance_seed": seed}
-
-
-def _cost(table, where: str) -> tuple[tuple[str, float], ...]:
-    try:
-        return tuple(check_cost(table, f"{where}: [cost]").items())
-    except ValueError as exc:
-        raise ScenarioError(str(exc)) from None
-
-
-#: The data packages holding scenario files: the current versions, then the frozen older ones.
-SCENARIO_PACKAGES = ("mtof_gym.envs", "mtof_gym.envs.v1", "mtof_gym.envs.v0")
-
-
-def scenario_files() -> dict[str, Path]:
-    """The scenario files shipped with the package, keyed by their id (every version)."""
-    out = {}
-    for package in SCENARIO_PACKAGES:
-        for entry in resources.files(package).iterdir():  # folders (robots/, v0/) are skipped
-            if entry.name.endswith(".toml"):
-                path = Path(str(entry))
-                out[read_toml(path, ScenarioError)["id"]] = path
-    return dict(sorted(out.items()))
-
-
-def _scenario_path(path_or_id: str | os.PathLike) -> Path:
-    """The file of a shipped scenario's id, or the file named."""
-    shipped = scenario_files()
-    key = str(path_or_id)
-    if key in shipped:
-        return shipped[key]
-    path = Path(path_or_id)
-    if not path.is_file():
-        raise ScenarioError(
-            f"scenario {key!r} is neither a shipped id ({sorted(shipped)}) nor a file"
-        )
-    return path
-
-
-def scenario_data(scenario: str | os.PathLike | Scenario) -> dict:
-    """A scenario's full content, as JSON data (what a run records to be reproduced).
-
-    Args:
-        scenario: a shipped scenario's id or a TOML file (its parsed TOML data: what the file
-            says, defaults left out), or a :class:`Scenario` (its fields, but ``source``, which
-            says where it was read from, not what it is).
-
-    Raises:
-        ScenarioError: unknown id, unreadable file or invalid TOML.
-    """
-    if isinstance(scenario, Scenario):
-        data = {k: v for k, v in dataclasses.asdict(scenario).items() if k != "source"}
-    else:
-        data = read_toml(_scenario_path(scenario), ScenarioError)
-    return json.loads(json.dumps(data, default=str))  # tuples become lists
-
-
-def load_scenario(
-    path_or_id: str | Path, default_cost: Mapping[str, float] = DEFAULT_COST
-) -> Scenario:
-    """Load a scenario from a TOML file, or by the id of a shipped scenario.
-
-    ``default_cost`` is the cost of a file without a ``[cost]`` table (every shipped file has
-    one).
-
-    Raises:
-        ScenarioError: unknown id (the message lists the shipped ids), unreadable file, invalid
-            content.
-
-    Warns:
-        ReachWarning: a task's goal or explicit start lies beyond its palm's reach
-            (:func:`check_reach`).
-    """
-    path = _scenario_path(path_or_id)
-    scenario = _parse(read_toml(path, ScenarioError), str(path), default_cost)
-    _warn_unreachable(scenario)
-    return scenario
