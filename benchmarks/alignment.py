@@ -320,7 +320,12 @@ def main(argv: list[str] | None = None) -> int:
     from mtof_gym.scenarios.witness import status
 
     graded = [i for i in mtof_gym.SCENARIO_IDS if i.endswith("-v1") and status(i) == "graded"]
-    graded_v2 = [i for i in mtof_gym.CURRENT_IDS if i.endswith("-v2") and status(i) == "graded"]
+    # The held-out set is the graded set as it stood before its verdict: a scenario the
+    # measurement failed ("misaligned") is still judged, so the file is the same on a re-run.
+    graded_v2 = [
+        i for i in mtof_gym.CURRENT_IDS
+        if i.endswith("-v2") and status(i) in ("graded", "misaligned")
+    ]  # fmt: skip
     if args.heldout or args.judge:
         graded = graded_v2
     scenarios = args.scenarios or graded

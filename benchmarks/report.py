@@ -296,7 +296,21 @@ def alignment_heldout() -> str:
             f"{100 * v['success_share']:.1f} % | {lowest} | "
             f"{'passes' if v['passes'] else 'fails'} |"
         )
-    return "\n".join(lines) + "\n\n" + _source(path, command)
+    failed = [f"`{i}`" for i, v in data["scenarios"].items() if not v["passes"]]
+    few = [f"`{i}` ({v['successes']})" for i, v in data["scenarios"].items() if v["successes"] < 5]
+    notes = [
+        "",
+        "A scenario that fails leaves the graded set: its status is *misaligned* (`mtof list`; "
+        "`envs/verdicts.json`), runnable but not graded"
+        + (f"; here {', '.join(failed)}." if failed else "; none failed."),
+    ]
+    if few:
+        notes.append(
+            "Fewer than 5 successes in the held-out set, so the AUC rests on them alone: "
+            + ", ".join(few)
+            + "."
+        )
+    return "\n".join(lines + notes) + "\n\n" + _source(path, command)
 
 
 def targets() -> str:

@@ -211,7 +211,7 @@ def test_list_shows_every_id_with_robot_tasks_dim_and_status(capsys):
     assert by_id["MTOF-Configuration-v2"]["version"] == "current"
     assert by_id["MTOF-Configuration-v1"]["version"] == "legacy"
     assert by_id["MTOF-Configuration-v0"]["version"] == "legacy"
-    assert {r["status"] for r in rows} <= {"graded", "tutorial", "open"}
+    assert {r["status"] for r in rows} <= {"graded", "tutorial", "misaligned", "open"}
 
 
 def _ended(procs: list, timeout: float) -> list:

@@ -8,14 +8,22 @@ succeeds is a tutorial.
 
 from __future__ import annotations
 
+import json
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import mtof_gym
-from mtof_gym.scenarios.witness import MARGIN_SUPPORT, load_witness, meets_margin, status
+from mtof_gym.scenarios.witness import (
+    MARGIN_SUPPORT,
+    load_witness,
+    meets_margin,
+    misaligned,
+    status,
+)
 
 WITNESSED = [i for i in mtof_gym.SCENARIO_IDS if load_witness(i) is not None]
 
@@ -26,7 +34,18 @@ def test_every_id_has_a_status():
         expected = (
             "open" if witness is None else ("tutorial" if witness["action0_success"] else "graded")
         )
+        if expected == "graded" and env_id in misaligned():
+            expected = "misaligned"
         assert status(env_id) == expected
+
+
+def test_the_misaligned_ids_are_those_the_held_out_measurement_failed():
+    """envs/verdicts.json holds exactly the scenarios benchmarks/alignment.py --judge failed."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks/results/alignment/alignment.json"
+    judged = json.loads(path.read_text())["scenarios"]
+    assert set(misaligned()) == {i for i, v in judged.items() if not v["passes"]}
+    for env_id in misaligned():
+        assert load_witness(env_id) is not None and status(env_id) == "misaligned"
 
 
 @pytest.mark.parametrize("env_id", WITNESSED)

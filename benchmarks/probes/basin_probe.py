@@ -1,8 +1,8 @@
 """How often do random DMP actions around 0 reach both goals? The basin test of goal pairs.
 
-A holdable pair (``benchmarks/probes/joint_reach.py``) has a posture in which the controller keeps both
-palms on their goals, but an optimiser only finds it if some actions near the fitted reaches
-lead there. For the ``--top`` holdable pairs of a ``joint_reach.py`` result (ranked by their
+A holdable pair (``benchmarks/probes/joint_reach.py``) has a posture in which the controller keeps
+both palms on their goals, but an optimiser only finds it if some actions near the fitted
+reaches lead there. For the ``--top`` holdable pairs of a ``joint_reach.py`` result (ranked by their
 smallest margin: single hands under 2 cm, the pair over 5 cm, the hold under 2 cm), this draws
 ``--samples`` seeded Gaussian actions N(0, sigma^2 I) per sigma, steps the pair's scenario once
 for each and counts the episodes that complete and those that reach both goals.

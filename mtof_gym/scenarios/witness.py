@@ -8,7 +8,8 @@ no failed QP, and the centre of pressure at least :data:`MARGIN_SUPPORT` (1 cm) 
 throughout the motion. A scenario without one is *open*: listed and runnable, not graded.
 
 A scenario's status (:func:`status`): "open" (no witness), "tutorial" (a witness, and action 0
-already succeeds) or "graded".
+already succeeds), "misaligned" (a witness, but its cost failed the held-out alignment
+measurement: ``envs/verdicts.json``, from ``benchmarks/alignment.py``) or "graded".
 """
 
 from __future__ import annotations
@@ -17,14 +18,22 @@ import json
 from importlib import resources
 from typing import Any
 
-__all__ = ["MARGIN_ERROR", "MARGIN_SUPPORT", "STATUSES", "load_witness", "meets_margin", "status"]
+__all__ = [
+    "MARGIN_ERROR",
+    "MARGIN_SUPPORT",
+    "STATUSES",
+    "load_witness",
+    "meets_margin",
+    "misaligned",
+    "status",
+]
 
 #: A witness's needed goals are at most this far where its rule looks [m].
 MARGIN_ERROR = 0.015
 #: ... and its centre of pressure at least this far inside the support polygon [m].
 MARGIN_SUPPORT = 0.01
 #: What a scenario is to the benchmark.
-STATUSES = ("graded", "tutorial", "open")
+STATUSES = ("graded", "tutorial", "misaligned", "open")
 
 
 def load_witness(env_id: str) -> dict[str, Any] | None:
@@ -59,12 +68,22 @@ def meets_margin(record: dict[str, Any], needed: list[str] | tuple[str, ...]) ->
     return problems
 
 
+def misaligned() -> dict[str, str]:
+    """The scenarios whose cost failed the held-out alignment measurement, and why."""
+    entry = resources.files("mtof_gym.envs").joinpath("verdicts.json")
+    with entry.open("r") as fh:
+        return dict(json.load(fh)["misaligned"])
+
+
 def status(env_id: str, action0_success: bool | None = None) -> str:
     """ "open" without a witness; with one, "tutorial" if action 0 succeeds (its witness record
-    says whether, unless ``action0_success`` is given), else "graded"."""
+    says whether, unless ``action0_success`` is given), else "misaligned" if its cost failed the
+    held-out alignment measurement (:func:`misaligned`), else "graded"."""
     witness = load_witness(env_id)
     if witness is None:
         return "open"
     if action0_success is None:
         action0_success = bool(witness.get("action0_success", False))
-    return "tutorial" if action0_success else "graded"
+    if action0_success:
+        return "tutorial"
+    return "misaligned" if env_id in misaligned() else "graded"
