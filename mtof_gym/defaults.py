@@ -15,16 +15,20 @@ __all__ = [
     "PREVIOUS_QP_SETTINGS",
 ]
 
-DEFAULT_OPTIMIZER = "pibb"
-"""The optimiser ``mtof optimize`` and ``run_optimization`` use by default (chosen by THE
-DEFAULTS RULE of ``benchmarks/defaults.py``, on held-out instances; ``--optimizer pibb`` is the
-paper's)."""
+DEFAULT_OPTIMIZER = "cmaes"
+"""The optimiser ``mtof optimize`` and ``run_optimization`` use by default: CMA-ES at pycma's
+default population, chosen by THE DEFAULTS RULE of ``benchmarks/defaults.py`` on instances 4
+and 5 of the paper's three test cases (``benchmarks/results/defaults/defaults.json``: its
+expected running time to success there, 181 rollouts, against PI^BB's 338). ``--optimizer
+pibb`` is the paper's."""
 
 DEFAULT_POPSIZES = {"pibb": 8}
 """Samples per update by default, per optimiser; one not listed uses its own default."""
 
-DEFAULT_BUDGET: int | None = None
-"""The rollout budget of ``mtof optimize`` by default (None: 15 updates)."""
+DEFAULT_BUDGET: int | None = 300
+"""The rollout budget of ``mtof optimize`` by default (None would be 15 updates): THE DEFAULTS
+RULE's 300, since no budget of 100 to 300 reached a 90 % success rate in its study (5 of 6
+runs succeeded within 250)."""
 
 BACKENDS = ("serial", "process", "ray")
 """Evaluation backends (:mod:`mtof_gym.run.evaluators`)."""

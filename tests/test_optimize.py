@@ -32,7 +32,9 @@ from mtof_gym.run.settings import DEFAULT_SIGMA, default_out, sigma_vector
 
 def run_optimization(*args, **kwargs):
     """The loop without its default stop at success: these tests are about the loop's
-    mechanics, and the tiny scenario's action 0 already succeeds."""
+    mechanics (with PI^BB, the paper's optimiser), and the tiny scenario's action 0 already
+    succeeds."""
+    kwargs.setdefault("optimizer", "pibb")
     kwargs.setdefault("stop_on_success", False)
     return _run_optimization(*args, **kwargs)
 
