@@ -76,7 +76,7 @@ class TestDmEnvConformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
 # ---------------------------------------------------------------------- time steps and rewards
 @pytest.mark.parametrize(
     ("env_id", "extra"),
-    [("MTOF-Configuration-v1", {}), ("MTOF-Scenario-v1", {"goal_noise": 0.03})],
+    [("MTOF-Configuration-v2", {}), ("MTOF-Scenario-v1", {"goal_noise": 0.03})],
 )
 def test_reset_first_step_last_with_the_gym_reward(env_id, extra, short_kwargs):
     kwargs = {**kwargs_for(env_id, short_kwargs), **extra}
