@@ -11,7 +11,10 @@ with every term of ``mtof_gym.cost`` whatever the run optimised:
 - the smallest margin of the centre of pressure inside the support polygon and ``balance``.
 
 The four demonstrations compare the cases, each judged on the run's final mean (a run's result,
-as declared for every table before the v1 re-runs; its best sample told is recorded beside):
+as declared for every table before the v1 re-runs; its best sample told is recorded beside, and
+judged beside under "demonstrations_best"). The cases run on the v2 ids; each replaces the
+scenario's cost by its own weights, so of the scenario only its tasks, goals, instance 1 and
+success rule (v1's, unchanged in v2) enter:
 
 1. test case 1 with ``punctuality`` added: both palms reached by the settled rule (within 2 cm
    from 4.5 s to the end), with and without balance on top;
@@ -52,24 +55,24 @@ ROOT = Path(__file__).resolve().parents[1]
 #: name -> (env id, cost weights). The energy weight puts the term at the scale of eq. 10 on the
 #: fitted reaches (energy ~0.23, eq. 10 ~0.06); balance likewise (~0.39).
 CASES: dict[str, tuple[str, dict[str, float]]] = {
-    "tc1_eq10": ("MTOF-Configuration-v1", {"eq10": 1.0}),
-    "tc1_punctuality": ("MTOF-Configuration-v1", {"eq10": 1.0, "punctuality": 1.0}),
-    "tc1_energy": ("MTOF-Configuration-v1", {"eq10": 1.0, "energy": 0.1}),
-    "tc1_energy_low": ("MTOF-Configuration-v1", {"eq10": 1.0, "energy": 0.02}),
-    "tc1_balance": ("MTOF-Configuration-v1", {"eq10": 1.0, "balance": 0.1}),
+    "tc1_eq10": ("MTOF-Configuration-v2", {"eq10": 1.0}),
+    "tc1_punctuality": ("MTOF-Configuration-v2", {"eq10": 1.0, "punctuality": 1.0}),
+    "tc1_energy": ("MTOF-Configuration-v2", {"eq10": 1.0, "energy": 0.1}),
+    "tc1_energy_low": ("MTOF-Configuration-v2", {"eq10": 1.0, "energy": 0.02}),
+    "tc1_balance": ("MTOF-Configuration-v2", {"eq10": 1.0, "balance": 0.1}),
     # Punctual reaches are brisk and take the centre of pressure near the edge of the feet:
     # balance on top of punctuality.
     "tc1_punctuality_balance": (
-        "MTOF-Configuration-v1",
+        "MTOF-Configuration-v2",
         {"eq10": 1.0, "punctuality": 1.0, "balance": 0.1},
     ),
     # A fifth of that balance weight: how much of the punctuality survives a light margin term.
     "tc1_punctuality_balance_low": (
-        "MTOF-Configuration-v1",
+        "MTOF-Configuration-v2",
         {"eq10": 1.0, "punctuality": 1.0, "balance": 0.02},
     ),
-    "tc2_eq10": ("MTOF-Workspace-v1", {"eq10": 1.0}),
-    "tc2_punctuality": ("MTOF-Workspace-v1", {"eq10": 1.0, "punctuality": 1.0}),
+    "tc2_eq10": ("MTOF-Workspace-v2", {"eq10": 1.0}),
+    "tc2_punctuality": ("MTOF-Workspace-v2", {"eq10": 1.0, "punctuality": 1.0}),
 }
 
 
@@ -176,7 +179,8 @@ def demonstrations(
             "errors_at_end_time": after["errors_at_end_time"],
             "eq10_alone": cases.get("tc1_eq10", {}).get("after", {}).get("time_to_reach"),
             # The cases that add balance to punctuality, for the record (the verdict is the
-            # punctuality case's): the low one is MTOF-Configuration-v1's declared cost.
+            # punctuality case's): the low one is MTOF-Configuration-v1's declared cost
+            # (v2's adds the rule term).
             "with_balance": {
                 name: {
                     "success": cases[name]["after"]["success"],
@@ -253,6 +257,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "cases": {name: cases[name] for name in CASES if name in cases},
         "solution": "the final mean (best samples told are recorded beside, not judged)",
         "demonstrations": demonstrations(cases),
+        "demonstrations_best": demonstrations(cases, "best"),
     }
     file.write_text(json.dumps(summary, indent=1) + "\n")
     print({name: d["holds"] for name, d in summary["demonstrations"].items()})
