@@ -255,7 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     summary = {
         "settings": {"popsize": args.popsize, "optimizer": "pibb", "seed": 0},
         "cases": {name: cases[name] for name in CASES if name in cases},
-        "solution": "the final mean (best samples told are recorded beside, not judged)",
+        "solution": "the final mean (the best sample told is judged beside: demonstrations_best)",
         "demonstrations": demonstrations(cases),
         "demonstrations_best": demonstrations(cases, "best"),
     }

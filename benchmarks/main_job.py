@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 from mtof_gym.run.provenance import versions
+from mtof_gym.run.readers import load_checkpoint, read_json
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "main_job"
@@ -46,8 +47,8 @@ def run_one(env_id: str, seed: int, force: bool) -> dict:
     t0 = time.perf_counter()
     proc = subprocess.run(command, capture_output=True, text=True, check=True)
     wall = time.perf_counter() - t0
-    params = json.loads((out / "params.json").read_text())
-    checkpoint = json.loads((out / "checkpoint.json").read_text())
+    params = read_json(out / "params.json")
+    checkpoint = load_checkpoint(out)
     record = params["record"]
     return {
         "id": env_id,

@@ -157,22 +157,22 @@ def fig7(out: Path, figdir: Path) -> Path:
     """Palm-to-palm distance of seed 0's workspace results (mean and best), and of action 0."""
     import matplotlib.pyplot as plt
 
+    from mtof_gym.run.readers import load_params
     from mtof_gym.scenarios.files import load_scenario
 
     fig, ax = plt.subplots(figsize=(6.4, 4), dpi=110)
     cases = [("workspace", None, "original (action 0)")]
     for name in ("workspace", "workspace_deactivation"):
         cases += [
-            (name, "mean.json", f"{name}: final mean"),
-            (name, "params.json", f"{name}: best"),
+            (name, "mean", f"{name}: final mean"),
+            (name, "result", f"{name}: best"),
         ]
-    for name, file, label in cases:
-        if file is None:
-            action = np.zeros(len(_load(run_dir(out, name, 0) / "params.json")))
-        else:
-            action = np.array(_load(run_dir(out, name, 0) / file))
+    for name, solution, label in cases:
+        action, _ = load_params(run_dir(out, name, 0), solution or "result")
+        if solution is None:
+            action = np.zeros_like(action)
         t, d = _palm_distance(RUNS[name], action)
-        ax.plot(t, d, label=label, ls="-" if file != "mean.json" else "--")
+        ax.plot(t, d, label=label, ls="--" if solution == "mean" else "-")
     goals = [np.array(task.goal) for task in load_scenario(RUNS["workspace"]).tasks]
     ax.axhline(float(np.linalg.norm(goals[0] - goals[1])), color="r", ls=":", lw=1,
                label="distance between the goals")  # fmt: skip
@@ -185,12 +185,6 @@ def fig7(out: Path, figdir: Path) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
-
-
-def _load(path: Path) -> list[float]:
-    """The action of a run's ``params.json`` or ``mean.json``."""
-    data = json.loads(path.read_text())
-    return data["action"]
 
 
 def fig6(out: Path, figdir: Path) -> list[str]:

@@ -250,14 +250,13 @@ class MultiTaskEnv(gym.Env):
         key = self.runner.goals.tobytes()
         if key not in self._thresholds:
             alone = {}
-            for task in self.scenario.optimised_tasks:
-                single = self.scenario.with_tasks([task.name])
-                runner = self._alone.get(task.name)
+            for name, single in self.scenario.alone().items():
+                runner = self._alone.get(name)
                 if runner is None:
-                    runner = self._alone[task.name] = self.runner.restricted(single)
+                    runner = self._alone[name] = self.runner.restricted(single)
                 else:
                     runner.set_scenario(single)
-                alone[task.name] = runner.run().cost
+                alone[name] = runner.run().cost
             self._thresholds[key] = (auto_threshold(alone, DEFAULT_MARGIN), alone)
         return self._thresholds[key]
 

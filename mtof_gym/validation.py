@@ -4,6 +4,7 @@ file's place, the bad key or value, and what is expected."""
 from __future__ import annotations
 
 import difflib
+import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -13,7 +14,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["check_keys", "close_matches", "read_toml"]
+__all__ = ["check_keys", "close_matches", "finite_number", "read_toml", "string"]
 
 
 def read_toml(path: Path, error: type[ValueError]) -> dict:
@@ -50,3 +51,32 @@ def close_matches(name: str, choices: Sequence[str], what: str) -> str:
         return f"valid {what}: {sorted(choices)}"
     near = difflib.get_close_matches(name, choices, n=5, cutoff=0.5)
     return f"close {what}: {near}" if near else f"none of the {len(choices)} {what} is close"
+
+
+def finite_number(
+    value, key: str, error: type[ValueError], *, low: float = -math.inf, positive: bool = False
+) -> float:
+    """``value`` as a float: a finite number (a bool is none), at least ``low``, above 0 with
+    ``positive``.
+
+    Raises:
+        error: naming ``key``, the value and the bound it misses.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise error(f"{key} = {value!r}: expected a finite number")
+    if value < low or (positive and value <= 0):
+        bound = "> 0" if positive else f">= {low}"
+        raise error(f"{key} = {value!r}: expected a number {bound}")
+    return float(value)
+
+
+def string(value, key: str, error: type[ValueError], *, empty: bool = True) -> str:
+    """``value``, a string (non-empty unless ``empty``).
+
+    Raises:
+        error: naming ``key`` and the value.
+    """
+    if not isinstance(value, str) or not (empty or value):
+        what = "a string" if empty else "a non-empty string"
+        raise error(f"{key} = {value!r}: expected {what} (in quotes)")
+    return value

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.metadata
 import os
 import signal
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,9 @@ from mtof_gym.errors import ScenarioError
 from mtof_gym.run.evaluators import evaluate_action
 from mtof_gym.scenarios.parser import parse_scenario
 from mtof_gym.sim.recording import Recording
+
+#: The repository's root (the tests live in ``tests/<layer>/``).
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 class KillWorkerOnce:

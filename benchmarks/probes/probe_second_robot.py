@@ -238,7 +238,8 @@ def standing_run(assets, duration: float, options: dict | None = None) -> dict:
 
 
 def held_run(assets, duration: float) -> dict:
-    """Both palm tasks holding the palms where they start, no settle (as tests/test_controller)."""
+    """Both palm tasks holding the palms where they start, no settle (as
+    tests/control/test_controller.py)."""
     cfg = ControllerConfig()
     sim = Simulator(assets, ("left_hand", "right_hand"), cfg, SimulationConfig(settle=0.0))
     n = sim.n_ticks(duration)
@@ -253,8 +254,8 @@ def held_run(assets, duration: float) -> dict:
 
 
 def impossible_reach(assets) -> dict:
-    """A left-palm reference 1.3 m ahead in 0.5 s (as tests/test_simulation's far reach): must end
-    early and explained, with finite records."""
+    """A left-palm reference 1.3 m ahead in 0.5 s (as tests/sim/test_simulation.py's far reach):
+    must end early and explained, with finite records."""
     cfg = ControllerConfig()
     sim = Simulator(assets, ("left_hand",), cfg, SimulationConfig(settle=0.2))
     start = sim.task_start[0].copy()

@@ -20,24 +20,17 @@ from mtof_gym.robots.spec import (
     RobotSpec,
     SoleRectangle,
 )
-from mtof_gym.validation import check_keys, read_toml
+from mtof_gym.validation import check_keys, finite_number, read_toml, string
 
 __all__ = ["load_robot", "parse_robot", "robot_files"]
 
 
 def _name(value, key: str) -> str:
-    if not isinstance(value, str) or not value:
-        raise RobotError(f"{key} = {value!r}: expected a non-empty name")
-    return value
+    return string(value, key, RobotError, empty=False)
 
 
 def _number(value, key: str, *, low: float = -np.inf, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise RobotError(f"{key} = {value!r}: expected a finite number")
-    if value < low or (positive and value <= 0):
-        bound = "> 0" if positive else f">= {low}"
-        raise RobotError(f"{key} = {value!r}: expected a number {bound}")
-    return float(value)
+    return finite_number(value, key, RobotError, low=low, positive=positive)
 
 
 def _pair(value, key: str) -> tuple[float, float]:

@@ -31,12 +31,17 @@ INTERFERENCE_RATIO = 1.5
 """A pair whose cost exceeds this multiple of the sum of its tasks' costs alone interferes."""
 
 
-def _restricted(spec: EnvSpec, scenario, names: Sequence[str]) -> EnvSpec:
-    """The env of ``scenario`` (the env's own, its instance and overrides applied) with only
-    ``names`` optimised, through the generic id: a shipped id runs its own scenario alone, and
-    the instance is already in ``scenario``'s goals (it is not applied twice)."""
+def _env_of(spec: EnvSpec, scenario) -> EnvSpec:
+    """The env of ``scenario`` (a restriction of ``spec``'s scenario, its instance and overrides
+    applied) through the generic id: a shipped id runs its own scenario, and the instance is
+    already in ``scenario``'s goals (it is not applied twice)."""
     kwargs = {k: v for k, v in spec.kwargs.items() if k != "instance"}
-    return EnvSpec(GENERIC_ID, {**kwargs, "scenario": scenario.with_tasks(list(names))})
+    return EnvSpec(GENERIC_ID, {**kwargs, "scenario": scenario})
+
+
+def _restricted(spec: EnvSpec, scenario, names: Sequence[str]) -> EnvSpec:
+    """The env of ``scenario`` with only ``names`` optimised (see :func:`_env_of`)."""
+    return _env_of(spec, scenario.with_tasks(list(names)))
 
 
 def compatibility_threshold(
@@ -57,9 +62,9 @@ def compatibility_threshold(
     """
     if not (math.isfinite(margin) and margin >= 0):
         raise OptimizationError(f"threshold margin must be a finite number >= 0, got {margin!r}")
-    names = [t.name for t in scenario.optimised_tasks]
-    records = evaluator.run([(_restricted(evaluator.spec, scenario, [n]), None) for n in names])
-    alone = {n: r["cost"] for n, r in zip(names, records, strict=True)}
+    singles = scenario.alone()
+    records = evaluator.run([(_env_of(evaluator.spec, s), None) for s in singles.values()])
+    alone = {n: r["cost"] for n, r in zip(singles, records, strict=True)}
     return auto_threshold(alone, margin), alone
 
 

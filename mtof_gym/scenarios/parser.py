@@ -25,23 +25,17 @@ from mtof_gym.scenarios.scenario import (
     _vec3,
 )
 from mtof_gym.scenarios.success import RULES
-from mtof_gym.validation import check_keys
+from mtof_gym.validation import check_keys, finite_number, string
 
 __all__ = ["SUCCESS_AT", "parse", "parse_scenario"]
 
 
 def _positive(value, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{key} = {value!r}: expected a number")
-    if not (np.isfinite(value) and value > 0):
-        raise ScenarioError(f"{key} = {value!r}: expected a positive finite number")
-    return float(value)
+    return finite_number(value, key, ScenarioError, positive=True)
 
 
 def _text(value, key: str) -> str:
-    if not isinstance(value, str):
-        raise ScenarioError(f"{key} = {value!r}: expected a string (in quotes)")
-    return value
+    return string(value, key, ScenarioError)
 
 
 def _scenario_id(value, where: str) -> str:

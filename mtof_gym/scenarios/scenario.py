@@ -174,6 +174,12 @@ class Scenario:
             success = tuple(g for g in success if g in names) or None
         return Scenario(**{**_asdict(self), "tasks": chosen, "success": success})
 
+    def alone(self) -> dict[str, Scenario]:
+        """Each optimised task alone (with the standing task, as every scenario has it): the
+        episodes whose costs the "auto" compatibility threshold sums
+        (:func:`mtof_gym.cost.auto_threshold`)."""
+        return {t.name: self.with_tasks([t.name]) for t in self.optimised_tasks}
+
     def instance(self, k: int) -> Scenario:
         """The scenario's seeded instance ``k`` (in the manner of COCO's function instances).
 

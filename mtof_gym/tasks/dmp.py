@@ -76,7 +76,7 @@ _V_MAX = 1.0 + GATING_D
 # Logistic growth rate (negative: decay) such that v(tau) = GATING_RATIO; times tau.
 _R_TAU = -math.log(((1.0 + GATING_D) / GATING_RATIO - 1.0) / GATING_D)
 # The internal integration grid is at least this fine: the first-order hold of the input then
-# changes a rollout by far less than 1e-4 of its range (see tests/test_dmp.py).
+# changes a rollout by far less than 1e-4 of its range (see tests/tasks/test_dmp.py).
 _STEPS_PER_TAU = 2000
 # Power-series terms of the first-order-hold integrals (|lam step| <= 0.005).
 _SERIES_TERMS = 12

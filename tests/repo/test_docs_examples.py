@@ -11,8 +11,8 @@ import re
 from pathlib import Path
 
 import pytest
+from helpers import REPO_ROOT as ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BLOCK = re.compile(
     r"(?:<!-- example: (?P<tag>skip|slow)[^>]*-->\n)?```python\n(?P<code>.*?)```", re.S

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import json
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import REPO_ROOT
 
 import mtof_gym
 from mtof_gym.scenarios.witness import (
@@ -41,7 +41,7 @@ def test_every_id_has_a_status():
 
 def test_the_misaligned_ids_are_those_the_held_out_measurement_failed():
     """envs/verdicts.json holds exactly the scenarios benchmarks/alignment.py --judge failed."""
-    path = Path(__file__).resolve().parents[1] / "benchmarks/results/alignment/alignment.json"
+    path = REPO_ROOT / "benchmarks/results/alignment/alignment.json"
     judged = json.loads(path.read_text())["scenarios"]
     assert set(misaligned()) == {i for i, v in judged.items() if not v["passes"]}
     for env_id in misaligned():

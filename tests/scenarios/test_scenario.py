@@ -6,7 +6,6 @@ import copy
 import dataclasses
 import re
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -22,7 +21,6 @@ from mtof_gym.scenarios.parser import parse_scenario
 from mtof_gym.scenarios.reach import check_reach
 from mtof_gym.scenarios.scenario import Scenario, TaskSpec
 
-ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ("MTOF-Configuration-v1", "MTOF-Workspace-v1", "MTOF-WorkspaceDeactivation-v1")
 #: The shipped scenarios that are not the paper's (other robots).
 OTHERS = (

@@ -315,22 +315,40 @@ def _assert_nothing_of_the_pool_is_left(workers: list[int]) -> None:
             os.kill(pid, 0)
 
 
-def test_an_interrupt_mid_batch_ends_the_workers_and_the_pools_thread(tiny_kwargs, sigint_raises):
+def test_an_interrupt_mid_batch_ends_the_workers_and_the_pools_thread(
+    tiny_kwargs, sigint_raises, monkeypatch
+):
     # Ctrl-C while the workers are busy: nothing of the pool may outlive the block. A manager
     # thread still closing its wake-up pipe at exit races the interpreter's own clean-up of it
     # (concurrent.futures' _python_exit: "OSError: [Errno 9] Bad file descriptor" on stderr).
     import threading
 
-    # A real SIGINT to the main thread (it interrupts a blocked wait), 0.3 s into a batch of
-    # 40 episodes (several seconds on 2 workers).
+    from mtof_gym.run import process_backend
+
+    # A real SIGINT to the main thread (it interrupts a blocked wait), sent on an event: the
+    # first episode of a batch of 40 has completed, so the rest are in flight.
+    first_done = threading.Event()
+    real_as_completed = process_backend.as_completed
+
+    def watched(futures, *args, **kwargs):
+        for future in futures:
+            future.add_done_callback(lambda _: first_done.set())
+        return real_as_completed(futures, *args, **kwargs)
+
+    monkeypatch.setattr(process_backend, "as_completed", watched)
     main = threading.main_thread().ident
-    timer = threading.Timer(0.3, signal.pthread_kill, (main, signal.SIGINT))
+
+    def interrupt():
+        assert first_done.wait(timeout=120), "no episode of the batch completed"
+        signal.pthread_kill(main, signal.SIGINT)
+
+    thread = threading.Thread(target=interrupt, daemon=True)
     with pytest.raises(KeyboardInterrupt):
         with ProcessEvaluator(EnvSpec(ID, tiny_kwargs), 2) as pool:
             workers = pool.pids
-            timer.start()
+            thread.start()
             pool.map(np.zeros((40, 120)))
-    timer.join()
+    thread.join()
     _assert_nothing_of_the_pool_is_left(workers)
 
 

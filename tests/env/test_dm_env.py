@@ -12,7 +12,6 @@ import os
 import subprocess
 import sys
 import unittest
-from pathlib import Path
 
 import dm_env
 import gymnasium as gym
@@ -20,11 +19,11 @@ import numpy as np
 import pytest
 from dm_env import specs, test_utils
 from gymnasium.utils.env_checker import data_equivalence
+from helpers import REPO_ROOT as REPO
 
 import mtof_gym
 from mtof_gym.dm_env_face import DmEnvFace, _box_spec, to_dm_env
 
-REPO = Path(__file__).resolve().parents[1]
 ALL_IDS = (*mtof_gym.ENV_IDS, "MTOF-Scenario-v1")
 
 

@@ -24,12 +24,12 @@ from types import ModuleType
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import REPO_ROOT as ROOT
 from helpers import recording
 
 import mtof_gym
 import mtof_gym.cost
 
-ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks"
 SCRIPTS = sorted(p.stem for p in BENCH.glob("*.py"))
 

@@ -11,10 +11,10 @@ import json
 import subprocess
 import sys
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import REPO_ROOT as REPO
 
 import optimizers
 from optimizers import (
@@ -29,7 +29,6 @@ from optimizers import (
     UnknownOptionError,
 )
 
-REPO = Path(__file__).resolve().parents[1]
 DIM = 10
 X0 = np.full(DIM, 3.0)
 NO_NEVERGRAD = "nevergrad is optional (pip install 'mtof-gym[ng]'); its adapter is not tested"

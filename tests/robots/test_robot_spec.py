@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import REPO_ROOT as ROOT
 
 import mtof_gym
 from mtof_gym.errors import RobotError
@@ -24,8 +25,6 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def icub_data() -> dict:
@@ -193,7 +192,7 @@ def test_sole_kinds():
         (lambda d: d["frames"].update(chest="l_hand"), ("must differ",)),
         (lambda d: d["reach"]["left"].update(standing=[0.2, 0.1]), ("reach].left.standing",)),
         (lambda d: d["reach"].update(middle={}), ("[reach]: unknown key(s) ['middle']",)),
-        (lambda d: d["model"].update(urdf=""), ("model.urdf = ''", "non-empty name")),
+        (lambda d: d["model"].update(urdf=""), ("model.urdf = ''", "non-empty string")),
     ],
 )
 def test_bad_values_are_named(edit, fragments):

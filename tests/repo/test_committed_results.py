@@ -7,12 +7,12 @@ log's own JSON files); they run no simulation.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pandas as pd
 import pytest
+from helpers import REPO_ROOT
 
-SUITE = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "suite"
+SUITE = REPO_ROOT / "benchmarks" / "results" / "suite"
 
 
 @pytest.fixture(scope="module")

@@ -12,11 +12,11 @@ import sys
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from multiprocessing import get_context
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import REPO_ROOT as REPO
 
 import optimizers
 from optimizers import (
@@ -31,7 +31,6 @@ from optimizers import (
     UnknownOptionError,
 )
 
-REPO = Path(__file__).resolve().parents[1]
 NAMES = optimizers.names()
 
 

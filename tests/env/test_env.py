@@ -11,7 +11,6 @@ from __future__ import annotations
 import subprocess
 import sys
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -25,8 +24,6 @@ from mtof_gym.render import RenderUnavailable
 from mtof_gym.sim.recording import Recording
 from mtof_gym.tasks.dmp import DMP
 from mtof_gym.tasks.minimum_jerk import minimum_jerk
-
-ROOT = Path(__file__).resolve().parents[1]
 
 SHIPPED = ("MTOF-Configuration-v2", "MTOF-Workspace-v2", "MTOF-WorkspaceDeactivation-v2")
 ALL_IDS = (*SHIPPED, "MTOF-Scenario-v1")

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+from helpers import REPO_ROOT
+
+EXAMPLES = REPO_ROOT / "examples"
 
 
 def test_gym_pibb_client_lowers_the_cost(capsys, monkeypatch):

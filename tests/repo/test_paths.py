@@ -4,9 +4,9 @@ is one a benchmark script declares in benchmarks/README.md)."""
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from helpers import REPO_ROOT as ROOT
+
 FOLDERS = ("mtof_gym", "optimizers", "envs", "docs", "benchmarks", "tests", "examples", ".ci")
 #: A repository path: a top folder, then path characters, ending on a word character or "/".
 PATH = re.compile(r"(?<![\w./-])((?:" + "|".join(map(re.escape, FOLDERS)) + r")/[\w./-]*[\w/])")

@@ -10,8 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import REPO_ROOT as ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("mtof_gym", "optimizers")
 MAX_FUNCTION_LINES = 80
 
