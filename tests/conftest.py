@@ -6,17 +6,31 @@ so that the default run stays fast. Long end-to-end runs are marked ``slow``; a 
 process pool is marked ``processes`` and one that runs a subprocess ``subprocess`` (both found
 from its source at collection), so ``-m "not slow and not processes and not subprocess"`` cuts
 the run further.
+
+The tests run on pytest-xdist's workers (``-n auto`` in pyproject.toml: one per core the process
+may use, at most :data:`MAX_WORKERS`, since each worker holds its own robot models); ``-n 0``
+runs them in one process.
 """
 
 from __future__ import annotations
 
 import inspect
+import os
 import signal
 from pathlib import Path
 
 import numpy as np
 import pytest
 from helpers import SHORT_SCENARIO, robot_or_skip, scenario_toml
+
+#: The most xdist workers ``-n auto`` starts.
+MAX_WORKERS = 4
+
+
+def pytest_xdist_auto_num_workers(config) -> int:
+    """``-n auto``: the cores this process may run on, at most :data:`MAX_WORKERS`."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(MAX_WORKERS, cores or 1))
 
 
 @pytest.fixture(scope="session")
