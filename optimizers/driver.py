@@ -78,6 +78,11 @@ class Step:
         results: its evaluation results, or None at update 0.
         mean_result: the evaluation of the mean after the update, or None (``eval_mean=False``).
         elapsed: wall time of the run so far [s] (across resumed runs).
+        numbers: each evaluation's 1-based number among the run's evaluations, the samples'
+            then the mean's; an action the run had already evaluated keeps the number of its
+            first evaluation (answered from the run's cache, not counted). None: numbered in
+            order, ending at ``evaluations``.
+        repeated: which of them were answered from the cache (same order), or None: none.
     """
 
     update: int
@@ -86,6 +91,21 @@ class Step:
     results: list[Mapping[str, Any]] | None
     mean_result: Mapping[str, Any] | None
     elapsed: float
+    numbers: tuple[int, ...] | None = None
+    repeated: tuple[bool, ...] | None = None
+
+    def evaluation_numbers(self) -> tuple[int, ...]:
+        """:attr:`numbers`, or the step's evaluations numbered in order when it has none."""
+        if self.numbers is not None:
+            return self.numbers
+        n = len(self.results or ()) + (self.mean_result is not None)
+        return tuple(range(self.evaluations - n + 1, self.evaluations + 1))
+
+    def repeated_flags(self) -> tuple[bool, ...]:
+        """:attr:`repeated`, or all False when the step has none."""
+        if self.repeated is not None:
+            return self.repeated
+        return (False,) * len(self.evaluation_numbers())
 
 
 class Callback:
@@ -133,6 +153,7 @@ def drive(
     eval_mean: bool = True,
     initial_mean: bool = False,
     start: Step | None = None,
+    cache: bool = True,
 ) -> DriveResult:
     """Run ``optimizer`` until its ``n_updates`` reaches ``budget``, it stops, or a callback does.
 
@@ -143,10 +164,15 @@ def drive(
         evaluate: the batch evaluator, see :data:`BatchEvaluate`.
         budget: total number of updates (``optimizer.n_updates`` counts updates of earlier calls).
         callbacks: side jobs and stop rules, see :class:`Callback`.
-        eval_mean: evaluate the mean after every update (one extra evaluation, counted).
+        eval_mean: evaluate the mean after every update (one extra evaluation, counted unless
+            the run had evaluated that point already).
         initial_mean: before the first update, evaluate the initial mean as update 0.
         start: the step a resumed run continues from (its counters and its stop rules); None
             for a new run.
+        cache: answer an action this call has already evaluated (the same floats) with its
+            first result, without calling ``evaluate`` nor counting it (a deterministic
+            objective: a random search's or a nevergrad recommendation's repeated mean costs no
+            rollout); False evaluates every action. A resumed run starts a new cache.
 
     Returns:
         The :class:`DriveResult`.
@@ -162,7 +188,8 @@ def drive(
     if isinstance(budget, bool) or not isinstance(budget, int | np.integer) or budget < 0:
         raise OptimizerError(f"updates must be a non-negative integer, got {budget!r}")
     try:
-        return _drive(optimizer, evaluate, budget, callbacks, eval_mean, initial_mean, start)
+        batch = _Batches(evaluate, 0 if start is None else start.evaluations, cache)
+        return _drive(optimizer, batch, budget, callbacks, eval_mean, initial_mean, start)
     finally:
         # However the run ends (its budget, a stop rule, an error, Ctrl-C), nothing of the
         # optimiser is left running: an adapted library's threads or pools are released.
@@ -171,22 +198,56 @@ def drive(
             close()
 
 
+class _Batches:
+    """Evaluates batches through ``evaluate``, numbering the evaluations and, with ``cache``,
+    answering the actions already evaluated from their first results."""
+
+    def __init__(self, evaluate: BatchEvaluate, done: int, cache: bool) -> None:
+        self.evaluate, self.evaluations, self.cache = evaluate, done, cache
+        self._seen: dict[bytes, tuple[int, Mapping[str, Any]]] = {}
+
+    def __call__(
+        self, xs: NDArray[np.float64]
+    ) -> tuple[list[Mapping[str, Any]], NDArray[np.float64], tuple[int, ...], tuple[bool, ...]]:
+        """The batch's results, costs, evaluation numbers and which were repeats."""
+        xs = np.asarray(xs, dtype=float)
+        if not self.cache:
+            results, costs = _evaluate(self.evaluate, xs)
+            first = self.evaluations + 1
+            self.evaluations += len(results)
+            return results, costs, tuple(range(first, first + len(xs))), (False,) * len(xs)
+        keys = [np.ascontiguousarray(x).tobytes() for x in xs]
+        fresh: dict[bytes, int] = {}  # key -> its row, for the first row of each new action
+        for row, key in enumerate(keys):
+            if key not in self._seen and key not in fresh:
+                fresh[key] = row
+        if fresh:
+            results, _ = _evaluate(self.evaluate, xs[list(fresh.values())])
+            for key, result in zip(fresh, results, strict=True):
+                self.evaluations += 1
+                self._seen[key] = (self.evaluations, result)
+        rows = set(fresh.values())
+        out = [self._seen[key][1] for key in keys]
+        costs = np.array([float(r["cost"]) for r in out])
+        numbers = tuple(self._seen[key][0] for key in keys)
+        return out, costs, numbers, tuple(row not in rows for row in range(len(keys)))
+
+
 def _drive(
     optimizer: AskTell,
-    evaluate: BatchEvaluate,
+    batch: _Batches,
     budget: int,
     callbacks: Sequence[Callback],
     eval_mean: bool,
     initial_mean: bool,
     start: Step | None,
 ) -> DriveResult:
-    evaluations = 0 if start is None else start.evaluations
     elapsed0 = 0.0 if start is None else start.elapsed
     t0 = time.perf_counter()
     last = start
 
     def finish(reason: str) -> DriveResult:
-        return DriveResult(reason, last, evaluations, elapsed0 + time.perf_counter() - t0)
+        return DriveResult(reason, last, batch.evaluations, elapsed0 + time.perf_counter() - t0)
 
     def publish(step: Step) -> str | None:
         for cb in callbacks:
@@ -196,9 +257,9 @@ def _drive(
     if start is not None and (reason := _first_reason(callbacks, optimizer, start)):
         return finish(reason)
     if start is None and initial_mean:
-        mean_result = _evaluate(evaluate, optimizer.mean[None, :])[0][0]
-        evaluations += 1
-        last = Step(0, evaluations, None, None, mean_result, time.perf_counter() - t0)
+        results, _, numbers, repeated = batch(optimizer.mean[None, :])
+        elapsed = time.perf_counter() - t0
+        last = Step(0, batch.evaluations, None, None, results[0], elapsed, numbers, repeated)
         if reason := publish(last):
             return finish(reason)
     while True:
@@ -207,15 +268,18 @@ def _drive(
         if optimizer.n_updates >= budget:
             return finish("budget")
         samples = optimizer.ask()
-        results, costs = _evaluate(evaluate, samples)
+        results, costs, numbers, repeated = batch(samples)
         optimizer.tell(samples, costs)
-        evaluations += len(results)
         mean_result = None
         if eval_mean:
-            mean_result = _evaluate(evaluate, optimizer.mean[None, :])[0][0]
-            evaluations += 1
+            means, _, mean_number, mean_repeated = batch(optimizer.mean[None, :])
+            mean_result = means[0]
+            numbers, repeated = numbers + mean_number, repeated + mean_repeated
         elapsed = elapsed0 + time.perf_counter() - t0
-        last = Step(optimizer.n_updates, evaluations, samples, results, mean_result, elapsed)
+        last = Step(
+            optimizer.n_updates, batch.evaluations, samples, results, mean_result, elapsed,
+            numbers, repeated,
+        )  # fmt: skip
         if reason := publish(last):
             return finish(reason)
 

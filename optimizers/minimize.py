@@ -101,6 +101,7 @@ def minimize(
         callbacks=callbacks,
         eval_mean=eval_mean,
         start=start,
+        cache=False,  # every action is an evaluation of f, as the history counts them
     )
     if not history.rows:
         return pd.DataFrame(columns=list(HISTORY_COLUMNS))

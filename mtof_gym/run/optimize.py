@@ -73,7 +73,9 @@ class RunResult:
         mean_record: the record of the final mean's evaluation (see :func:`evaluate_action`).
         best: the best sample told (``optimizers.Best``) or None before the first update.
         updates: updates done (across resumes).
-        evaluations: episodes run in the loop (samples and means, across resumes).
+        evaluations: episodes run in the loop (samples and means, across resumes; an action the
+            run had evaluated is answered from its cache and is none: see ``results.csv``'s
+            ``repeated``).
         stop_reason: "success", "target", "threshold", "optimizer", "budget" or "callback".
         threshold: the compatibility threshold, or None.
         history: one row per update (update 0 = the initial mean).

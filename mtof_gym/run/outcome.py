@@ -50,7 +50,7 @@ class BestEvaluated(Callback):
             candidates += [(x, r, False) for x, r in zip(step.samples, step.results, strict=True)]
         if step.mean_result is not None:
             candidates.append((np.asarray(optimizer.mean), step.mean_result, True))
-        first = step.evaluations - len(candidates) + 1
+        numbers = step.evaluation_numbers()
         for k, (x, record, is_mean) in enumerate(candidates):
             success, cost = bool(record.get("success")), float(record["cost"])
             current = self.state.get("result")
@@ -62,7 +62,7 @@ class BestEvaluated(Callback):
                 "x": [float(v) for v in np.asarray(x, dtype=float)],
                 "cost": cost,
                 "success": success,
-                "evaluation": first + k,
+                "evaluation": numbers[k],
                 "update": step.update,
                 "is_mean": is_mean,
                 "record": {key: record.get(key) for key in RESULT_KEYS if key in record},

@@ -81,8 +81,11 @@ RUN_COLUMNS = (
     "evaluation",
     "sample",
     "is_mean",
+    "repeated",
 )
-"""The columns of ``results.csv`` before the episode record's."""
+"""The columns of ``results.csv`` before the episode record's. ``evaluation`` is the row's number
+among the run's rollouts; a ``repeated`` row is an action the run had evaluated before, answered
+from its cache with the first evaluation's number and record (no rollout)."""
 
 
 def _json_default(value: Any) -> Any:
@@ -211,8 +214,18 @@ class RunDirectory:
             )
         os.truncate(self.results, size)
 
-    def append(self, update: int, first: int, records: Sequence[Mapping], *, mean: bool) -> None:
-        """Append one row per record (a new file gets the header of the first record's keys)."""
+    def append(
+        self,
+        update: int,
+        numbers: Sequence[int],
+        records: Sequence[Mapping],
+        *,
+        mean: bool,
+        repeated: Sequence[bool] | None = None,
+    ) -> None:
+        """Append one row per record, numbered ``numbers`` (a new file gets the header of the
+        first record's keys; a file written before the ``repeated`` column gets none)."""
+        repeated = [False] * len(records) if repeated is None else list(repeated)
         rows = [flatten_record(dict(r)) for r in records]
         new = not self.results.is_file() or self.results.stat().st_size == 0
         if new:
@@ -233,9 +246,10 @@ class RunDirectory:
                         "settings": self.settings_json,
                         "threshold": "" if self.threshold is None else self.threshold,
                         "update": update,
-                        "evaluation": first + k,
+                        "evaluation": numbers[k],
                         "sample": -1 if mean else k,
                         "is_mean": mean,
+                        **({"repeated": repeated[k]} if "repeated" in columns else {}),
                         **{key: _cell(v) for key, v in row.items()},
                     }
                 )
@@ -341,9 +355,12 @@ class RunRecorder(Callback):
     def on_step(self, optimizer: Optimizer, step: Step) -> None:
         if self.state.get("initial_cost") is None:  # update 0: the cost of the initial mean
             self.state["initial_cost"] = float(step.mean_result["cost"])
-        first = step.evaluations - len(step.results or ()) - (step.mean_result is not None) + 1
+        numbers, repeated = step.evaluation_numbers(), step.repeated_flags()
+        n = len(step.results or ())
         if step.results is not None:
-            self.run.append(step.update, first, step.results, mean=False)
+            self.run.append(step.update, numbers[:n], step.results, mean=False, repeated=repeated)
         if step.mean_result is not None:
-            self.run.append(step.update, step.evaluations, [step.mean_result], mean=True)
+            self.run.append(
+                step.update, numbers[n:], [step.mean_result], mean=True, repeated=repeated[n:]
+            )
         self.run.write_checkpoint(optimizer, step, self.history, self.state)

@@ -86,3 +86,58 @@ def test_minimize_is_the_driver():
     drive(opt_b, batch, 5, callbacks=[rows])
     assert history["cost_of_mean"].tolist() == [r["cost_of_mean"] for r in rows.rows]
     np.testing.assert_array_equal(opt_a.mean, opt_b.mean)
+
+
+class Counting:
+    """A batch evaluator that counts the actions it is asked for."""
+
+    def __init__(self):
+        self.asked = 0
+
+    def __call__(self, xs):
+        self.asked += len(xs)
+        return batch(xs)
+
+
+def test_a_repeated_action_is_answered_from_the_cache_and_not_counted():
+    # Random search's mean is the best sample so far: after the first update it repeats an
+    # action the run evaluated, every update.
+    log, evaluate = Log(), Counting()
+    opt = optimizers.make("random", mean=np.full(3, 2.0), sigma=0.5, popsize=4, seed=0)
+    out = drive(opt, evaluate, 3, callbacks=[log], initial_mean=True)
+    assert out.evaluations == evaluate.asked  # only fresh actions were evaluated and counted
+    first_cost: dict[int, float] = {}
+    for step in log.steps:
+        results = [*(step.results or ()), step.mean_result]
+        for number, again, result in zip(
+            step.evaluation_numbers(), step.repeated_flags(), results, strict=True
+        ):
+            if again:  # the number and the result of its first evaluation
+                assert result["cost"] == first_cost[number]
+            else:
+                assert number not in first_cost
+                first_cost[number] = result["cost"]
+        if step.update:
+            assert step.repeated_flags() == (False,) * 4 + (True,)  # the mean was told before
+    assert sorted(first_cost) == list(range(1, out.evaluations + 1))
+    assert out.evaluations == 1 + 3 * 4  # action 0, then 4 samples per update
+    # Without the cache every action is evaluated and counted.
+    opt = optimizers.make("random", mean=np.full(3, 2.0), sigma=0.5, popsize=4, seed=0)
+    plain = Counting()
+    again = drive(opt, plain, 3, initial_mean=True, cache=False)
+    assert again.evaluations == plain.asked == 1 + 3 * 5
+
+
+def test_repeats_inside_one_batch_are_evaluated_once():
+    evaluate = Counting()
+
+    opt = optimizers.make("pibb", mean=np.zeros(2), sigma=0.5, popsize=3, seed=0)
+    original_ask = opt.ask
+    opt.ask = lambda: np.repeat(original_ask()[:1], 3, axis=0)  # three copies of one sample
+    log = Log()
+    out = drive(opt, evaluate, 1, callbacks=[log])
+    step = log.steps[0]
+    # The copies are told as one evaluation; PI^BB's new mean, their weighted mean, is it too.
+    assert step.repeated_flags() == (False, True, True, True)
+    assert step.evaluation_numbers() == (1, 1, 1, 1)
+    assert out.evaluations == evaluate.asked == 1

@@ -458,6 +458,23 @@ def test_target_and_rollout_budget(tiny_kwargs, tmp_path):
         run_optimization(ID, target="soon", out=tmp_path / "y", **kw)
 
 
+def test_a_repeated_action_costs_no_rollout_and_is_marked_in_the_results(tiny_kwargs, tmp_path):
+    # Random search's mean is its best sample so far: a point the run evaluated already. It is
+    # answered from the run's cache: no episode, no rollout counted, the first number and record.
+    run = run_optimization(
+        ID, optimizer="random", updates=3, popsize=2, env_kwargs=tiny_kwargs, backend="serial",
+        progress=False, out=tmp_path / "r", stop_on_success=False,
+    )  # fmt: skip
+    df = read_results(run.out)
+    assert run.evaluations == 1 + 3 * 2 == df["evaluation"].max()
+    again = df[df["repeated"]]
+    assert len(again) == 3 and again["is_mean"].all()  # each update's mean
+    fresh = df[~df["repeated"]].set_index("evaluation")
+    assert sorted(fresh.index) == list(range(1, run.evaluations + 1))
+    for _, row in again.iterrows():
+        assert row["cost"] == fresh.loc[row["evaluation"], "cost"]
+
+
 def test_callback_stops_and_run_resumes(tiny_kwargs, tmp_path):
     seen = []
     result = run_optimization(
