@@ -276,6 +276,12 @@ class Adapter(TellCore, ABC):
     def _type_name(self) -> str:
         return type(self._wrapped).__name__
 
+    @property
+    def algorithm(self) -> str:
+        """The algorithm that draws the samples: the wrapped type's name (a meta-optimiser's
+        adapter names its pick too)."""
+        return self._type_name()
+
     def _checked(self, name: str, value: ArrayLike) -> NDArray[np.float64]:
         """``value`` as a finite float vector (dim,) (a scalar is broadcast), or raise."""
         try:
@@ -290,6 +296,13 @@ class Adapter(TellCore, ABC):
         return arr
 
     # --- checkpoints ---------------------------------------------------------------------------
+
+    def _extra_state(self) -> dict[str, Any]:
+        """A kind's own entries of :meth:`state_dict` (strict JSON data); none by default."""
+        return {}
+
+    def _load_extra_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`_extra_state` saved (the adapter is otherwise rebuilt)."""
 
     def state_dict(self) -> dict[str, Any]:
         """The adapter and the wrapped object as strict-JSON data (the object pickled, base64).
@@ -319,6 +332,7 @@ class Adapter(TellCore, ABC):
             "sigma": self._sigma.tolist(),
             "spread": None if self._spread is None else self._spread.tolist(),
             "rng": {"numpy_global": self._rng.to_json()},
+            **self._extra_state(),
             "pickle_bytes": len(data),
             "pickle": base64.b64encode(data).decode("ascii"),
         }
@@ -366,6 +380,7 @@ class Adapter(TellCore, ABC):
             sigma=np.asarray(state["sigma"], dtype=float),
         )
         adapter._load_core_state(state)
+        adapter._load_extra_state(state)
         if state["spread"] is not None:
             adapter._spread = np.array(state["spread"], dtype=float)
         return adapter

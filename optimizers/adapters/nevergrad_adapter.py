@@ -85,6 +85,8 @@ class NevergradAdapter(Adapter):
         popsize: candidates asked per update (None: the optimiser's ``num_workers``).
         sigma: the spread reported before the first update (None: the parametrisation's mutation
             scale, or 0 when it has none of the expected form).
+        box: ``(lower, upper)`` the asked points are clipped into (+-inf for an open side), or
+            None. nevergrad is told each cost against its own candidate.
 
     Raises:
         AdaptError: a parametrisation that is not a vector, or a popsize that is not an integer
@@ -100,6 +102,7 @@ class NevergradAdapter(Adapter):
         rng: PrivateGlobalRNG,
         popsize: int | None = None,
         sigma: ArrayLike | None = None,
+        box: tuple[ArrayLike, ArrayLike] | None = None,
     ) -> None:
         ng = import_nevergrad()
         name = type(optimizer).__name__
@@ -133,10 +136,42 @@ class NevergradAdapter(Adapter):
             mean=None,
             sigma=np.broadcast_to(np.asarray(sigma, dtype=float), (dim,)),
         )
+        self._box = None if box is None else tuple(np.asarray(b, dtype=float) for b in box)
 
     def _ask(self) -> tuple[list[NDArray[np.float64]], list[Any]]:
         candidates = [self._wrapped.ask() for _ in range(self._popsize)]
-        return [np.asarray(c.value, dtype=float) for c in candidates], candidates
+        values = [np.asarray(c.value, dtype=float) for c in candidates]
+        if self._box is not None:
+            values = [np.clip(v, *self._box) for v in values]
+        return values, candidates
+
+    @property
+    def algorithm(self) -> str:
+        """The chain of what draws the samples, e.g. ``NGOpt > _MetaModel > _CMA``: a
+        meta-optimiser's pick (``.optim``), followed down."""
+        names, opt = [self._type_name()], self._wrapped
+        for _ in range(8):
+            opt = getattr(opt, "optim", None) or getattr(opt, "_optim", None)
+            if opt is None or not hasattr(opt, "ask"):
+                break
+            names.append(type(opt).__name__)
+        return " > ".join(names)
+
+    def _extra_state(self) -> dict[str, Any]:
+        if self._box is None:
+            return {"box": None}
+        # Strict JSON: an open side (+-inf) is null.
+        return {"box": [[None if np.isinf(v) else float(v) for v in b] for b in self._box]}
+
+    def _load_extra_state(self, state: dict[str, Any]) -> None:
+        box = state.get("box")
+        self._box = None
+        if box is not None:
+            lower, upper = (
+                [s if v is None else v for v in b]
+                for b, s in zip(box, (-np.inf, np.inf), strict=True)
+            )
+            self._box = (np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
 
     def _tell(
         self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: NDArray[np.intp]
@@ -245,10 +280,10 @@ def make_nevergrad(
         seed: seeds the parametrisation's ``random_state`` and the optimiser's private stream of
             numpy's global RNG (two streams spawned from ``numpy.random.SeedSequence(seed)``); a
             Generator seeds them from a number drawn from it; None from fresh OS entropy.
-        bounds: ``(lower, upper)`` given to ``set_bounds`` (nevergrad's default "bouncing"
-            method), +-inf for an open side. ``full_range_sampling`` is off, so the first
-            samples are drawn around the mean with the mutation scale, as in the other optimisers
-            of this package, not uniformly in the box.
+        bounds: ``(lower, upper)``, +-inf for an open side: the adapter clips the asked points
+            into it, and the parametrisation stays unbounded, so the first samples are drawn
+            around the mean with the mutation scale, as in the other optimisers of this package
+            (nevergrad's ``set_bounds`` would make its CMA start at 0.15 of that scale).
         budget: evaluations the optimiser plans for (None: no budget); some optimisers, NGOpt
             first, choose their algorithm from it and from ``num_workers``. The adapter stops
             once the budget no longer holds a whole population.
@@ -277,10 +312,10 @@ def make_nevergrad(
     rng = PrivateGlobalRNG.seeded(global_seed)
     scale = float(sigma_vec[0]) if np.all(sigma_vec == sigma_vec[0]) else sigma_vec
     with rng.active():
+        # No set_bounds: on a fully bounded parametrisation nevergrad's CMA (NGOpt's pick for
+        # many parameters) starts at 0.15 of the mutation scale (its _CMA's scale_multiplier),
+        # which is no equal start. The adapter clips the asked points into the box instead.
         param = ng.p.Array(init=x0).set_mutation(sigma=scale)
-        if box is not None:
-            lower, upper = (None if np.all(np.isinf(side)) else side for side in box)
-            param.set_bounds(lower, upper, full_range_sampling=False)
         param.random_state = np.random.RandomState(np.random.MT19937(param_seed))
         try:
             opt = registry[optimizer](
@@ -293,7 +328,7 @@ def make_nevergrad(
                 f"nevergrad could not build {optimizer!r} with popsize (num_workers)={popsize}, "
                 f"budget={budget}: {type(exc).__name__}: {exc}"
             ) from exc
-    return NevergradAdapter(opt, rng=rng, popsize=int(popsize), sigma=sigma_vec)
+    return NevergradAdapter(opt, rng=rng, popsize=int(popsize), sigma=sigma_vec, box=box)
 
 
 def check_nevergrad_name(name: str, registry: Any = None) -> None:

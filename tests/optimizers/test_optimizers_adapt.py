@@ -519,3 +519,19 @@ def test_a_threaded_nevergrad_run_stopped_before_its_budget_leaves_nothing_runni
     first, second = proc.stdout.splitlines()
     assert first == "_NonObjectMinimizeBase 40 ['MainThread']"  # the class of scipy's Cobyla
     assert second == "5 ['MainThread']"
+
+
+def test_nevergrad_starts_at_the_given_scale_and_stays_in_the_box():
+    # A bounded parametrisation would make NGOpt's CMA start at 0.15 sigma; the adapter keeps it
+    # unbounded and clips the asked points into the box, across a checkpoint too.
+    pytest.importorskip("nevergrad")
+    opt = optimizers.make_nevergrad(
+        "NGOpt", np.zeros(120), 0.05, popsize=8, seed=0, bounds=(-0.06, 1.0), budget=400
+    )
+    assert opt.algorithm.startswith("NGOpt > ")  # what NGOpt picks, named (1.0: _MetaModel > _CMA)
+    xs = np.asarray(opt.ask())
+    assert 0.9 < np.sqrt(np.mean(xs**2)) / 0.05 < 1.1
+    assert xs.min() >= -0.06 and (xs == -0.06).any()  # clipped on the low side
+    opt.tell(xs, np.sum(xs**2, axis=1))
+    again = optimizers.from_state_dict(json.loads(json.dumps(opt.state_dict())))
+    assert np.asarray(again.ask()).min() >= -0.06

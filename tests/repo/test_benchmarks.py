@@ -476,13 +476,15 @@ def test_suite_holm_adjustment_matches_its_definition():
     assert suite.holm([0.6, 0.7]) == [1.0, 1.0] and suite.holm([]) == []
 
 
-def test_suite_start_spreads_name_each_optimisers_scale():
-    """PI^BB, random search and TBPSA start at the sigma they are given; the figure is what the
-    library does with it, measured without a rollout."""
+def test_suite_start_spreads_are_equal():
+    """Every optimiser's first population spreads as the sigma it is given (within 10 %), NGOpt
+    too (its CMA started at 0.15 of it on a bounded parametrisation), measured without a
+    rollout."""
     suite = load_script("suite")
-    spread = suite.start_spreads(["MTOF-Workspace-v1"], ["pibb", "random", "ng:TBPSA"], 300)
-    for name in ("pibb", "random", "ng:TBPSA"):
-        assert 0.8 < spread[name]["MTOF-Workspace-v1"] < 1.2
+    names = ["pibb", "random", "cmaes", "ng:NGOpt"]
+    spread = suite.start_spreads(["MTOF-Workspace-v2"], names, 400)
+    for name in names:
+        assert 0.9 < spread[name]["MTOF-Workspace-v2"] < 1.1, (name, spread)
 
 
 def test_witness_search_keeps_the_searches_behind_a_kept_action(tmp_path):
