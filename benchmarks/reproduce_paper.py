@@ -214,6 +214,7 @@ def fig7(out: Path, figdir: Path) -> tuple[Path, float]:
 def fig6(out: Path, figdir: Path) -> list[str]:
     """Time-lapses before / after of each optimisation (offscreen MuJoCo); the files written."""
     from mtof_gym.render import RenderUnavailable
+    from mtof_gym.run.readers import read_json
     from mtof_gym.run.render import render_run
 
     written = []
@@ -224,7 +225,7 @@ def fig6(out: Path, figdir: Path) -> list[str]:
             )
             written += [str(f) for f in files]
             restored = out / short / "restored.json"
-            if restored.is_file() and json.loads(restored.read_text())["restored"]:
+            if restored.is_file() and read_json(restored)["restored"]:
                 files = render_run(
                     restored,
                     figdir / f"fig6_{short}_restored.png",

@@ -26,6 +26,21 @@ def is_number(value: object) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
+def start_vector(
+    name: str, value: ArrayLike, error: type[OptimizerError] = OptimizerError
+) -> NDArray[np.float64]:
+    """``value`` as a non-empty, finite 1-D float array (a copy), else ``error`` naming ``name``."""
+    try:
+        x = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{name} must be a 1-D array of numbers (dim,), got {value!r}") from exc
+    if x.ndim != 1 or x.size == 0 or not np.all(np.isfinite(x)):
+        raise error(
+            f"{name} must be a non-empty, finite 1-D array (dim,), got shape {x.shape}: {value!r}"
+        )
+    return x
+
+
 def as_vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
     """Broadcast a scalar or a length-``dim`` sequence to a float vector, or raise.
 

@@ -29,7 +29,7 @@ from optimizers.adapters.rng import PrivateGlobalRNG, loads, preserved_global_rn
 from optimizers.core import RepairSummary, TellCore
 from optimizers.errors import CheckpointError, OptimizerError
 from optimizers.registration import register_state_loader
-from optimizers.validation import check_bounds, positive_vector
+from optimizers.validation import check_bounds, positive_vector, start_vector
 
 __all__ = ["STATE_NAME", "STATE_VERSION", "Adapter", "check_start"]
 
@@ -57,14 +57,7 @@ def check_start(
     Raises:
         OptimizerError: naming the bad value and what was expected.
     """
-    try:
-        x0 = np.array(mean, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise OptimizerError(f"mean must be a 1-D array of numbers, got {mean!r}") from exc
-    if x0.ndim != 1 or x0.size == 0 or not np.all(np.isfinite(x0)):
-        raise OptimizerError(
-            f"mean must be a non-empty, finite 1-D array (dim,), got shape {x0.shape}: {mean!r}"
-        )
+    x0 = start_vector("mean", mean)
     dim = x0.size
     sigma_vec = positive_vector("sigma", sigma, dim)
     if bounds is None:

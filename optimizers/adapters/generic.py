@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from optimizers.adapters.core import Adapter
 from optimizers.adapters.rng import PrivateGlobalRNG, dumps
 from optimizers.errors import AdaptError, CheckpointError
+from optimizers.validation import start_vector
 
 __all__ = ["AskTellAdapter"]
 
@@ -71,14 +72,7 @@ class AskTellAdapter(Adapter):
                 "(the adapter's mean until the first tell, then the best sample told)"
             )
         source = f"{name}.mean" if mean is None else "mean"
-        try:
-            start = np.asarray(own_mean if mean is None else mean, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise AdaptError(f"{source} must be a vector of numbers (dim,), got {exc}") from exc
-        if start.ndim != 1 or start.size == 0 or not np.all(np.isfinite(start)):
-            raise AdaptError(
-                f"{source} must be a non-empty, finite vector (dim,), got shape {start.shape}"
-            )
+        start = start_vector(source, own_mean if mean is None else mean, AdaptError)
         dim = start.size
         if mean is not None and own_mean is not None and np.size(own_mean) != dim:
             raise AdaptError(
