@@ -533,6 +533,10 @@ def paper() -> str:
     return text + "\n" + figures
 
 
+#: How the tables name the package's optimisers.
+NAMES = {"pibb": "PI^BB", "cmaes": "CMA-ES", "random": "random search"}
+
+
 def paper_v2() -> str:
     path = RESULTS / "paper_v2" / "paper_v2.json"
     command = "python benchmarks/reproduce_paper_v2.py"
@@ -541,7 +545,8 @@ def paper_v2() -> str:
         return _missing(path, command)
     s = data["settings"]
     lines = [
-        f"{s['optimizer']} as the reproduction ran it ({s['updates']} updates of {s['popsize']}, "
+        f"{NAMES.get(s['optimizer'], s['optimizer'])} as the reproduction ran it "
+        f"({s['updates']} updates of {s['popsize']}, "
         "no stop on success), each seed judged twice by its scenario's success rule: the final "
         "mean (the paper's result) and the best evaluated action (the package's).\n",
         "| test case | final means that succeed | best actions that succeed "
