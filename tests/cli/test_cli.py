@@ -11,6 +11,7 @@ import pytest
 
 from mtof_gym import ENV_ID_CHOICES, SCENARIO_IDS
 from mtof_gym.cli import main
+from mtof_gym.run.readers import read_results
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +124,11 @@ def test_optimize_evaluate_render_diagnose_end_to_end(tmp_path, scenario, capsys
         assert (out / name).is_file(), name
     assert (out / "restored.json").is_file()
     assert "found: an action that meets the scenario's success rule" in text
-    assert "of 4 (" in text  # 1 + 2 samples + the mean: the budget run, kept going
+    # The budget run, kept going: action 0 and 2 samples. CMA-ES with 2 samples recombines
+    # the better one alone, so its new mean is that sample: answered from the cache, no rollout.
+    assert "of 3 (" in text
+    results = read_results(out)
+    assert results["repeated"].tolist() == [False, False, False, True]
     assert "restored: " in text and "round 0" not in text  # the restore step, in one line
     assert (out / "render.png").is_file() or "render skipped: " in text
     # A second run into the same directory must be asked to resume (a runtime failure: 1).
