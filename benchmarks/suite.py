@@ -71,6 +71,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mtof_gym.run.measures import holm
 from mtof_gym.run.provenance import versions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -266,16 +267,6 @@ def pairwise_tests(runs: pd.DataFrame, budgets: list[int]) -> list[dict]:
         for entry, q in zip(entries, holm([d[field] for d in entries]), strict=True):
             entry[f"{field}_holm"] = q
     return out
-
-
-def holm(pvalues: list[float]) -> list[float]:
-    """Holm's step-down adjusted p-values (family-wise error over the given tests)."""
-    m, order = len(pvalues), np.argsort(pvalues, kind="stable")
-    adjusted, running = [0.0] * m, 0.0
-    for rank, i in enumerate(order):
-        running = max(running, min(1.0, (m - rank) * pvalues[i]))
-        adjusted[i] = running
-    return adjusted
 
 
 def tiers_of(scenarios: list[str]) -> dict[str, str]:
