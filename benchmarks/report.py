@@ -584,6 +584,23 @@ def paper_v2() -> str:
     return "\n".join(lines) + "\n\n" + _source(path, command) + "\n" + figures
 
 
+def _measured(d: dict) -> str:
+    """What a criteria demonstration compared, in a few words."""
+    if "energy" in d:
+        return f"energy {d['energy']:.4f} against {d['energy_eq10_alone']:.4f} with eq. 10 alone"
+    if "min_support_margin" in d:
+        return (
+            f"CoP margin {_cm(d['min_support_margin'])} cm against "
+            f"{_cm(d['min_support_margin_without_balance'])} cm without balance"
+        )
+    if "right_error_at_3s" in d:
+        return (
+            f"right palm {_cm(d['right_error_at_3s'])} cm from its goal at 3 s "
+            f"({_cm(d['eq10_alone'])} cm with eq. 10 alone)"
+        )
+    return f"at the end times [cm]: {_per_task(d['errors_at_end_time'], _cm)}"
+
+
 def criteria() -> str:
     path = RESULTS / "criteria" / "criteria.json"
     data = _load(path)
@@ -593,13 +610,13 @@ def criteria() -> str:
     lines = [
         "Judged on each run's final mean; beside, the same demonstrations judged on each run's "
         "best sample told.\n",
-        "| demonstration | holds (final mean) | holds (best sample) |",
-        "|---|---|---|",
+        "| demonstration | holds (final mean) | measured (final mean) | holds (best sample) |",
+        "|---|---|---|---|",
     ]
     for name, d in data["demonstrations"].items():
         other = best.get(name)
         beside = "-" if other is None else ("yes" if other["holds"] else "no")
-        lines.append(f"| {name} | {'yes' if d['holds'] else 'no'} | {beside} |")
+        lines.append(f"| {name} | {'yes' if d['holds'] else 'no'} | {_measured(d)} | {beside} |")
     return "\n".join(lines) + "\n\n" + _source(path, "python benchmarks/criteria.py")
 
 
