@@ -38,6 +38,7 @@ from mtof_gym.errors import OptimizationError
 __all__ = [
     "EnvCache",
     "EnvSpec",
+    "EnvWorker",
     "Episode",
     "Evaluator",
     "Job",
@@ -136,6 +137,19 @@ def run_job(cache: EnvCache, default: EnvSpec, episode: Episode, job: Job) -> di
     if action is None:
         action = np.zeros(env.action_space.shape)
     return episode(env, action)
+
+
+class EnvWorker:
+    """What a worker (a process of a pool, a Ray actor) holds: its envs, the evaluator's default
+    env built at once, and the episode function that runs each job."""
+
+    def __init__(self, spec: EnvSpec, episode: Episode) -> None:
+        self.cache = EnvCache()
+        self.cache.get(spec)
+        self.spec, self.episode = spec, episode
+
+    def run(self, job: Job) -> dict[str, Any]:
+        return run_job(self.cache, self.spec, self.episode, job)
 
 
 # ------------------------------------------------------------------------------------------------

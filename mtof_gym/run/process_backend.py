@@ -19,14 +19,13 @@ from typing import Any
 
 from mtof_gym.errors import OptimizationError, WorkerError
 from mtof_gym.run.evaluators import (
-    EnvCache,
     EnvSpec,
+    EnvWorker,
     Episode,
     Evaluator,
     Job,
     check_workers,
     evaluate_action,
-    run_job,
 )
 
 __all__ = ["ProcessEvaluator"]
@@ -35,7 +34,7 @@ _START_METHODS = ("spawn", "forkserver")
 #: Thread-count variables of the math libraries, read when a worker process loads them.
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
-# Per worker process: its envs, default spec and episode function (set by the initializer).
+# Per worker process: its EnvWorker and the start barrier (set by the initializer).
 _WORKER: dict[str, Any] = {}
 
 
@@ -50,9 +49,7 @@ def _worker_init(spec: EnvSpec, episode: Episode, barrier) -> None:
     # The parent owns the interrupt (a terminal's Ctrl-C reaches the whole process group).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_exit_with, args=(os.getppid(),), daemon=True).start()
-    cache = EnvCache()
-    cache.get(spec)
-    _WORKER.update(cache=cache, spec=spec, episode=episode, barrier=barrier)
+    _WORKER.update(worker=EnvWorker(spec, episode), barrier=barrier)
 
 
 def _worker_ready() -> int:
@@ -66,7 +63,7 @@ def _worker_ready() -> int:
 
 
 def _worker_job(job: Job) -> dict[str, Any]:
-    return run_job(_WORKER["cache"], _WORKER["spec"], _WORKER["episode"], job)
+    return _WORKER["worker"].run(job)
 
 
 class ProcessEvaluator(Evaluator):

@@ -13,14 +13,13 @@ from typing import Any
 
 from mtof_gym.errors import BackendUnavailable, WorkerError
 from mtof_gym.run.evaluators import (
-    EnvCache,
     EnvSpec,
+    EnvWorker,
     Episode,
     Evaluator,
     Job,
     check_workers,
     evaluate_action,
-    run_job,
 )
 
 __all__ = ["RayEvaluator"]
@@ -47,19 +46,6 @@ def _keeping_sigterm_handler() -> Iterator[None]:
     finally:
         if callable(previous) and signal.getsignal(signal.SIGTERM) is not previous:
             signal.signal(signal.SIGTERM, previous)
-
-
-class _RayWorker:
-    """Body of a Ray actor: one env, built once."""
-
-    def __init__(self, spec: EnvSpec, episode: Episode) -> None:
-        self._cache = EnvCache()
-        self._cache.get(spec)
-        self._spec = spec
-        self._episode = episode
-
-    def run(self, job: Job) -> dict[str, Any]:
-        return run_job(self._cache, self._spec, self._episode, job)
 
 
 class RayEvaluator(Evaluator):
@@ -110,7 +96,7 @@ class RayEvaluator(Evaluator):
             workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
         super().__init__(spec, check_workers(workers), episode)
         self.max_restarts = int(max_restarts)
-        self._actor_class = ray.remote(num_cpus=1, max_restarts=0)(_RayWorker)
+        self._actor_class = ray.remote(num_cpus=1, max_restarts=0)(EnvWorker)
         self._actors: list[Any] = []
         try:
             for _ in range(self.workers):
