@@ -165,13 +165,14 @@ class NevergradAdapter(Adapter):
 
     def _load_extra_state(self, state: dict[str, Any]) -> None:
         box = state.get("box")
-        self._box = None
-        if box is not None:
-            lower, upper = (
-                [s if v is None else v for v in b]
-                for b, s in zip(box, (-np.inf, np.inf), strict=True)
-            )
-            self._box = (np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
+        if box is None:
+            self._box = None
+            return
+        lower, upper = box
+        self._box = (
+            np.array([-np.inf if v is None else v for v in lower], dtype=float),
+            np.array([np.inf if v is None else v for v in upper], dtype=float),
+        )
 
     def _tell(
         self, samples: NDArray[np.float64], costs: NDArray[np.float64], rows: NDArray[np.intp]
