@@ -8,13 +8,15 @@ its tasks show the interference it is about:
   error < :data:`~mtof_gym.episode.REACHED`), ending with every torso joint at least
   :data:`END_MARGIN` from its stops and the torso still (:data:`HOLD_DRIFT`);
 - both together do not: for *configuration* interference at least one hand ends more than
-  :data:`NOT_REACHED` away although the two goals are jointly reachable (:func:`static_ik`)
-  and the controller can hold both palms on them (:mod:`joint_ik`: started in a
+  :data:`NOT_REACHED` away although the two goals are jointly reachable
+  (:func:`mtof_gym.sim.holding.static_ik`) and the controller can hold both palms on them
+  (:mod:`mtof_gym.sim.holding`: started in a
   posture that reaches both, with the pelvis held as the standing task holds it, it keeps both
   within ``REACHED``); for *workspace* interference both do.
 
 The criteria read episode records (:meth:`mtof_gym.episode.EpisodeResult.to_record`) and the
-results of :func:`static_ik`, so they apply to any run of the scenarios or of candidate goals.
+results of :func:`mtof_gym.sim.holding.static_ik`, so they apply to any run of the scenarios or
+of candidate goals.
 The benchmark scripts that search, rank and check goals share them.
 """
 
@@ -29,15 +31,15 @@ import numpy as np
 from mtof_gym.control.controller import ControllerConfig
 from mtof_gym.cost import compatibility_cost
 from mtof_gym.episode import REACHED, EpisodeResult
-from mtof_gym.robots.assets import assets, build_placo_robot, import_placo
+from mtof_gym.robots.assets import assets
 from mtof_gym.robots.spec import DEFAULT_ROBOT
+from mtof_gym.sim.holding import holdable
 from mtof_gym.sim.recording import Recording
 from mtof_gym.sim.simulator import SimulationConfig, Simulator
 
 __all__ = [
     "END_MARGIN",
     "HOLD_DRIFT",
-    "IK_MAX_STEP",
     "IK_TOLERANCE",
     "NOT_REACHED",
     "STANDING_WAIST",
@@ -46,14 +48,12 @@ __all__ = [
     "interference_kind",
     "interference_margin",
     "interferes",
-    "jointly_holdable",
     "jointly_reachable",
     "meets_single_task_criteria",
     "opposing_torso",
     "reached",
     "scenario_criteria",
     "standing_episode",
-    "static_ik",
     "torso_at",
     "torso_drift",
     "torso_settled_off_stops",
@@ -69,13 +69,6 @@ HOLD_DRIFT = 0.02
 STANDING_WAIST = 0.01
 #: Two goals are jointly reachable when the static IK puts both palms within this of them [m].
 IK_TOLERANCE = 0.01
-#: The static IK's largest step per iteration, on any joint or base coordinate [rad or m].
-#: placo's solve applies the full Gauss-Newton step of the tasks' linearisation; when the soft
-#: tasks cannot all be met (a residual of centimetres, as for the G1's low palm goals), that step
-#: overshoots (rad-sized, joints thrown stop to stop) and the iterations never settle. Scaled down
-#: to this, they converge (the G1 in 300 iterations; the iCub's results move < 0.3 mm).
-IK_MAX_STEP = 0.05
-
 #: The interference a scenario is to show: "configuration" (test case 1: the goals are jointly
 #: reachable, yet at least one is missed) or "workspace" (test case 2: both are missed).
 InterferenceKind = Literal["configuration", "workspace"]
@@ -156,14 +149,6 @@ def jointly_reachable(ik: Mapping[str, Any]) -> bool:
     return max(ik["left"], ik["right"]) < IK_TOLERANCE
 
 
-def jointly_holdable(hold: Mapping[str, Any]) -> bool:
-    """Whether a :func:`joint_ik.hold_configuration` result kept every palm within
-    ``REACHED`` to the end of a complete run."""
-    return hold["termination_reason"] is None and all(
-        e < REACHED for e in hold["final_errors"].values()
-    )
-
-
 def interference_margin(
     alone: Sequence[float], together: Sequence[float], kind: InterferenceKind
 ) -> float:
@@ -219,8 +204,8 @@ def scenario_criteria(
         ik: configuration only: :func:`static_ik` of the two goals.
         ik_torso_margin: configuration only: :func:`static_ik` of the two goals with the torso
             kept :data:`END_MARGIN` from its stops.
-        hold: configuration only: :func:`joint_ik.hold_configuration` from the
-            posture of :func:`joint_ik.joint_ik` with the pelvis held, i.e.
+        hold: configuration only: :func:`mtof_gym.sim.holding.hold_configuration` from the
+            posture of :func:`mtof_gym.sim.holding.joint_ik` with the pelvis held, i.e.
             whether the controller itself keeps both palms on their goals.
 
     Returns:
@@ -253,7 +238,7 @@ def scenario_criteria(
         crit["both_at_least_one_not_reached"] = interferes(both, kind)
         crit["jointly_reachable"] = jointly_reachable(ik)
         crit["jointly_reachable_torso_off_stops"] = jointly_reachable(ik_torso_margin)
-        crit["jointly_holdable"] = jointly_holdable(hold)
+        crit["jointly_holdable"] = holdable(hold)
     else:
         crit["both_neither_reached"] = interferes(both, kind)
     return crit
@@ -324,121 +309,3 @@ def standing_episode(
         deactivated=dict.fromkeys(final),
         recording=rec,
     )
-
-
-def static_ik(
-    left: np.ndarray,
-    right: np.ndarray,
-    iterations: int = 400,
-    torso_margin: float = 0.0,
-    *,
-    robot: str = DEFAULT_ROBOT,
-    pelvis_weight: float = 0.0,
-    start: np.ndarray | None = None,
-    others: Mapping[str, Sequence[float]] | None = None,
-) -> dict[str, Any]:
-    """Whole-body IK from the standing pose: feet fixed, CoM x-y over the feet, palms on goals.
-
-    With ``torso_margin`` set to the margin a single task must keep from the torso stops
-    (:data:`END_MARGIN`), the IK tells whether the pair is jointly reachable without a saturated
-    torso, which the controller's limit avoidance resists.
-
-    Args:
-        left: the left palm's goal (3,) [m].
-        right: the right palm's goal (3,) [m].
-        iterations: IK iterations (solves of placo's ``KinematicsSolver``, each step scaled
-            down to at most :data:`IK_MAX_STEP`).
-        torso_margin: shrinks the torso joints' ranges (the robot file's ``torso_joints``) by
-            this at both ends [rad].
-        robot: the robot (a robot file's name).
-        pelvis_weight: weight of a soft task holding the pelvis orientation of the standing
-            pose, as the controller's standing task does (0: the pelvis is free).
-        start: the configuration the IK starts from (pinocchio order; default the standing
-            pose). The feet, CoM and waist targets are always the standing pose's.
-        others: further position goals, the robot file's extra frame key (e.g. "head") ->
-            its goal (3,) [m], weighted as the palms.
-
-    Returns:
-        ``left`` / ``right``: each palm's distance to its goal at the end [m]; ``others``:
-        each further goal's key -> its distance [m] (empty without ``others``); ``torso``: the
-        torso joints [rad]; ``torso_margin``; ``com_error_xy`` [m]; ``n_joints``;
-        ``foot_drift``: the feet's largest displacement [m]; ``q``: the whole configuration
-        (pinocchio order, floating base first); ``qp_error``: None, or the
-        iteration and message of a failed solve (the result is then that iteration's).
-    """
-    placo = import_placo()
-    import pinocchio  # a dependency of placo's
-
-    a = assets(robot)
-    robot = build_placo_robot(a.urdf)
-    if torso_margin > 0:
-        for name in a.torso_joints:
-            lo, hi = robot.get_joint_limits(name)
-            robot.set_joint_limits(name, lo + torso_margin, hi - torso_margin)
-    robot.state.q = a.q0
-    robot.update_kinematics()
-    solver = placo.KinematicsSolver(robot)
-    solver.enable_joint_limits(True)
-    solver.enable_velocity_limits(False)
-    feet = []
-    for frame in a.contact_frames.values():
-        task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
-        # Soft but stiff: hard feet plus joint limits can make the IK's QP infeasible.
-        task.configure(frame, "soft", 1e3, 1e3)
-        feet.append(robot.get_T_world_frame(frame)[:3, 3])
-    com = robot.com_world()
-    com[:2] = np.mean(feet, axis=0)[:2]
-    com_task = solver.add_com_task(com)
-    com_task.configure("com", "soft", 1.0)
-    waist = solver.add_position_task(a.base_frame, robot.get_T_world_frame(a.base_frame)[:3, 3])
-    waist.mask.set_axises("z")
-    waist.configure("waist", "soft", 1.0)
-    if pelvis_weight > 0:
-        pelvis = solver.add_orientation_task(
-            a.base_frame, robot.get_T_world_frame(a.base_frame)[:3, :3]
-        )
-        pelvis.configure("pelvis", "soft", float(pelvis_weight))
-    hands = {}
-    for side, goal in (("left", left), ("right", right)):
-        hands[side] = solver.add_position_task(a.hand_frames[side], np.asarray(goal, float))
-        hands[side].configure(side, "soft", 1.0)
-    others = {k: np.asarray(g, float) for k, g in (others or {}).items()}
-    for key, goal in others.items():
-        solver.add_position_task(a.frames[key], goal).configure(key, "soft", 1.0)
-    solver.add_regularization_task(1e-4)
-    if start is not None:
-        robot.state.q = np.asarray(start, dtype=float)
-        robot.update_kinematics()
-    failed = None
-    for i in range(iterations):
-        try:
-            dq = solver.solve(False)
-        except RuntimeError as exc:  # placo raises QPError as RuntimeError
-            failed = f"iteration {i}: {exc}"
-            break
-        # A damped step (IK_MAX_STEP); scaling keeps q + dq within the joint limits.
-        dq *= min(1.0, IK_MAX_STEP / max(float(np.max(np.abs(dq))), 1e-12))
-        robot.state.q = pinocchio.integrate(robot.model, robot.state.q, dq)
-        robot.update_kinematics()
-    out: dict[str, Any] = {
-        side: float(np.linalg.norm(robot.get_T_world_frame(a.hand_frames[side])[:3, 3] - g))
-        for side, g in (("left", left), ("right", right))
-    }
-    out["others"] = {
-        k: float(np.linalg.norm(robot.get_T_world_frame(a.frames[k])[:3, 3] - g))
-        for k, g in others.items()
-    }
-    names = list(robot.joint_names())
-    out["torso"] = [float(robot.get_joint(n)) for n in a.torso_joints]
-    out["q"] = [float(x) for x in robot.state.q]
-    out["torso_margin"] = float(torso_margin)
-    out["com_error_xy"] = float(np.linalg.norm(robot.com_world()[:2] - com[:2]))
-    out["n_joints"] = len(names)
-    out["foot_drift"] = float(
-        max(
-            np.linalg.norm(robot.get_T_world_frame(f)[:3, 3] - p)
-            for f, p in zip(a.contact_frames.values(), feet, strict=True)
-        )
-    )
-    out["qp_error"] = failed
-    return out

@@ -44,7 +44,6 @@ from analysis import (
     interference_kind,
     interferes,
     meets_single_task_criteria,
-    static_ik,
     torso_at,
 )
 from variants import CONTROLLER_VARIANTS
@@ -52,6 +51,7 @@ from variants import CONTROLLER_VARIANTS
 from mtof_gym.control.controller import ControllerConfig
 from mtof_gym.episode import EpisodeRunner
 from mtof_gym.scenarios.files import load_scenario
+from mtof_gym.sim.holding import static_ik
 
 ROOT = Path(__file__).resolve().parents[1]
 

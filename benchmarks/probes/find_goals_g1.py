@@ -50,14 +50,13 @@ from analysis import (
     meets_single_task_criteria,
     scenario_criteria,
     standing_episode,
-    static_ik,
     torso_at,
 )
-from joint_ik import hold_configuration, joint_ik
 
 from mtof_gym.episode import EpisodeRunner
 from mtof_gym.scenarios.files import load_scenario
 from mtof_gym.scenarios.scenario import Scenario
+from mtof_gym.sim.holding import hold_configuration, joint_ik, static_ik
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = "MTOF-G1-Reach-v0"

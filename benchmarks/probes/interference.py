@@ -16,7 +16,7 @@ scenarios' goals (``analysis.scenario_criteria``):
 - configuration: both goals are jointly reachable by static whole-body IK
   (``analysis.static_ik``), with the torso free and kept 0.05 rad from its stops,
   and *holdable*: started in the best posture of an IK that holds the pelvis orientation as
-  the standing task does (``joint_ik.joint_ik``, 16 starts), the controller keeps
+  the standing task does (``mtof_gym.sim.holding.joint_ik``, 16 starts), the controller keeps
   both palms within 2 cm of their goals for 3 s (``hold_configuration``).
 
 ``all_criteria_hold`` is their conjunction. For the configuration scenario it also reports
@@ -39,16 +39,15 @@ from analysis import (
     opposing_torso,
     scenario_criteria,
     standing_episode,
-    static_ik,
     torso_at,
     torso_drift,
 )
-from joint_ik import hold_configuration, joint_ik, pelvis_turn
 
 from mtof_gym import ENV_IDS
 from mtof_gym.episode import EpisodeRunner
 from mtof_gym.scenarios.files import load_scenario
 from mtof_gym.scenarios.scenario import Scenario
+from mtof_gym.sim.holding import hold_configuration, joint_ik, pelvis_turn, static_ik
 
 SIDES = {"left_hand": "left", "right_hand": "right"}
 JOINTS = ("pitch", "roll", "yaw")

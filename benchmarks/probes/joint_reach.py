@@ -2,7 +2,7 @@
 
 For the shipped configuration pair, and for every interfering pair that ``find_goals.py`` found
 (each hand alone < 2 cm with the torso off its stops, both together a complete episode with at
-least one hand > 5 cm), it runs ``joint_ik.joint_ik`` twice, with the pelvis free (the
+least one hand > 5 cm), it runs ``mtof_gym.sim.holding.joint_ik`` twice, with the pelvis free (the
 check the goals were chosen by) and with the pelvis orientation held as the controller's
 standing task holds it, each from ``--starts`` postures. From each IK posture it then runs
 ``hold_configuration``: the simulator starts there with both references on the goals, and the
@@ -25,12 +25,12 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from analysis import END_MARGIN
-from joint_ik import hold_configuration, holdable, joint_ik
 
 from mtof_gym.episode import REACHED
 from mtof_gym.robots.spec import DEFAULT_ROBOT
 from mtof_gym.run.rundir import write_json_atomic
 from mtof_gym.scenarios.files import load_scenario
+from mtof_gym.sim.holding import hold_configuration, holdable, joint_ik
 
 ROOT = Path(__file__).resolve().parents[1]
 

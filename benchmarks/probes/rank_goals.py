@@ -29,10 +29,10 @@ from analysis import (
     interference_margin,
     jointly_reachable,
     opposing_torso,
-    static_ik,
 )
 
 from mtof_gym.episode import REACHED
+from mtof_gym.sim.holding import static_ik
 
 
 def rank(data: dict) -> list[dict]:

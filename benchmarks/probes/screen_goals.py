@@ -30,12 +30,12 @@ from analysis import (
     interference_kind,
     interference_margin,
     jointly_reachable,
-    static_ik,
 )
 
 from mtof_gym.episode import REACHED
 from mtof_gym.run.optimize import run_optimization
 from mtof_gym.scenarios.files import load_scenario
+from mtof_gym.sim.holding import static_ik
 
 
 def qualifying(

@@ -348,6 +348,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     from mtof_gym.run.backends import make_evaluator
     from mtof_gym.run.compatibility import interference_table, pair_verdicts
     from mtof_gym.run.evaluators import available_cores
+    from mtof_gym.run.instances import holding_check
 
     spec = _spec(args.id, _env_kwargs(args))
     env = spec.make()
@@ -362,9 +363,11 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
         evaluator = make_evaluator(args.backend, spec, workers=workers)
     with evaluator:
         df = interference_table(evaluator, scenario)
+    hold = holding_check(scenario) if args.hold else None
     if args.json:
         rows = [{k: v for k, v in r.items() if v == v} for r in df.to_dict("records")]
-        _print_json({"id": args.id, "combinations": rows, "pairs": pair_verdicts(df)})
+        out = {"id": args.id, "combinations": rows, "pairs": pair_verdicts(df)}
+        _print_json(out if hold is None else {**out, "hold": hold})
         return 0
     table = pd.DataFrame({"tasks (+ standing)": df["tasks"]})
     table["cost"] = df["cost"].map(lambda v: f"{v:.4g}")
@@ -384,4 +387,9 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
             print(f"{v['tasks']}: not judged: {why}")
         else:
             print(f"{v['tasks']}: cost {v['ratio']:.2f} x the sum alone -> {v['verdict']}")
+    if hold is not None:
+        errors = ", ".join(f"{n} {_cm(e)} cm" for n, e in hold["hold_errors"].items())
+        end = hold["termination_reason"] or "complete"
+        verdict = "holdable" if hold["holdable"] else "not holdable"
+        print(f"the rule's goals held at once: {errors} after the hold ({end}) -> {verdict}")
     return 0

@@ -152,6 +152,12 @@ def _add_inspect(sub) -> None:
     _add_env_options(p)
     p.add_argument("--backend", choices=BACKENDS, default="process", help="evaluation backend")
     p.add_argument("--workers", type=_positive_int, help="parallel envs")
+    p.add_argument(
+        "--hold",
+        action="store_true",
+        help="also: can the controller hold the goals the success rule needs at once "
+        "(a joint IK, then a 3 s hold started there; mtof_gym.run.instances)",
+    )
     _add_json(p)
     p.set_defaults(func=commands._cmd_diagnose)
 

@@ -25,13 +25,14 @@ __all__ = [
     "compatibility_threshold",
     "interference_table",
     "pair_verdicts",
+    "scenario_env",
 ]
 
 INTERFERENCE_RATIO = 1.5
 """A pair whose cost exceeds this multiple of the sum of its tasks' costs alone interferes."""
 
 
-def _env_of(spec: EnvSpec, scenario) -> EnvSpec:
+def scenario_env(spec: EnvSpec, scenario) -> EnvSpec:
     """The env of ``scenario`` (a restriction of ``spec``'s scenario, its instance and overrides
     applied) through the generic id: a shipped id runs its own scenario, and the instance is
     already in ``scenario``'s goals (it is not applied twice)."""
@@ -40,8 +41,8 @@ def _env_of(spec: EnvSpec, scenario) -> EnvSpec:
 
 
 def _restricted(spec: EnvSpec, scenario, names: Sequence[str]) -> EnvSpec:
-    """The env of ``scenario`` with only ``names`` optimised (see :func:`_env_of`)."""
-    return _env_of(spec, scenario.with_tasks(list(names)))
+    """The env of ``scenario`` with only ``names`` optimised (see :func:`scenario_env`)."""
+    return scenario_env(spec, scenario.with_tasks(list(names)))
 
 
 def compatibility_threshold(
@@ -63,7 +64,7 @@ def compatibility_threshold(
     if not (math.isfinite(margin) and margin >= 0):
         raise OptimizationError(f"threshold margin must be a finite number >= 0, got {margin!r}")
     singles = scenario.alone()
-    records = evaluator.run([(_env_of(evaluator.spec, s), None) for s in singles.values()])
+    records = evaluator.run([(scenario_env(evaluator.spec, s), None) for s in singles.values()])
     alone = {n: r["cost"] for n, r in zip(singles, records, strict=True)}
     return auto_threshold(alone, margin), alone
 

@@ -230,15 +230,25 @@ def _success(table, names: list[str], where: str) -> dict:
 def _instances(table, where: str) -> dict:
     key = f"{where}: [instances]"
     if not isinstance(table, dict):
-        raise ScenarioError(f"{key} must be a table with keys radius, seed_id")
-    check_keys(table, set(), {"radius", "seed_id"}, key, ScenarioError)
+        raise ScenarioError(f"{key} must be a table with keys radius, seed_id, accepted")
+    check_keys(table, set(), {"radius", "seed_id", "accepted"}, key, ScenarioError)
     radius = table.get("radius", INSTANCE_RADIUS)
     if isinstance(radius, bool) or not isinstance(radius, int | float) or not 0 <= radius < 1:
         raise ScenarioError(f"{key}.radius = {radius!r}: expected a distance in [0, 1) [m]")
     seed = table.get("seed_id")
     if seed is not None:
         seed = _scenario_id(seed, f"{key}.seed_id")
-    return {"instance_radius": float(radius), "instance_seed": seed}
+    accepted = table.get("accepted")
+    if accepted is not None:
+        ok = isinstance(accepted, list) and all(
+            isinstance(k, int) and not isinstance(k, bool) and k > 1 for k in accepted
+        )
+        if not ok or len(set(accepted)) != len(accepted):
+            raise ScenarioError(
+                f"{key}.accepted = {accepted!r}: expected a list of distinct draw numbers > 1"
+            )
+        accepted = tuple(accepted)
+    return {"instance_radius": float(radius), "instance_seed": seed, "instance_accepted": accepted}
 
 
 def _cost(table, where: str) -> tuple[tuple[str, float], ...]:

@@ -103,6 +103,10 @@ class Scenario:
         instance_seed: the id whose seeded instances these are (the ``[instances]`` table's
             ``seed_id``; default :attr:`id`): a new version that keeps an old one's instances
             names the old id.
+        instance_accepted: the instance numbers (draws ``k > 1``) that passed THE INSTANCE
+            RULE (``mtof_gym.run.instances``; the ``[instances]`` table's ``accepted``), or None:
+            every ``k >= 1`` is an instance. With it, :meth:`instance` refuses a draw the rule
+            rejected, and :attr:`instances` lists 1 and the accepted ones.
         cost: the cost's terms and weights (the ``[cost]`` table; default
             :data:`~mtof_gym.cost.DEFAULT_COST`), see :data:`~mtof_gym.cost.COST_TERMS`.
         recommended_sigma: the Gaussian step (in action units) an optimiser should start with:
@@ -124,6 +128,7 @@ class Scenario:
     success_at: str = "end"
     instance_radius: float = INSTANCE_RADIUS
     instance_seed: str | None = None
+    instance_accepted: tuple[int, ...] | None = None
     source: str | None = None
 
     @property
@@ -189,10 +194,28 @@ class Scenario:
         every machine and run, and never chosen by how any optimiser does on it.
 
         Raises:
-            ScenarioError: ``k`` is not an integer >= 1.
+            ScenarioError: ``k`` is not an integer >= 1, or not one of :attr:`instances` when
+                the scenario lists its accepted draws.
         """
         if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
             raise ScenarioError(f"instance {k!r}: expected an integer >= 1 (1: the shipped one)")
+        if self.instance_accepted is not None and k not in self.instances:
+            raise ScenarioError(
+                f"{self.id}: instance {k!r} is a draw its instance rule rejected; its instances: "
+                f"{list(self.instances)}"
+            )
+        return self.draw(int(k))
+
+    @property
+    def instances(self) -> tuple[int, ...] | None:
+        """The scenario's instances when it lists its accepted draws (1 first), else None."""
+        if self.instance_accepted is None:
+            return None
+        return (1, *self.instance_accepted)
+
+    def draw(self, k: int) -> Scenario:
+        """Draw ``k`` of :meth:`instance`, whatever the instance rule said of it (``k >= 1``;
+        draw 1 is the scenario itself): what the rule judges."""
         if k == 1:
             return self
         seed_id = self.instance_seed or self.id

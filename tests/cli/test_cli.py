@@ -195,11 +195,15 @@ def test_diagnose_reports_a_task_that_fails_alone(tmp_path, tiny_scenario_file, 
     scenario = tmp_path / "far_right.toml"
     scenario.write_text(text)
     argv = ["diagnose", "MTOF-Scenario-v1", "--scenario", str(scenario), "--env", "settle=0.1"]
-    assert main([*argv, "--backend", "serial"]) == 0
+    assert main([*argv, "--backend", "serial", "--hold"]) == 0
     out = capsys.readouterr().out
-    verdict = out.strip().splitlines()[-1]
+    verdict, hold = out.strip().splitlines()[-2:]
     assert verdict.startswith("left_hand + right_hand: not judged: right_hand fails alone (")
     assert "x the sum alone" not in out and "compatible" not in out
+    # and the far goal cannot be held either (the instance rule's check 3)
+    assert hold.startswith("the rule's goals held at once: left_hand ") and hold.endswith(
+        "-> not holdable"
+    )
 
 
 def test_list_shows_every_id_with_robot_tasks_dim_and_status(capsys):

@@ -21,7 +21,6 @@ from analysis import (
     reached,
     scenario_criteria,
     standing_episode,
-    static_ik,
     torso_at,
     torso_drift,
     torso_settled_off_stops,
@@ -197,34 +196,6 @@ def test_scenario_criteria_a_fall_fails_never_falls():
 def test_scenario_criteria_configuration_needs_the_ik():
     with pytest.raises(ValueError, match="static IK"):
         scenario_criteria("configuration", **{**_good("configuration"), "ik": None})
-
-
-def test_static_ik_reaches_reachable_goals():
-    ik = static_ik(np.array([0.30, 0.15, 0.70]), np.array([0.30, -0.15, 0.70]), iterations=200)
-    assert ik["qp_error"] is None and max(ik["left"], ik["right"]) < 1e-4
-    assert jointly_reachable(ik)
-    assert ik["foot_drift"] < 1e-4 and ik["com_error_xy"] < 1e-4
-    assert len(ik["torso"]) == 3
-
-
-def test_static_ik_does_not_reach_a_goal_out_of_reach():
-    ik = static_ik(np.array([1.0, 0.15, 0.70]), np.array([0.30, -0.15, 0.70]), iterations=100)
-    # The damped IK settles on the compromise (the left palm 0.25 m short) instead of diverging.
-    assert ik["left"] > 0.2 and not jointly_reachable(ik)
-
-
-def test_static_ik_torso_margin_keeps_the_torso_off_its_stops():
-    """A pair that the IK reaches only with the torso on its stops: with a margin the torso
-    stays 0.05 rad inside them."""
-    left, right = np.array([0.36, -0.20, 0.90]), np.array([-0.05, -0.15, 0.78])
-    free = static_ik(left, right, iterations=200)
-    kept = static_ik(left, right, iterations=200, torso_margin=END_MARGIN)
-    limits = np.array([[-0.3491, 1.2217], [-0.5236, 0.5236], [-0.8727, 0.8727]])
-    torso = np.array(kept["torso"])
-    assert np.all(torso >= limits[:, 0] + END_MARGIN - 1e-6)
-    assert np.all(torso <= limits[:, 1] - END_MARGIN + 1e-6)
-    assert np.min(np.abs(np.array(free["torso"])[:, None] - limits)) < 1e-3  # free: on a stop
-    assert kept["torso_margin"] == END_MARGIN
 
 
 def test_standing_episode_alone_stands_still():

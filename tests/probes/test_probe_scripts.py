@@ -1,6 +1,6 @@
 """The research probes (benchmarks/probes/): their scripts' logic on small inputs.
 
-The probes import their shared modules (``analysis``, ``joint_ik``, ``variants``) from their own
+The probes import their shared modules (``analysis``, ``variants``) from their own
 folder, which ``conftest.py`` puts on ``sys.path`` as running a probe script does.
 """
 

@@ -115,6 +115,20 @@ def test_instances_seed_id_is_checked():
     assert sc.instance(3).tasks == other.instance(3).tasks != sc.tasks
 
 
+def test_instances_accepted_lists_the_draws_the_rule_kept():
+    """With ``accepted``, an instance is 1 or an accepted draw; a rejected draw is refused by
+    name, yet stays reachable as a draw (what the rule judged)."""
+    sc = parse_scenario({**ok_data(), "instances": {"radius": 0.06, "accepted": [3, 5]}})
+    assert sc.instances == (1, 3, 5) and sc.instance_radius == 0.06
+    assert sc.instance(3).tasks == sc.draw(3).tasks != sc.tasks
+    assert sc.instance(1) is sc
+    with pytest.raises(ScenarioError, match=r"instance 2 is a draw .* rejected.*\[1, 3, 5\]"):
+        sc.instance(2)
+    assert parse_scenario(ok_data()).instances is None
+    for bad in ([1, 3], [3, 3], "3", [2.0], [True]):
+        raises({**ok_data(), "instances": {"accepted": bad}}, "accepted", "distinct draw numbers")
+
+
 def test_g1_scenario_loads_without_its_model():
     """Loading reads the scenario and robot files only: no URDF, so no example-robot-data."""
     sc = load_scenario("MTOF-G1-Reach-v1")

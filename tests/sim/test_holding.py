@@ -1,4 +1,4 @@
-"""Joint reachability under the controller (``joint_ik`` (benchmarks/probes)): known answers.
+"""Whether goals can be held at once (``mtof_gym.sim.holding``): known answers.
 
 - the upper-body joints are the torso, arms and neck, never a leg joint;
 - started at the standing pose with the references on the palms' own positions, the
@@ -6,23 +6,26 @@
 - an IK that lets the pelvis turn reaches the first releases' test-case-1 goals by turning it
   far (about 1.2 rad), a posture the controller does not keep; with the pelvis held the IK
   misses them by centimetres;
-- a start configuration of the wrong shape is refused before anything is simulated.
+- a start configuration of the wrong shape is refused before anything is simulated;
+- the static IK reaches reachable goals, settles short of one out of reach, and keeps the torso
+  off its stops when asked.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from joint_ik import (
+
+from mtof_gym.episode import REACHED
+from mtof_gym.robots.assets import assets
+from mtof_gym.sim.holding import (
     hold_configuration,
     holdable,
     joint_ik,
     pelvis_turn,
+    static_ik,
     upper_body_joints,
 )
-
-from mtof_gym.episode import REACHED
-from mtof_gym.robots.assets import assets
 from mtof_gym.sim.simulator import Simulator
 
 #: The goals of test case 1 up to this release: jointly reachable only with the pelvis turned.
@@ -81,8 +84,6 @@ def test_a_posture_that_is_a_fall_is_a_result():
 def test_ik_holds_a_further_goal_and_is_judged_by_its_worst_error():
     """A head goal 5 cm below where the head stands pulls the IK down; the best start is the one
     whose largest error (palms and head) is smallest."""
-    from analysis import static_ik
-
     stand = static_ik(OLD_LEFT, OLD_RIGHT, iterations=1, others={})
     assert stand["others"] == {}
     sim = Simulator(assets(), ("head",))
@@ -93,3 +94,35 @@ def test_ik_holds_a_further_goal_and_is_judged_by_its_worst_error():
     assert all(len(p) == 3 for p in res["per_start"])  # left, right, head
     best = max(res["left"], res["right"], res["others"]["head"])
     assert best == min(max(p) for p in res["per_start"])
+
+
+#: A torso margin [rad] (the probes' END_MARGIN).
+MARGIN = 0.05
+
+
+def test_static_ik_reaches_reachable_goals():
+    ik = static_ik(np.array([0.30, 0.15, 0.70]), np.array([0.30, -0.15, 0.70]), iterations=200)
+    assert ik["qp_error"] is None and max(ik["left"], ik["right"]) < 1e-4
+    assert max(ik["left"], ik["right"]) < 0.01  # jointly reachable
+    assert ik["foot_drift"] < 1e-4 and ik["com_error_xy"] < 1e-4
+    assert len(ik["torso"]) == 3
+
+
+def test_static_ik_does_not_reach_a_goal_out_of_reach():
+    ik = static_ik(np.array([1.0, 0.15, 0.70]), np.array([0.30, -0.15, 0.70]), iterations=100)
+    # The damped IK settles on the compromise (the left palm 0.25 m short) instead of diverging.
+    assert ik["left"] > 0.2
+
+
+def test_static_ik_torso_margin_keeps_the_torso_off_its_stops():
+    """A pair that the IK reaches only with the torso on its stops: with a margin the torso
+    stays 0.05 rad inside them."""
+    left, right = np.array([0.36, -0.20, 0.90]), np.array([-0.05, -0.15, 0.78])
+    free = static_ik(left, right, iterations=200)
+    kept = static_ik(left, right, iterations=200, torso_margin=MARGIN)
+    limits = np.array([[-0.3491, 1.2217], [-0.5236, 0.5236], [-0.8727, 0.8727]])
+    torso = np.array(kept["torso"])
+    assert np.all(torso >= limits[:, 0] + MARGIN - 1e-6)
+    assert np.all(torso <= limits[:, 1] - MARGIN + 1e-6)
+    assert np.min(np.abs(np.array(free["torso"])[:, None] - limits)) < 1e-3  # free: on a stop
+    assert kept["torso_margin"] == MARGIN
