@@ -43,6 +43,7 @@ from optimizers.errors import (
     UnknownOptimizerError,
     UnknownOptionError,
 )
+from optimizers.ipop import IPOPCMAES
 from optimizers.minimize import minimize
 from optimizers.pibb import COVARIANCE_UPDATES, PIBB, floor_covariance, pibb_update, pibb_weights
 from optimizers.protocol import AskTell, Best
@@ -54,6 +55,7 @@ __all__ = [
     "CMAES",
     "COVARIANCE_UPDATES",
     "HISTORY_COLUMNS",
+    "IPOPCMAES",
     "PIBB",
     "REPAIRED_MODES",
     "AdaptError",

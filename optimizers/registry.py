@@ -2,7 +2,8 @@
 
 Two kinds of names:
 
-- registered optimisers of this package: ``"cmaes"``, ``"pibb"``, ``"random"`` (:func:`names`);
+- registered optimisers of this package: ``"cmaes"``, ``"cmaes-ipop"``, ``"pibb"``, ``"random"``
+  (:func:`names`);
 - prefixed names of outside libraries, built and adapted by :mod:`optimizers.adapters`:
   ``"cma:CMAEvolutionStrategy"`` (pycma) and ``"ng:<name>"`` for any name of nevergrad's
   ``ng.optimizers.registry`` (``names(external=True)`` lists them).
