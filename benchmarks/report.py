@@ -621,10 +621,10 @@ def criteria() -> str:
 
 
 def suite() -> str:
-    path = RESULTS / "suite" / "summary.json"
+    path = RESULTS / "suite_v1" / "summary.json"
     s = _load(path)
     if s is None:
-        return _missing(path, "python benchmarks/suite.py")
+        return _missing(path, "python benchmarks/suite_v1.py")
     budgets = list(next(iter(s["solved_fraction"].values())))
     tiers = [t for t in next(iter(s["auc"].values())) if t != "all"]
     in_tier = {t: sorted(k for k, v in s["scenarios"].items() if v == t) for t in tiers}
@@ -647,8 +647,8 @@ def suite() -> str:
             + "; ".join(f"{t}: " + ", ".join(f"`{k}`" for k in in_tier[t]) for t in tiers)
             + "."
         )
-    ert = _load(RESULTS / "suite" / "ert.csv")
-    text = "\n".join(lines) + "\n\n![ECDF](../benchmarks/results/suite/ecdf.png)\n\n"
+    ert = _load(RESULTS / "suite_v1" / "ert.csv")
+    text = "\n".join(lines) + "\n\n![ECDF](../benchmarks/results/suite_v1/ecdf.png)\n\n"
     if ert is not None:
         table = [
             "| scenario | optimiser | successes / runs | ERT [rollouts] |",
@@ -660,7 +660,7 @@ def suite() -> str:
                 f"| `{r['scenario']}` | {r['optimizer']} | {r['successes']}/{r['runs']} | {e} |"
             )
         text += "\n".join(table) + "\n\n"
-    inst = _load(RESULTS / "suite" / "instances.csv")
+    inst = _load(RESULTS / "suite_v1" / "instances.csv")
     if inst is not None:
         table = [
             "| scenario | instance | interference (action 0) | witness known | action 0 succeeds |",
@@ -717,7 +717,7 @@ def suite() -> str:
         f"(every optimiser finished): {s['complete_triples']}. CPU hours: {s['cpu_hours']:.1f}; "
         f"{s['cpu']}; {s['versions']}.\n\n"
     )
-    return text + _source(path, "python benchmarks/suite.py")
+    return text + _source(path, "python benchmarks/suite_v1.py")
 
 
 SECTIONS = (

@@ -20,7 +20,7 @@ __all__ = ["SCENARIO_PACKAGES", "load_scenario", "scenario_data", "scenario_file
 
 
 #: The data packages holding scenario files: the current versions, then the frozen older ones.
-SCENARIO_PACKAGES = ("mtof_gym.envs", "mtof_gym.envs.v1", "mtof_gym.envs.v0")
+SCENARIO_PACKAGES = ("mtof_gym.envs", "mtof_gym.envs.v2", "mtof_gym.envs.v1", "mtof_gym.envs.v0")
 
 
 def scenario_files() -> dict[str, Path]:

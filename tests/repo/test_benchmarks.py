@@ -165,7 +165,7 @@ def _evaluations(runtimes: dict, budget: int = 10) -> pd.DataFrame:
 
 
 def test_suite_runtimes_ecdf_ert_and_tests_on_known_runs():
-    suite = load_script("suite")
+    suite = load_script("suite_v1")
     runtimes = {("a", 0): 2, ("a", 1): 4, ("a", 2): 3, ("b", 0): 8, ("b", 1): None, ("b", 2): 9}
     runs = suite.runs_table(_evaluations(runtimes), budget=10)
     got = runs.set_index(["optimizer", "seed"])["runtime"]
@@ -191,7 +191,7 @@ def test_suite_runtimes_ecdf_ert_and_tests_on_known_runs():
 
 
 def test_suite_orders_runs_by_triple_and_tests_only_finished_pairs():
-    suite = load_script("suite")
+    suite = load_script("suite_v1")
     args = argparse.Namespace(scenarios=["S-v1", "T-v1"], instances=[1, 2],
                               optimizers=["a", "b"], seeds=[0, 1])  # fmt: skip
     jobs = suite._jobs(args)
@@ -208,7 +208,7 @@ def test_suite_orders_runs_by_triple_and_tests_only_finished_pairs():
 
 
 def test_suite_goes_on_from_the_committed_evaluations_without_checkpoints(tmp_path):
-    suite = load_script("suite")
+    suite = load_script("suite_v1")
     # a: solved at rollout 2 (finished); b: 10 rollouts of a 300-rollout budget, no success.
     frame = _evaluations({("a", 0): 2, ("b", 0): None})
     suite.write_csv(frame, tmp_path / "suite.csv", {"versions": {"platform": "old-machine"}})
@@ -228,7 +228,7 @@ def test_suite_goes_on_from_the_committed_evaluations_without_checkpoints(tmp_pa
 
 
 def test_suite_quick_keeps_the_options_given_and_checks_every_value(capsys):
-    suite = load_script("suite")
+    suite = load_script("suite_v1")
     quick = suite.options(["--quick", "--scenarios", "MTOF-G1-Workspace-v1"])
     assert (quick.instances, quick.seeds, quick.budget) == ([1], [0, 1], 60)
     assert quick.optimizers == ["pibb", "cmaes", "random"]
@@ -250,7 +250,7 @@ def test_suite_quick_keeps_the_options_given_and_checks_every_value(capsys):
 
 
 def test_suite_progress_line_names_the_run_and_its_runtime():
-    suite = load_script("suite")
+    suite = load_script("suite_v1")
     solved = _evaluations({("a", 0): 4})
     assert (
         suite._progress_line(solved, recorded=False)
@@ -262,7 +262,7 @@ def test_suite_progress_line_names_the_run_and_its_runtime():
 
 
 def test_suite_csvs_carry_versions_and_read_back(tmp_path):
-    suite = load_script("suite")
+    suite = load_script("suite_v1")
     from mtof_gym.run.provenance import versions
 
     meta = {"versions": versions()}
@@ -277,7 +277,7 @@ def test_suite_csvs_carry_versions_and_read_back(tmp_path):
 
 def test_suite_ioh_log_is_read_back(tmp_path):
     pytest.importorskip("ioh", reason="the bench extra: pip install mtof-gym[bench]")
-    suite = load_script("suite")
+    suite = load_script("suite_v1")
     evaluations = _evaluations({("a", 0): 3, ("a", 1): None}, budget=4)
     assert suite.ioh_log(evaluations, tmp_path / "ioh", {"S-v1": 6})
     (info,) = (tmp_path / "ioh").rglob("IOHprofiler_f*.json")
@@ -470,7 +470,7 @@ def test_difficulty_summary_keeps_the_other_scenarios_samples():
 
 
 def test_suite_holm_adjustment_matches_its_definition():
-    suite = load_script("suite")
+    suite = load_script("suite_v1")
     # Sorted 0.01 < 0.02 < 0.04 < 0.5: 4 x 0.01, max(3 x 0.02, .04), max(2 x 0.04, .06), 0.5.
     np.testing.assert_allclose(suite.holm([0.04, 0.5, 0.01, 0.02]), [0.08, 0.5, 0.04, 0.06])
     assert suite.holm([0.6, 0.7]) == [1.0, 1.0] and suite.holm([]) == []
@@ -480,7 +480,7 @@ def test_suite_start_spreads_are_equal():
     """Every optimiser's first population spreads as the sigma it is given (within 10 %), NGOpt
     too (its CMA started at 0.15 of it on a bounded parametrisation), measured without a
     rollout."""
-    suite = load_script("suite")
+    suite = load_script("suite_v1")
     names = ["pibb", "random", "cmaes", "ng:NGOpt"]
     spread = suite.start_spreads(["MTOF-Workspace-v2"], names, 400)
     for name in names:

@@ -1,6 +1,6 @@
 """The committed benchmark results read back: what the suite wrote is what its summary says.
 
-These tests read ``benchmarks/results/suite/`` as a user of the results would (pandas, the ioh
+These tests read ``benchmarks/results/suite_v1/`` as a user of the results would (pandas, the ioh
 log's own JSON files); they run no simulation.
 """
 
@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 from helpers import REPO_ROOT
 
-SUITE = REPO_ROOT / "benchmarks" / "results" / "suite"
+SUITE = REPO_ROOT / "benchmarks" / "results" / "suite_v1"
 
 
 @pytest.fixture(scope="module")
