@@ -67,8 +67,11 @@ def scenarios() -> str:
     ]
     for env_id in mtof_gym.CURRENT_IDS:
         sc = mtof_gym.load_scenario(env_id)
-        # v2 keeps v1's rule, sigma and instances: v1's difficulty carries over (CHANGELOG.md)
-        d = diff.get(env_id) or diff.get(sc.instance_seed or env_id)
+        # v2 and v3 keep v1's rule, sigma and instance 1: the newest measured version's
+        # difficulty carries over (CHANGELOG.md)
+        name, _, version = env_id.rpartition("-v")
+        older = [f"{name}-v{k}" for k in range(int(version), -1, -1)]
+        d = next((diff[i] for i in older if i in diff), None)
         rate = "-"
         if d:
             lo, hi = d["ci95"]

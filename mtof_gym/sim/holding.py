@@ -278,24 +278,7 @@ def static_ik(
     solver = placo.KinematicsSolver(robot)
     solver.enable_joint_limits(True)
     solver.enable_velocity_limits(False)
-    feet = []
-    for frame in a.contact_frames.values():
-        task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
-        # Soft but stiff: hard feet plus joint limits can make the IK's QP infeasible.
-        task.configure(frame, "soft", 1e3, 1e3)
-        feet.append(robot.get_T_world_frame(frame)[:3, 3])
-    com = robot.com_world()
-    com[:2] = np.mean(feet, axis=0)[:2]
-    com_task = solver.add_com_task(com)
-    com_task.configure("com", "soft", 1.0)
-    waist = solver.add_position_task(a.base_frame, robot.get_T_world_frame(a.base_frame)[:3, 3])
-    waist.mask.set_axises("z")
-    waist.configure("waist", "soft", 1.0)
-    if pelvis_weight > 0:
-        pelvis = solver.add_orientation_task(
-            a.base_frame, robot.get_T_world_frame(a.base_frame)[:3, :3]
-        )
-        pelvis.configure("pelvis", "soft", float(pelvis_weight))
+    feet, com = _standing_tasks(solver, robot, a, pelvis_weight)
     hands = {}
     palms = {
         s: np.asarray(g, float) for s, g in (("left", left), ("right", right)) if g is not None
@@ -342,6 +325,30 @@ def static_ik(
     )
     out["qp_error"] = failed
     return out
+
+
+def _standing_tasks(solver, robot, a, pelvis_weight: float) -> tuple[list[np.ndarray], np.ndarray]:
+    """The standing task's constraints on a placo ``KinematicsSolver`` at the standing pose:
+    feet fixed, CoM x-y over the feet, waist height and (``pelvis_weight`` > 0) the pelvis
+    orientation. Returns the feet's positions and the CoM target."""
+    feet = []
+    for frame in a.contact_frames.values():
+        task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
+        # Soft but stiff: hard feet plus joint limits can make the IK's QP infeasible.
+        task.configure(frame, "soft", 1e3, 1e3)
+        feet.append(robot.get_T_world_frame(frame)[:3, 3])
+    com = robot.com_world()
+    com[:2] = np.mean(feet, axis=0)[:2]
+    solver.add_com_task(com).configure("com", "soft", 1.0)
+    waist = solver.add_position_task(a.base_frame, robot.get_T_world_frame(a.base_frame)[:3, 3])
+    waist.mask.set_axises("z")
+    waist.configure("waist", "soft", 1.0)
+    if pelvis_weight > 0:
+        pelvis = solver.add_orientation_task(
+            a.base_frame, robot.get_T_world_frame(a.base_frame)[:3, :3]
+        )
+        pelvis.configure("pelvis", "soft", float(pelvis_weight))
+    return feet, com
 
 
 def holdable(hold: Mapping[str, Any]) -> bool:

@@ -37,7 +37,7 @@ def test_bad_id_exits_2_naming_the_ids(capsys, command):
     ("argv", "expected"),
     [
         (["optimize", "MTOF-Configuration-v1", "--backend", "mpi"], "'serial', 'process', 'ray'"),
-        (["optimize", "MTOF-Configuration-v1", "--optimizer", "sgd"], "valid names: cmaes, pibb"),
+        (["optimize", "MTOF-Configuration-v1", "--optimizer", "sgd"], "valid names: cmaes, cmaes-ipop, pibb"),
         (["optimize", "MTOF-Configuration-v1", "--threshold", "soon"], "'auto' or a cost"),
         (["optimize", "MTOF-Configuration-v1", "--popsize", "0"], "integer >= 1"),
         (["optimize", "MTOF-Configuration-v1", "--env", "gravity=1"], "valid options: scenario"),
@@ -217,7 +217,8 @@ def test_list_shows_every_id_with_robot_tasks_dim_and_status(capsys):
     by_id = {r["id"]: r for r in rows}
     assert set(by_id) == set(SCENARIO_IDS)
     assert by_id["MTOF-Configuration-v2"]["success"].startswith("left_hand, right_hand reached")
-    assert by_id["MTOF-Configuration-v2"]["version"] == "current"
+    assert by_id["MTOF-Configuration-v3"]["version"] == "current"
+    assert by_id["MTOF-Configuration-v2"]["version"] == "legacy"
     assert by_id["MTOF-Configuration-v1"]["version"] == "legacy"
     assert by_id["MTOF-Configuration-v0"]["version"] == "legacy"
     assert {r["status"] for r in rows} <= {"graded", "tutorial", "misaligned", "open"}

@@ -10,6 +10,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import REPO_ROOT
 from helpers import scenario_raises as raises
 
 import mtof_gym
@@ -34,6 +35,12 @@ OTHERS = (
 )
 #: The ids that start at v1 (no v0).
 NEW_IN_V1 = ("MTOF-G1-Workspace-v1",)
+#: The v1 ids whose v3 (v2 with other instances) is current: the graded ones.
+WITH_V3 = ("MTOF-Configuration-v1", "MTOF-Workspace-v1", "MTOF-G1-Workspace-v1")
+
+
+def _current(v1_id: str) -> str:
+    return v1_id.replace("-v1", "-v3" if v1_id in WITH_V3 else "-v2")
 #: The iCub's task frames.
 FRAMES = {"l_hand": "left", "r_hand": "right"}
 TOP_KEYS = ["deactivation", "deactivation_margin", "description", "hold", "id", "robot", "tasks"]
@@ -53,9 +60,11 @@ def ok_data() -> dict:
 # ---------------------------------------------------------------------- shipped files
 def test_shipped_files_are_the_registered_ids():
     files = scenario_files()
-    current = tuple(i.replace("-v1", "-v2") for i in SHIPPED + OTHERS)
+    current = tuple(_current(i) for i in SHIPPED + OTHERS)
     v0 = tuple(i.replace("-v1", "-v0") for i in SHIPPED + OTHERS if i not in NEW_IN_V1)
-    legacy = tuple(sorted(v0 + SHIPPED + OTHERS, key=lambda i: (current.index(i[:-1] + "2"), i)))
+    v2 = tuple(i.replace("-v1", "-v2") for i in WITH_V3)
+    names = [i.rpartition("-v")[0] for i in current]
+    legacy = tuple(sorted(v0 + SHIPPED + OTHERS + v2, key=lambda i: (names.index(i[:-3]), i)))
     assert tuple(files) == tuple(sorted(current + legacy))
     assert mtof_gym.ENV_IDS == current[:3] and mtof_gym.CURRENT_IDS == current
     assert mtof_gym.LEGACY_IDS == legacy
@@ -102,9 +111,32 @@ def test_a_file_without_a_cost_table_gets_the_default_cost_of_its_generic_id(tmp
     assert legacy.base_scenario.cost_weights == LEGACY_DEFAULT_COST
 
 
-def test_the_v1_ids_warn_that_v2_exists():
-    with pytest.warns(mtof_gym.OutdatedScenarioWarning, match="MTOF-Configuration-v2"):
+def test_the_older_ids_warn_that_a_newer_one_exists():
+    with pytest.warns(mtof_gym.OutdatedScenarioWarning, match="MTOF-Configuration-v3"):
         gym.make("MTOF-Configuration-v1")
+    with pytest.warns(mtof_gym.OutdatedScenarioWarning, match="MTOF-Configuration-v3"):
+        gym.make("MTOF-Configuration-v2")
+
+
+def test_v3_is_v2_with_instances_the_rule_kept():
+    """v3 changes only the instances: drawn within 6 cm from its own seed, the accepted draws
+    those of benchmarks/results/instances/instances.csv; its instance 1 is v2's."""
+    import pandas as pd
+
+    table = pd.read_csv(REPO_ROOT / "benchmarks" / "results" / "instances" / "instances.csv")
+    for v1_id in WITH_V3:
+        v2 = load_scenario(v1_id.replace("-v1", "-v2"))
+        v3 = load_scenario(v1_id.replace("-v1", "-v3"))
+        same = ("id", "instance_radius", "instance_seed", "instance_accepted", "source")
+        for f in dataclasses.fields(Scenario):
+            if f.name not in same:
+                assert getattr(v3, f.name) == getattr(v2, f.name), (v1_id, f.name)
+        assert v3.instance_radius == 0.06 and v3.instance_seed is None
+        rows = table[table["scenario"] == v3.id]
+        kept = rows[(rows["draw"] > 1) & rows["accepted"]]["draw"].tolist()
+        assert list(v3.instance_accepted) == kept and len(kept) >= 3
+        offsets = [c for c in rows.columns if c.startswith("offset_cm.")]
+        assert rows[offsets].to_numpy().max() > 3.0  # goals move farther than the tolerance
 
 
 def test_instances_seed_id_is_checked():
