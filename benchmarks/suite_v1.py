@@ -46,8 +46,8 @@ each optimiser's first-population spread as a multiple of the recommended sigma
         [--optimizers ...] [--scenarios ...] [--workers 2] [--ray-address ADDR]
 
 ``--quick`` (a laptop check: one instance, two seeds, PI^BB, CMA-ES and random search, 60
-rollouts) writes to a ``suite_quick`` folder beside ``suite_v1``; it changes the defaults only, so an
-option given with it is kept (``--quick --optimizers ng:TBPSA``).
+rollouts) writes to a ``suite_quick`` folder beside ``suite_v1``; it changes the defaults only, so
+an option given with it is kept (``--quick --optimizers ng:TBPSA``).
 
 Resumable: the runs go seed by seed, instance by instance (every optimiser on a triple before the
 next triple), each checkpointed in ``runs/``; run the same command again to go on. ``runs/`` is not

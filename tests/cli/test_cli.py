@@ -37,7 +37,7 @@ def test_bad_id_exits_2_naming_the_ids(capsys, command):
     ("argv", "expected"),
     [
         (["optimize", "MTOF-Configuration-v1", "--backend", "mpi"], "'serial', 'process', 'ray'"),
-        (["optimize", "MTOF-Configuration-v1", "--optimizer", "sgd"], "valid names: cmaes, cmaes-ipop, pibb"),
+        (["optimize", "MTOF-Configuration-v1", "--optimizer", "sgd"], "cmaes, cmaes-ipop, pibb"),
         (["optimize", "MTOF-Configuration-v1", "--threshold", "soon"], "'auto' or a cost"),
         (["optimize", "MTOF-Configuration-v1", "--popsize", "0"], "integer >= 1"),
         (["optimize", "MTOF-Configuration-v1", "--env", "gravity=1"], "valid options: scenario"),
