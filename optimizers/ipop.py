@@ -38,11 +38,12 @@ class IPOPCMAES(CMAES):
     """IPOP-CMA-ES through the ask/tell protocol (see the module docstring).
 
     Args:
-        mean, sigma, popsize, seed, bounds, repaired: as :class:`~optimizers.cmaes.CMAES`
-            (``popsize`` is the first strategy's).
+        mean, sigma, popsize: as :class:`~optimizers.cmaes.CMAES` (``popsize`` is the first
+            strategy's).
         incpopsize: the population's factor at each restart (pycma's default, 2).
         max_restarts: at most this many restarts (pycma's ``fmin`` default ``restarts=0`` runs
             none; 9 here, after which :meth:`stop` reports the last strategy's criteria).
+        seed, bounds, repaired: as :class:`~optimizers.cmaes.CMAES`.
     """
 
     def __init__(
@@ -50,11 +51,11 @@ class IPOPCMAES(CMAES):
         mean: ArrayLike,
         sigma: ArrayLike,
         popsize: int | None = None,
+        incpopsize: float = 2.0,
+        max_restarts: int = 9,
         seed: Seed = None,
         bounds: tuple[ArrayLike, ArrayLike] | None = None,
         repaired: RepairedMode = "accept",
-        incpopsize: float = 2.0,
-        max_restarts: int = 9,
     ) -> None:
         if not (isinstance(incpopsize, int | float) and incpopsize > 1):
             raise OptimizerError(f"incpopsize must be a number > 1, got {incpopsize!r}")

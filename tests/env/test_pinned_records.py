@@ -104,10 +104,12 @@ PINNED.update({
     "MTOF-HeadAndPalms-v2": (0.159633, *PINNED["MTOF-HeadAndPalms-v1"][1:]),
 })  # fmt: skip
 #: The v3 ids: v2 with other instances; instance 1, the one pinned, is v2's.
-PINNED.update({
-    i.replace("-v2", "-v3"): PINNED[i]
-    for i in ("MTOF-Configuration-v2", "MTOF-Workspace-v2", "MTOF-G1-Workspace-v2")
-})
+PINNED.update(
+    {
+        i.replace("-v2", "-v3"): PINNED[i]
+        for i in ("MTOF-Configuration-v2", "MTOF-Workspace-v2", "MTOF-G1-Workspace-v2")
+    }
+)
 #: The v0 ids whose action-0 record is their v1's, pinned once (test case 1's v1 moved its goals
 #: and declared its cost); each is still run on its own below.
 V0_AS_V1 = [i for i in mtof_gym.SCENARIO_IDS if i.endswith("-v0") and i != "MTOF-Configuration-v0"]

@@ -41,6 +41,8 @@ WITH_V3 = ("MTOF-Configuration-v1", "MTOF-Workspace-v1", "MTOF-G1-Workspace-v1")
 
 def _current(v1_id: str) -> str:
     return v1_id.replace("-v1", "-v3" if v1_id in WITH_V3 else "-v2")
+
+
 #: The iCub's task frames.
 FRAMES = {"l_hand": "left", "r_hand": "right"}
 TOP_KEYS = ["deactivation", "deactivation_margin", "description", "hold", "id", "robot", "tasks"]
