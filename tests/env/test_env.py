@@ -25,7 +25,7 @@ from mtof_gym.sim.recording import Recording
 from mtof_gym.tasks.dmp import DMP
 from mtof_gym.tasks.minimum_jerk import minimum_jerk
 
-SHIPPED = ("MTOF-Configuration-v2", "MTOF-Workspace-v2", "MTOF-WorkspaceDeactivation-v2")
+SHIPPED = ("MTOF-Configuration-v3", "MTOF-Workspace-v3", "MTOF-WorkspaceDeactivation-v2")
 ALL_IDS = (*SHIPPED, "MTOF-Scenario-v1")
 INFO_FLOATS = ("cost", "trajectory_cost", "goal_cost")
 TASKS = ("left_hand", "right_hand")

@@ -79,7 +79,7 @@ def test_import_leaves_out_the_simulation_stack() -> None:
 
 
 def test_registry_and_all() -> None:
-    assert NAMES == ("cmaes", "pibb", "random")
+    assert NAMES == ("cmaes", "cmaes-ipop", "pibb", "random")
     assert set(optimizers.__all__) <= set(dir(optimizers))
     assert isinstance(build("pibb"), optimizers.PIBB)
     assert isinstance(build("cmaes"), optimizers.CMAES)
@@ -88,7 +88,9 @@ def test_registry_and_all() -> None:
 
 
 def test_unknown_name_lists_valid_names() -> None:
-    with pytest.raises(UnknownOptimizerError, match=r"'pibbb'.*valid names: cmaes, pibb, random"):
+    with pytest.raises(
+        UnknownOptimizerError, match=r"'pibbb'.*valid names: cmaes, cmaes-ipop, pibb, random"
+    ):
         optimizers.make("pibbb", mean=[0.0], sigma=1.0)
     assert issubclass(UnknownOptimizerError, OptimizerError)
     assert issubclass(OptimizerError, ValueError)
@@ -512,7 +514,9 @@ def test_state_dict_errors() -> None:
     with pytest.raises(OptimizerError, match="not 'cmaes'"):
         optimizers.CMAES.from_state_dict(state)
     assert isinstance(Optimizer.from_state_dict(state), optimizers.PIBB)
-    with pytest.raises(UnknownOptimizerError, match=r"'nope'.*registered: cmaes, pibb, random"):
+    with pytest.raises(
+        UnknownOptimizerError, match=r"'nope'.*registered: cmaes, cmaes-ipop, pibb, random"
+    ):
         optimizers.from_state_dict({**state, "name": "nope"})
     with pytest.raises(OptimizerError, match="version"):
         optimizers.from_state_dict({**state, "version": 99})

@@ -301,7 +301,7 @@ def test_unknown_names_and_options() -> None:
         optimizers.make("ng:DE", mean=X0, sigma=0.5, bounds=(-1, 1))
     optimizers.check_name("pibb")
     optimizers.check_name("ng:NGOpt")
-    assert optimizers.names() == ("cmaes", "pibb", "random")  # unchanged
+    assert optimizers.names() == ("cmaes", "cmaes-ipop", "pibb", "random")  # unchanged
     external = optimizers.names(external=True)
     assert {"cma:CMAEvolutionStrategy", "ng:NGOpt", "ng:TBPSA"} <= set(external)
 
@@ -330,7 +330,7 @@ def test_package_imports_without_nevergrad_and_says_what_to_install() -> None:
     lines = out.stdout.splitlines()
     assert lines[0] == "[]"
     assert "nevergrad is not installed (it is optional): pip install 'mtof-gym[ng]'" in lines[1]
-    assert lines[2] == "('cmaes', 'pibb', 'random', 'cma:CMAEvolutionStrategy')"
+    assert lines[2] == "('cmaes', 'cmaes-ipop', 'pibb', 'random', 'cma:CMAEvolutionStrategy')"
     assert issubclass(MissingDependencyError, OptimizerError)
 
 

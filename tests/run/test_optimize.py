@@ -493,7 +493,11 @@ def test_callback_stops_and_run_resumes(tiny_kwargs, tmp_path):
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
-        ({"optimizer": "nelder"}, OptimizationError, "valid names: cmaes, pibb, random"),
+        (
+            {"optimizer": "nelder"},
+            OptimizationError,
+            "valid names: cmaes, cmaes-ipop, pibb, random",
+        ),
         ({"backend": "mpi"}, OptimizationError, "valid backends: serial, process, ray"),
         ({"threshold": "sometimes"}, OptimizationError, "'auto' or a number"),
         ({"popsize": 0}, OptimizationError, "popsize must be an integer >= 1"),
@@ -517,7 +521,7 @@ def test_bad_settings_raise_naming_the_choices(tiny_kwargs, tmp_path, kwargs, er
 
 
 def test_bad_env_id(tmp_path):
-    with pytest.raises(OptimizationError, match="valid ids: MTOF-Configuration-v2"):
+    with pytest.raises(OptimizationError, match="valid ids: MTOF-Configuration-v3"):
         run_optimization("MTOF-Nope-v0", out=tmp_path, progress=False)
 
 
