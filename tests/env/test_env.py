@@ -215,7 +215,7 @@ def test_fitted_reaches_run_to_the_end(env_id, envs):
 # ---------------------------------------------------------------------- action validation
 @pytest.mark.parametrize("shape", [(), (1,), (119,), (121,), (1, 120), (120, 1), (2, 60)], ids=str)
 def test_wrong_action_shape_raises_before_simulating(shape, envs, monkeypatch):
-    env = envs["MTOF-Workspace-v2"]
+    env = envs["MTOF-Workspace-v3"]
     assert env.action_space.shape == (120,)
     monkeypatch.setattr(env.runner.simulator, "rollout", NoSimulation())
     env.reset(seed=0)
@@ -341,7 +341,7 @@ def test_param_groups_subset(short_kwargs):
     assert info["termination_reason"] is None and np.isfinite(reward)
 
 
-@pytest.mark.parametrize("env_id", ["MTOF-Workspace-v2", "MTOF-WorkspaceDeactivation-v2"])
+@pytest.mark.parametrize("env_id", ["MTOF-Workspace-v3", "MTOF-WorkspaceDeactivation-v2"])
 def test_box_expresses_a_left_hand_that_waits(env_id, envs):
     """Test case 2's sequential solution needs the left hand to wait tau/2 before reaching."""
     env = envs[env_id]
