@@ -41,6 +41,15 @@ THE SUITE (written and committed before any of its runs; issue 33's design):
   partial suite is made of complete blocks; every run records its platform and the summary
   counts them (one value expected).
 
+Added after the first runs, a saving of computation that changes no number (the plan above is
+untouched): the optimisers of one (scenario, instance, index) share a memo of the actions they
+evaluated (:class:`BlockMemo`, in ``runs/memo/``). An action one of them already simulated is
+answered with that simulation's record, byte for byte what simulating it again gives on this
+machine (the env is deterministic), with ``wall_time`` 0; it still counts as a rollout of the run
+that asks it (``memo_hits`` in ``runs.csv``). IPOP-CMA-ES asks what CMA-ES of the same seed asks
+until its first restart, which pycma's criteria do not reach within this budget, so
+``cmaes-ipop`` is scheduled after its block's ``cmaes`` (:func:`ready`) and mostly replays it.
+
 Resumable: a run with a row in the committed ``runs.csv`` is done; an unfinished one goes on
 from its checkpoint in ``runs/`` (not committed). Run the same command again to go on.
 
@@ -53,9 +62,11 @@ import argparse
 import hashlib
 import json
 import math
+import os
+import pickle
 import sys
 import zlib
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 import numpy as np
@@ -143,6 +154,48 @@ def first_population(env_id: str, instance: int, optimizer: str, seed: int) -> d
     }
 
 
+class BlockMemo:
+    """The episode of a run that answers from, and adds to, its block's memo (module docstring).
+
+    One pickle per action, named by the SHA-1 of its float64 bytes, written atomically, so the
+    runs of a block may share it from several processes.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.hits = 0
+
+    def path(self, action: np.ndarray) -> Path:
+        digest = hashlib.sha1(np.ascontiguousarray(action, np.float64).tobytes()).hexdigest()
+        return self.folder / f"{digest}.pkl"
+
+    def __call__(self, env, action: np.ndarray) -> dict:
+        from mtof_gym.run.evaluators import evaluate_action
+
+        action = np.asarray(action, dtype=float)
+        path = self.path(action)
+        if path.is_file():
+            self.hits += 1
+            return {**pickle.loads(path.read_bytes()), "wall_time": 0.0}
+        record = evaluate_action(env, action)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_bytes(pickle.dumps(record))
+        tmp.replace(path)
+        return record
+
+
+def block_dir(out: Path, job: tuple) -> Path:
+    env_id, instance, _, index = job
+    return out / "runs" / "memo" / f"{env_id}-i{instance}-s{index}"
+
+
+def ready(job: tuple, unfinished: set[tuple]) -> bool:
+    """Whether a job may start: ``cmaes-ipop`` waits until its block's ``cmaes`` has finished."""
+    env_id, instance, optimizer, index = job
+    return optimizer != "cmaes-ipop" or (env_id, instance, "cmaes", index) not in unfinished
+
+
 def run_dir(out: Path, job: tuple) -> Path:
     env_id, instance, optimizer, index = job
     return out / "runs" / f"{env_id}-i{instance}-{optimizer.replace(':', '-')}-s{index}"
@@ -153,6 +206,12 @@ def success_runtime(results: pd.DataFrame) -> float:
     rows = results[~results["repeated"].astype(bool)] if "repeated" in results else results
     hit = rows[rows["success"].astype(bool)]
     return float(hit["evaluation"].min()) if len(hit) else math.nan
+
+
+def memo_hits(results: pd.DataFrame) -> int:
+    """The run's rollouts answered from its block's memo (``wall_time`` 0; a repeat is none)."""
+    rows = results[~results["repeated"].astype(bool)] if "repeated" in results else results
+    return int((rows["wall_time"] == 0).sum())
 
 
 def run_one(job: tuple, out: Path, rungs: list[dict]) -> tuple[dict, pd.DataFrame]:
@@ -173,6 +232,7 @@ def run_one(job: tuple, out: Path, rungs: list[dict]) -> tuple[dict, pd.DataFram
         env_id, optimizer=optimizer, updates=UPDATES, popsize=POPSIZE, seed=seed, workers=1,
         backend="serial", out=path, resume=True, env_kwargs={"instance": instance},
         progress=False, stop_on_success=False, budget=BUDGET, callback=met_every_target,
+        episode=BlockMemo(block_dir(out, job)),
     )  # fmt: skip
     results = read_results(path)
     reached = target_runtimes(results, [r["cost"] for r in rungs])
@@ -182,7 +242,7 @@ def run_one(job: tuple, out: Path, rungs: list[dict]) -> tuple[dict, pd.DataFram
         "seed": seed, **first_population(env_id, instance, optimizer, seed),
         "restarts": len(algo.get("restarts_at", [])) if optimizer == "cmaes-ipop" else None,
         "rollouts": int(reached["rollouts"].iloc[0]), "best_cost": float(results["cost"].min()),
-        "success_runtime": success_runtime(results),
+        "success_runtime": success_runtime(results), "memo_hits": memo_hits(results),
         "target_runtimes": json.dumps([None if math.isnan(v) else v for v in reached["runtime"]]),
         "platform": f"{versions()['platform']} / {versions()['cpu']}",
     }  # fmt: skip
@@ -192,7 +252,12 @@ def run_one(job: tuple, out: Path, rungs: list[dict]) -> tuple[dict, pd.DataFram
 
 
 def _append(frame: pd.DataFrame, path: Path) -> None:
-    frame.to_csv(path, mode="a", header=not path.is_file(), index=False)
+    """Append rows to a CSV; a file with other columns is rewritten with both (blank where none)."""
+    if path.is_file() and list(pd.read_csv(path, nrows=0).columns) != list(frame.columns):
+        frame = pd.concat([pd.read_csv(path), frame], ignore_index=True)
+        frame.to_csv(path, index=False)
+    else:
+        frame.to_csv(path, mode="a", header=not path.is_file(), index=False)
 
 
 def targets_table(out: Path, keys: list[tuple], workers: int) -> pd.DataFrame:
@@ -220,14 +285,24 @@ def run_plan(args) -> None:
         done = set(zip(d["scenario"], d["instance"], d["optimizer"], d["index"], strict=True))
     todo = [j for j in plan if j not in done][: args.max_runs]
     print(f"{len(done)} runs done, {len(todo)} to run now", flush=True)
+    pending, running = set(todo), {}
     with ProcessPoolExecutor(args.workers) as pool:
-        futures = {pool.submit(run_one, j, out, rungs[(j[0], j[1])]): j for j in todo}
-        for future in as_completed(futures):
-            row, evaluations = future.result()
-            _append(pd.DataFrame([row]), runs)
-            _append(evaluations, out / "evaluations.csv")
-            print(f"{futures[future]}: {row['rollouts']} rollouts, best {row['best_cost']:.4g}, "
-                  f"success at {row['success_runtime']}", flush=True)  # fmt: skip
+        while pending or running:
+            for job in [
+                j for j in todo if j in pending and ready(j, pending | set(running.values()))
+            ]:
+                if len(running) >= args.workers:
+                    break
+                pending.discard(job)
+                running[pool.submit(run_one, job, out, rungs[(job[0], job[1])])] = job
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                job, (row, evaluations) = running.pop(future), future.result()
+                _append(pd.DataFrame([row]), runs)
+                _append(evaluations, out / "evaluations.csv")
+                print(f"{job}: {row['rollouts']} rollouts ({row['memo_hits']} from the memo), "
+                      f"best {row['best_cost']:.4g}, success at {row['success_runtime']}",
+                      flush=True)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

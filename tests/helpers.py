@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
+import importlib.util
 import os
 import signal
+import sys
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -18,6 +22,20 @@ from mtof_gym.sim.recording import Recording
 
 #: The repository's root (the tests live in ``tests/<layer>/``).
 REPO_ROOT = Path(__file__).resolve().parents[1]
+BENCH = REPO_ROOT / "benchmarks"
+
+
+@functools.cache
+def load_script(name: str, folder: Path = BENCH) -> ModuleType:
+    """A script of ``folder`` (default ``benchmarks/``) imported as a module from its file, with
+    ``sys.path`` left alone (benchmark scripts import no sibling)."""
+    spec = importlib.util.spec_from_file_location(
+        f"_script_{folder.name}_{name}", folder / f"{name}.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
 class KillWorkerOnce:

@@ -6,27 +6,20 @@ folder, which ``conftest.py`` puts on ``sys.path`` as running a probe script doe
 
 from __future__ import annotations
 
-import functools
-import importlib.util
 import json
-import sys
 from pathlib import Path
 from types import ModuleType
 
 import pytest
+from helpers import BENCH
+from helpers import load_script as load_from
 
-ROOT = Path(__file__).resolve().parents[2]
-PROBES = ROOT / "benchmarks" / "probes"
+PROBES = BENCH / "probes"
 
 
-@functools.cache
 def load_script(name: str) -> ModuleType:
     """A probe script imported as a module from its file."""
-    spec = importlib.util.spec_from_file_location(f"_probe_{name}", PROBES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_from(name, PROBES)
 
 
 def _candidate(alone, together, interferes=True, **extra) -> dict:

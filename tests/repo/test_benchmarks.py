@@ -12,36 +12,22 @@ from __future__ import annotations
 
 import argparse
 import ast
-import functools
-import importlib.util
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import BENCH, load_script, recording
 from helpers import REPO_ROOT as ROOT
-from helpers import recording
 
 import mtof_gym
 import mtof_gym.cost
 
-BENCH = ROOT / "benchmarks"
 SCRIPTS = sorted(p.stem for p in BENCH.glob("*.py"))
-
-
-@functools.cache
-def load_script(name: str) -> ModuleType:
-    """A benchmark script imported as a module from its file (``sys.path`` left alone)."""
-    spec = importlib.util.spec_from_file_location(f"_bench_{name}", BENCH / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def run_script(name: str, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
