@@ -60,6 +60,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -80,6 +81,8 @@ POPSIZE = 8
 BUDGET = 400
 N_LOG = 30
 UPDATES = (BUDGET - 1) // (POPSIZE + 1)
+GRID = (1, 2, 5, 10, 20, 50, 100, 200, 400)
+MARKED = ("success", "compatibility")
 
 
 def run_seed(env_id: str, instance: int, index: int) -> int:
@@ -243,6 +246,7 @@ def run_one(job: tuple, out: Path, rungs: list[dict]) -> tuple[dict, pd.DataFram
         "restarts": len(algo.get("restarts_at", [])) if optimizer == "cmaes-ipop" else None,
         "rollouts": int(reached["rollouts"].iloc[0]), "best_cost": float(results["cost"].min()),
         "success_runtime": success_runtime(results), "memo_hits": memo_hits(results),
+        "simulated_seconds": float(results["wall_time"].sum()),
         "target_runtimes": json.dumps([None if math.isnan(v) else v for v in reached["runtime"]]),
         "platform": f"{versions()['platform']} / {versions()['cpu']}",
     }  # fmt: skip
@@ -305,6 +309,117 @@ def run_plan(args) -> None:
                       flush=True)  # fmt: skip
 
 
+# ------------------------------------------------------------------------------- the measures
+def pairs_table(runs: pd.DataFrame, targets: pd.DataFrame) -> pd.DataFrame:
+    """One row per (run, target): every rung of its instance's ladder, then the success target."""
+    ladders = {(t.scenario, t.instance): json.loads(t.ladder) for t in targets.itertuples()}
+    rows = []
+    for r in runs.itertuples():
+        keys = {"scenario": r.scenario, "instance": r.instance, "optimizer": r.optimizer,
+                "index": r.index, "rollouts": r.rollouts}  # fmt: skip
+        rungs = ladders[(r.scenario, r.instance)]
+        for rung, rt in zip(rungs, json.loads(r.target_runtimes), strict=True):
+            rows.append({**keys, "mark": rung["mark"], "runtime": math.nan if rt is None else rt})
+        rows.append({**keys, "mark": "success", "runtime": float(r.success_runtime)})
+    return pd.DataFrame(rows)
+
+
+def optimiser_measures(pairs: pd.DataFrame) -> dict:
+    """One optimiser's measures on a set of (run, target) pairs (module docstring)."""
+    from mtof_gym.run.measures import auc, ecdf, ert
+
+    runs = pairs.drop_duplicates(["scenario", "instance", "index"])
+    out = {
+        "runs": len(runs), "pairs": len(pairs), "auc": auc(pairs["runtime"], BUDGET),
+        "ecdf": dict(zip(GRID, map(float, ecdf(pairs["runtime"], GRID)), strict=True)),
+    }  # fmt: skip
+    for mark in MARKED:
+        hit = pairs[pairs["mark"] == mark]
+        out[f"{mark}_fraction"] = float(hit["runtime"].notna().mean())
+        out[f"ert_{mark}"] = ert(hit["runtime"], hit["rollouts"], seed=0)
+    return out
+
+
+def run_areas(pairs: pd.DataFrame) -> pd.DataFrame:
+    """Each run's ECDF area over its own targets: (scenario, instance, index) x optimiser."""
+    from mtof_gym.run.measures import auc
+
+    keys = ["scenario", "instance", "index", "optimizer"]
+    area = pairs.groupby(keys)["runtime"].apply(lambda r: auc(r, BUDGET))
+    return area.unstack("optimizer")
+
+
+def paired_tests(areas: pd.DataFrame) -> list[dict]:
+    """Wilcoxon signed-rank on the runs' areas, paired by instance and seed index; Holm."""
+    from scipy import stats
+
+    from mtof_gym.run.measures import holm
+
+    out = []
+    for a, b in itertools.combinations(list(areas.columns), 2):
+        both = areas[[a, b]].dropna()
+        diff = both[a] - both[b]
+        p = float(stats.wilcoxon(both[a], both[b]).pvalue) if (diff != 0).any() else 1.0
+        out.append({"a": a, "b": b, "pairs": len(both), "a_better": int((diff > 0).sum()),
+                    "b_better": int((diff < 0).sum()), "median_difference": float(diff.median()),
+                    "p": p})  # fmt: skip
+    for entry, q in zip(out, holm([e["p"] for e in out]), strict=True):
+        entry["p_holm"] = q
+    return out
+
+
+def summarize(out: Path) -> dict:
+    """THE SUITE's measures from its committed files (``summary.json``, ``ecdf.png``)."""
+    runs, targets = pd.read_csv(out / "runs.csv"), pd.read_csv(out / "targets.csv")
+    pairs = pairs_table(runs, targets)
+    groups = [(s, pairs[pairs["scenario"] == s]) for s in SCENARIOS] + [("pooled", pairs)]
+    groups = [(name, g) for name, g in groups if len(g)]
+    summary = {
+        "runs_finished": len(runs), "runs_planned": len(jobs()),
+        "platforms": runs["platform"].value_counts().to_dict(),
+        "algorithms": {o: g["algorithm"].value_counts().to_dict()
+                       for o, g in runs.groupby("optimizer")},
+        "ipop_restarts": int(runs.loc[runs.optimizer == "cmaes-ipop", "restarts"].sum()),
+        "memo_hits": int(runs.get("memo_hits", pd.Series(dtype=float)).fillna(0).sum()),
+        "simulated_hours": float(runs.get("simulated_seconds", pd.Series(dtype=float)).sum())
+        / 3600,
+        "start_spread": [float(runs["start_spread"].min()), float(runs["start_spread"].max())],
+        "groups": {},
+    }  # fmt: skip
+    for name, g in groups:
+        summary["groups"][name] = {
+            "optimizers": {o: optimiser_measures(p) for o, p in g.groupby("optimizer")},
+            "tests": paired_tests(run_areas(g)),
+        }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    plot_ecdf(groups, out / "ecdf.png")
+    return summary
+
+
+def plot_ecdf(groups: list[tuple[str, pd.DataFrame]], png: Path) -> None:
+    """The runtime ECDF over (run, target) pairs, per scenario and pooled."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mtof_gym.run.measures import ecdf
+
+    grid = np.logspace(0, math.log10(BUDGET), 200)
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 3.4), squeeze=False)
+    for ax, (name, g) in zip(axes[0], groups, strict=True):
+        for opt, p in g.groupby("optimizer"):
+            ax.step(grid, ecdf(p["runtime"], grid), where="post", label=opt)
+        runs = len(g.drop_duplicates(["scenario", "instance", "index", "optimizer"]))
+        ax.set(title=f"{name} ({runs} runs)", xlabel="rollouts", xscale="log", ylim=(0, 1.02))
+        ax.set(ylabel="fraction of (run, target) pairs")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--workers", type=int, default=2)
@@ -314,6 +429,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.report_only:
         run_plan(args)
+    if (args.out / "runs.csv").is_file():
+        summarize(args.out)
     return 0
 
 
