@@ -623,7 +623,68 @@ def criteria() -> str:
     return "\n".join(lines) + "\n\n" + _source(path, "python benchmarks/criteria.py")
 
 
+def _ert(e: dict) -> str:
+    """``74 [60, 110]`` from an ERT entry (- where unreached, an open bound where infinite)."""
+    if e["ert"] is None:
+        return "-"
+    high = "inf" if e["high"] is None else f"{e['high']:.0f}"
+    return f"{e['ert']:.0f} [{e['low']:.0f}, {high}]"
+
+
 def suite() -> str:
+    path = RESULTS / "suite" / "summary.json"
+    s = _load(path)
+    if s is None:
+        return _missing(path, "python benchmarks/suite.py")
+    text = (
+        f"THE SUITE (`benchmarks/suite.py`, written before its runs): the v3 ids, 5 accepted "
+        f"instances x 2 seed indices, 5 optimisers, popsize 8, at most 400 rollouts. Runs "
+        f"finished: {s['runs_finished']} of {s['runs_planned']}; platforms: "
+        + "; ".join(f"{k} ({v} runs)" for k, v in s["platforms"].items())
+        + f"; {s['simulated_hours']:.1f} simulated CPU hours, {s['memo_hits']} rollouts answered "
+        "from a block's memo (the same action simulated by another optimiser of the block). "
+        "Targets per instance: 30 costs log-spaced from action 0's down to half the "
+        "compatibility threshold, the threshold itself, and the success rule.\n\n"
+    )
+    for name, group in s["groups"].items():
+        rows = [
+            f"**{name}**\n",
+            "| optimiser | runs | ECDF area | success: reached, ERT [95 %] | "
+            "compatibility: reached, ERT [95 %] |",
+            "|---|---|---|---|---|",
+        ]
+        for opt, m in sorted(group["optimizers"].items(), key=lambda kv: -kv[1]["auc"]):
+            rows.append(
+                f"| {opt} | {m['runs']} | {m['auc']:.3f} | {100 * m['success_fraction']:.0f} %, "
+                f"{_ert(m['ert_success'])} | {100 * m['compatibility_fraction']:.0f} %, "
+                f"{_ert(m['ert_compatibility'])} |"
+            )
+        if group["tests"]:
+            rows += ["", "| pair | pairs | a / b better | median area difference | p (Holm) |"]
+            rows.append("|---|---|---|---|---|")
+            rows += [
+                f"| {t['a']} vs {t['b']} | {t['pairs']} | {t['a_better']} / {t['b_better']} | "
+                f"{t['median_difference']:+.3f} | {t['p']:.2g} ({t['p_holm']:.2g}) |"
+                for t in group["tests"]
+            ]
+        text += "\n".join(rows) + "\n\n"
+    picks = "; ".join(
+        f"{o}: " + ", ".join(f"{a} ({n})" for a, n in d.items()) for o, d in s["algorithms"].items()
+    )
+    lo, hi = s["start_spread"]
+    text += (
+        "ERT: rollouts of every run (an unreached run at what it spent) over the runs that "
+        "reached the target, with a percentile bootstrap over the runs. The tests: Wilcoxon "
+        "signed-rank on each run's ECDF area, paired by instance and seed index (and scenario, "
+        "pooled), Holm over the optimiser pairs of each table.\n\n"
+        f"Concrete algorithms: {picks}. IPOP restarts: {s['ipop_restarts']}. First-population "
+        f"spread over the recommended sigma: {lo:.3f} to {hi:.3f}.\n\n"
+        "![ECDF](../benchmarks/results/suite/ecdf.png)\n\n"
+    )
+    return text + _source(path, "python benchmarks/suite.py")
+
+
+def suite_v1() -> str:
     path = RESULTS / "suite_v1" / "summary.json"
     s = _load(path)
     if s is None:
@@ -738,7 +799,8 @@ SECTIONS = (
     ("Paper reproduction (section IV)", paper),
     ("Paper reproduction on v2: 5 seeds x 3 test cases", paper_v2),
     ("Criteria beyond eq. 10", criteria),
-    ("The benchmark suite", suite),
+    ("The benchmark suite (v3 ids)", suite),
+    ("The v1 benchmark suite", suite_v1),
 )
 
 
