@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from mtof_gym.errors import OptimizationError
+from mtof_gym.errors import OptimizationError, WorkerError
 
 __all__ = [
     "EnvCache",
@@ -43,6 +43,7 @@ __all__ = [
     "Evaluator",
     "Job",
     "SerialEvaluator",
+    "WorkerPoolEvaluator",
     "available_cores",
     "check_workers",
     "evaluate_action",
@@ -221,6 +222,34 @@ class SerialEvaluator(Evaluator):
 
     def close(self) -> None:
         self._cache.close()
+
+
+class WorkerPoolEvaluator(Evaluator):
+    """An evaluator on workers that may die (processes, Ray actors): a dead one is replaced and
+    its evaluations run again, at most ``max_restarts`` times in one batch.
+
+    Args:
+        spec: the env.
+        workers: number of workers (None: one per available core).
+        episode: the evaluation function (picklable).
+        max_restarts: how many workers one batch may replace before :class:`WorkerError`.
+    """
+
+    def __init__(
+        self, spec: EnvSpec, workers: int | None, episode: Episode, max_restarts: int
+    ) -> None:
+        super().__init__(spec, check_workers(workers), episode)
+        self.max_restarts = int(max_restarts)
+
+    def _replacing(self, lost: int, what: str, batch: int, left: int) -> None:
+        """Count a worker replaced in a batch that has lost ``lost``; past ``max_restarts``, give
+        up with :class:`WorkerError` (``what`` names the workers, ``left`` the jobs not done)."""
+        if lost > self.max_restarts:
+            raise WorkerError(
+                f"{what} died {lost} times while evaluating a batch of {batch} ({left} "
+                "evaluations left); giving up"
+            )
+        self.restarts += 1
 
 
 def check_workers(workers: int | None) -> int:

@@ -17,14 +17,13 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from mtof_gym.errors import OptimizationError, WorkerError
+from mtof_gym.errors import OptimizationError
 from mtof_gym.run.evaluators import (
     EnvSpec,
     EnvWorker,
     Episode,
-    Evaluator,
     Job,
-    check_workers,
+    WorkerPoolEvaluator,
     evaluate_action,
 )
 
@@ -66,7 +65,7 @@ def _worker_job(job: Job) -> dict[str, Any]:
     return _WORKER["worker"].run(job)
 
 
-class ProcessEvaluator(Evaluator):
+class ProcessEvaluator(WorkerPoolEvaluator):
     """A local process pool, one env per worker, built once per worker by the pool's initializer.
 
     A dead worker breaks a :class:`~concurrent.futures.ProcessPoolExecutor` (every unfinished
@@ -100,8 +99,7 @@ class ProcessEvaluator(Evaluator):
             raise OptimizationError(
                 f"start_method={start_method!r}; valid start methods: {', '.join(_START_METHODS)}"
             )
-        super().__init__(spec, check_workers(workers), episode)
-        self.max_restarts = int(max_restarts)
+        super().__init__(spec, workers, episode, max_restarts)
         self._context = multiprocessing.get_context(start_method)
         self._pool: ProcessPoolExecutor | None = None
         self._batch: list = []  # the futures of the batch under way
@@ -130,7 +128,6 @@ class ProcessEvaluator(Evaluator):
         self.pids = [f.result() for f in futures]
 
     def _restart(self) -> None:
-        self.restarts += 1
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
         self._start()
@@ -154,11 +151,7 @@ class ProcessEvaluator(Evaluator):
             todo = [i for i in todo if results[i] is None]
             if broken:
                 restarts += 1
-                if restarts > self.max_restarts:
-                    raise WorkerError(
-                        f"worker processes died {restarts} times while evaluating a batch of "
-                        f"{len(jobs)} ({len(todo)} evaluations left); giving up"
-                    )
+                self._replacing(restarts, "worker processes", len(jobs), len(todo))
                 self._restart()
         self._batch = []
         return results  # type: ignore[return-value]

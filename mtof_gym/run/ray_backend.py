@@ -11,14 +11,13 @@ from collections import deque
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from mtof_gym.errors import BackendUnavailable, WorkerError
+from mtof_gym.errors import BackendUnavailable
 from mtof_gym.run.evaluators import (
     EnvSpec,
     EnvWorker,
     Episode,
-    Evaluator,
     Job,
-    check_workers,
+    WorkerPoolEvaluator,
     evaluate_action,
 )
 
@@ -48,7 +47,7 @@ def _keeping_sigterm_handler() -> Iterator[None]:
             signal.signal(signal.SIGTERM, previous)
 
 
-class RayEvaluator(Evaluator):
+class RayEvaluator(WorkerPoolEvaluator):
     """One Ray actor per env; each actor gets one evaluation at a time.
 
     An actor that dies (``RayActorError``) is replaced by a new one and its evaluation rerun.
@@ -94,8 +93,7 @@ class RayEvaluator(Evaluator):
                     ray.init(address=address, log_to_driver=False)
         if workers is None:
             workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
-        super().__init__(spec, check_workers(workers), episode)
-        self.max_restarts = int(max_restarts)
+        super().__init__(spec, workers, episode, max_restarts)
         self._actor_class = ray.remote(num_cpus=1, max_restarts=0)(EnvWorker)
         self._actors: list[Any] = []
         try:
@@ -126,12 +124,7 @@ class RayEvaluator(Evaluator):
                     results[i] = ray.get(ref)
                 except ray.exceptions.RayActorError:
                     restarts += 1
-                    if restarts > self.max_restarts:
-                        raise WorkerError(
-                            f"Ray actors died {restarts} times while evaluating a batch of "
-                            f"{len(jobs)}; giving up"
-                        ) from None
-                    self.restarts += 1
+                    self._replacing(restarts, "Ray actors", len(jobs), len(todo) + len(running) + 1)
                     self._actors[actor] = self._new_actor()
                     todo.appendleft(i)
                 idle.append(actor)

@@ -19,7 +19,7 @@ import pytest
 from helpers import KillWorkerOnce
 
 import optimizers
-from mtof_gym.errors import BackendUnavailable, OptimizationError
+from mtof_gym.errors import BackendUnavailable, OptimizationError, WorkerError
 from mtof_gym.run.backends import make_evaluator
 from mtof_gym.run.compatibility import compatibility_threshold, interference_table
 from mtof_gym.run.evaluators import EnvSpec, SerialEvaluator
@@ -369,6 +369,15 @@ def test_an_interrupt_that_leaves_the_futures_locks_held_ends_the_pool(tiny_kwar
             workers = pool.pids
             pool.map(np.zeros((4, 120)))
     _assert_nothing_of_the_pool_is_left(workers)
+
+
+def test_a_batch_that_loses_more_workers_than_allowed_gives_up(tiny_kwargs, tmp_path):
+    episode = KillWorkerOnce(tmp_path / "killed")
+    with ProcessEvaluator(EnvSpec(ID, tiny_kwargs), 1, episode=episode, max_restarts=0) as pool:
+        with pytest.raises(WorkerError, match=r"worker processes died 1 times .* batch of 2 "
+                           r"\(2 evaluations left\); giving up"):  # fmt: skip
+            pool.map(np.full((2, 120), 0.01))
+        assert pool.restarts == 0
 
 
 def test_worker_killed_mid_update_is_replaced(serial_run, tiny_kwargs, tmp_path):
