@@ -301,7 +301,12 @@ def run_plan(args) -> None:
                 running[pool.submit(run_one, job, out, rungs[(job[0], job[1])])] = job
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in finished:
-                job, (row, evaluations) = running.pop(future), future.result()
+                job = running.pop(future)
+                try:
+                    row, evaluations = future.result()
+                except Exception as error:  # the others go on; this one runs again next time
+                    print(f"{job}: failed, not recorded: {error!r}", flush=True)
+                    continue
                 _append(pd.DataFrame([row]), runs)
                 _append(evaluations, out / "evaluations.csv")
                 print(f"{job}: {row['rollouts']} rollouts ({row['memo_hits']} from the memo), "
