@@ -9,12 +9,14 @@ import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+import numpy as np
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["check_keys", "close_matches", "finite_number", "read_toml", "string"]
+__all__ = ["check_keys", "close_matches", "finite_number", "read_toml", "string", "vector3"]
 
 
 def read_toml(path: Path, error: type[ValueError]) -> dict:
@@ -80,3 +82,18 @@ def string(value, key: str, error: type[ValueError], *, empty: bool = True) -> s
         what = "a string" if empty else "a non-empty string"
         raise error(f"{key} = {value!r}: expected {what} (in quotes)")
     return value
+
+
+def vector3(value, key: str, error: type[ValueError]) -> tuple[float, float, float]:
+    """``value`` as 3 finite floats, e.g. a position [m].
+
+    Raises:
+        error: naming ``key`` and the value.
+    """
+    try:
+        arr = np.asarray(value, dtype=float) if not isinstance(value, str) else np.array([])
+    except (TypeError, ValueError):
+        arr = np.array([])
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise error(f"{key} = {value!r}: expected 3 finite numbers [m] (x, y, z)")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))

@@ -22,10 +22,9 @@ from mtof_gym.scenarios.scenario import (
     TASK_KINDS,
     Scenario,
     TaskSpec,
-    _vec3,
 )
 from mtof_gym.scenarios.success import RULES
-from mtof_gym.validation import check_keys, finite_number, string
+from mtof_gym.validation import check_keys, finite_number, string, vector3
 
 __all__ = ["SUCCESS_AT", "parse", "parse_scenario"]
 
@@ -151,9 +150,9 @@ def _task(raw, robot: RobotSpec, key: str) -> TaskSpec:
     return TaskSpec(
         name=_text(raw["name"], f"{key}.name"),
         frame=frame,
-        goal=_vec3(raw["goal"], f"{key}.goal"),
+        goal=vector3(raw["goal"], f"{key}.goal", ScenarioError),
         duration=_positive(raw["duration"], f"{key}.duration"),
-        start=None if start == "initial" else _vec3(start, f"{key}.start"),
+        start=None if start == "initial" else vector3(start, f"{key}.start", ScenarioError),
         optimised=optimised,
         key=task_key,
         kind=kind,

@@ -27,6 +27,7 @@ from mtof_gym.cost import DEFAULT_COST
 from mtof_gym.errors import ScenarioError
 from mtof_gym.robots.spec import DEFAULT_ROBOT, SIDES
 from mtof_gym.scenarios.success import SETTLE_WINDOW
+from mtof_gym.validation import vector3
 
 __all__ = ["INSTANCE_RADIUS", "SCENARIO_ID_RE", "TASK_KINDS", "Scenario", "TaskSpec"]
 
@@ -236,7 +237,9 @@ class Scenario:
                 f"goals for unknown task(s) {unknown}; tasks: {[t.name for t in self.tasks]}"
             )
         tasks = tuple(
-            TaskSpec(**{**_asdict(t), "goal": _vec3(goals[t.name], f"{t.name}.goal")})
+            TaskSpec(
+                **{**_asdict(t), "goal": vector3(goals[t.name], f"{t.name}.goal", ScenarioError)}
+            )
             if t.name in goals
             else t
             for t in self.tasks
@@ -246,10 +249,3 @@ class Scenario:
 
 def _asdict(obj) -> dict:
     return {f.name: getattr(obj, f.name) for f in fields(obj)}
-
-
-def _vec3(value, key: str) -> tuple[float, float, float]:
-    arr = np.asarray(value, dtype=float) if not isinstance(value, str) else np.array([])
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{key} = {value!r}: expected 3 finite numbers [m] (x, y, z)")
-    return (float(arr[0]), float(arr[1]), float(arr[2]))

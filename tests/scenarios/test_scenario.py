@@ -417,8 +417,10 @@ def test_unknown_frame_lists_valid_frames(frame):
 
 
 @pytest.mark.parametrize(
-    "goal", [[0.3, 0.1], [0.3, 0.1, 0.7, 0.0], [0.3, float("nan"), 0.7], "here", 0.3, [[0.3] * 3]]
-)
+    "goal",
+    [[0.3, 0.1], [0.3, 0.1, 0.7, 0.0], [0.3, float("nan"), 0.7], "here", 0.3, [[0.3] * 3],
+     [0.3, "x", 0.7], [0.3, [0.1, 0.2], 0.7], {"x": 0.3}],
+)  # fmt: skip
 def test_bad_goal(goal):
     data = ok_data()
     data["tasks"][0]["goal"] = goal
