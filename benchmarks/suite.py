@@ -206,14 +206,18 @@ def run_dir(out: Path, job: tuple) -> Path:
 
 def success_runtime(results: pd.DataFrame) -> float:
     """Rollouts up to the first evaluation that meets the success rule (NaN: none)."""
-    rows = results[~results["repeated"].astype(bool)] if "repeated" in results else results
+    from mtof_gym.run.measures import rollout_rows
+
+    rows = rollout_rows(results)
     hit = rows[rows["success"].astype(bool)]
     return float(hit["evaluation"].min()) if len(hit) else math.nan
 
 
 def memo_hits(results: pd.DataFrame) -> int:
     """The run's rollouts answered from its block's memo (``wall_time`` 0; a repeat is none)."""
-    rows = results[~results["repeated"].astype(bool)] if "repeated" in results else results
+    from mtof_gym.run.measures import rollout_rows
+
+    rows = rollout_rows(results)
     return int((rows["wall_time"] == 0).sum())
 
 

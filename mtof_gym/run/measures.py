@@ -25,7 +25,7 @@ import pandas as pd
 
 from mtof_gym.errors import InvalidArgument
 
-__all__ = ["auc", "ecdf", "ert", "holm", "target_runtimes"]
+__all__ = ["auc", "ecdf", "ert", "holm", "rollout_rows", "target_runtimes"]
 
 
 def target_runtimes(results: pd.DataFrame, targets: Sequence[float]) -> pd.DataFrame:
@@ -49,10 +49,7 @@ def target_runtimes(results: pd.DataFrame, targets: Sequence[float]) -> pd.DataF
             f"results: expected a run's evaluations with columns 'evaluation' and 'cost', got "
             f"{'no rows' if results.empty else f'none of {missing}'}"
         )
-    rows = results
-    if "repeated" in rows.columns:
-        rows = rows[~rows["repeated"].astype(bool)]
-    rows = rows.sort_values("evaluation", kind="stable")
+    rows = rollout_rows(results).sort_values("evaluation", kind="stable")
     best = np.minimum.accumulate(rows["cost"].to_numpy(dtype=float))
     numbers = rows["evaluation"].to_numpy(dtype=int)
     out = []
@@ -66,6 +63,13 @@ def target_runtimes(results: pd.DataFrame, targets: Sequence[float]) -> pd.DataF
             }
         )
     return pd.DataFrame(out)
+
+
+def rollout_rows(results: pd.DataFrame) -> pd.DataFrame:
+    """A run's rows that are rollouts: without those ``repeated`` (answered from its cache)."""
+    if "repeated" not in results.columns:
+        return results
+    return results[~results["repeated"].astype(bool)]
 
 
 def ecdf(runtimes: Sequence[float] | pd.Series, grid: Sequence[float]) -> np.ndarray:
