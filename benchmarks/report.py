@@ -631,6 +631,16 @@ def _ert(e: dict) -> str:
     return f"{e['ert']:.0f} [{e['low']:.0f}, {high}]"
 
 
+def _systems(s: dict) -> str:
+    """Each operating system's runs, and the replays that checked it (the first: the reference)."""
+    out = []
+    for name, runs in s["systems"].items():
+        r = s["replays"].get(name)
+        check = f"replayed bit for bit {r['equal']} of {r['replays']}" if r else "the reference"
+        out.append(f"{name}: {runs} runs, {check}")
+    return "; ".join(out)
+
+
 def suite() -> str:
     path = RESULTS / "suite" / "summary.json"
     s = _load(path)
@@ -641,7 +651,8 @@ def suite() -> str:
         f"instances x 2 seed indices, 5 optimisers, popsize 8, at most 400 rollouts. Runs "
         f"finished: {s['runs_finished']} of {s['runs_planned']}; platforms: "
         + "; ".join(f"{k} ({v} runs)" for k, v in s["platforms"].items())
-        + f"; {s['simulated_hours']:.1f} simulated CPU hours, {s['memo_hits']} rollouts answered "
+        + f" (operating systems, one per boot of the machine: {_systems(s)}"
+        + f"); {s['simulated_hours']:.1f} simulated CPU hours, {s['memo_hits']} rollouts answered "
         "from a block's memo (the same action simulated by another optimiser of the block). "
         "Targets per instance: 30 costs log-spaced from action 0's down to half the "
         "compatibility threshold, the threshold itself, and the success rule.\n\n"

@@ -41,6 +41,14 @@ THE SUITE (written and committed before any of its runs; issue 33's design):
   partial suite is made of complete blocks; every run records its platform and the summary
   counts them (one value expected).
 
+Added after the first 43 runs, when the suite resumed on a new boot of the machine: a run's
+``platform`` is what its numbers depend on (:func:`platform_name`: CPU, C library, Python and
+the numerical packages' versions); the operating system's string, whose kernel build changes
+with every boot, is recorded apart (``os``). Each invocation that runs first replays one
+finished run per scenario for one update and its new mean (:func:`replay_check`, without the
+memo) and goes on only if every cost is bit for bit the recorded one (``replays.csv``), so
+runs recorded on one platform are computed as if on one machine.
+
 Added after the first runs, a saving of computation that changes no number (the plan above is
 untouched): the optimisers of one (scenario, instance, index) share a memo of the actions they
 evaluated (:class:`BlockMemo`, in ``runs/memo/``). An action one of them already simulated is
@@ -114,6 +122,69 @@ def jobs() -> list[tuple]:
                     instance = instances[env_id][slot]
                     out += [(env_id, instance, opt, index) for opt in OPTIMIZERS]
     return out
+
+
+def platform_name() -> str:
+    """What a run's numbers depend on: the machine, its C library, Python and the packages."""
+    import platform
+
+    from mtof_gym.run.provenance import versions
+
+    v = versions()
+    libc = "".join(platform.libc_ver())
+    packages = " ".join(f"{k} {v[k]}" for k in ("mujoco", "placo", "numpy", "cma", "nevergrad"))
+    return f"{v['machine']} / {v['cpu']} / {libc} / Python {v['python']} / {packages}"
+
+
+def replay_one(job: tuple, recorded: list[float], folder: Path) -> dict:
+    """Re-simulate a finished run's first evaluations, without the memo, and compare them."""
+    from mtof_gym.run.optimize import run_optimization
+    from mtof_gym.run.provenance import versions
+    from mtof_gym.run.readers import read_results
+
+    env_id, instance, optimizer, index = job
+    run_optimization(
+        env_id, optimizer=optimizer, updates=UPDATES, popsize=POPSIZE,
+        seed=run_seed(env_id, instance, index), workers=1, backend="serial", out=folder,
+        resume=False, env_kwargs={"instance": instance}, progress=False,
+        stop_on_success=False, budget=len(recorded),
+    )  # fmt: skip
+    costs = read_results(folder)["cost"].to_numpy()
+    if len(costs) != len(recorded):
+        raise RuntimeError(f"replaying {job} gave {len(costs)} evaluations, not {len(recorded)}")
+    return {
+        "scenario": env_id, "instance": instance, "optimizer": optimizer, "index": index,
+        "evaluations": len(costs), "equal": bool(np.array_equal(costs, recorded)),
+        "max_difference": float(np.max(np.abs(costs - np.asarray(recorded)))),
+        "platform": platform_name(), "os": versions()["platform"],
+    }  # fmt: skip
+
+
+def replay_check(out: Path, workers: int, evaluations: int = POPSIZE + 2) -> pd.DataFrame:
+    """Replay the first finished run of each scenario (module docstring); stop if one differs."""
+    import tempfile
+
+    runs, ev = pd.read_csv(out / "runs.csv"), pd.read_csv(out / "evaluations.csv")
+    firsts = runs.drop_duplicates("scenario")
+    keys = ["scenario", "instance", "optimizer", "index"]
+    jobs_ = [tuple(r) for r in firsts[keys].itertuples(index=False)]
+    recorded = [
+        ev.merge(pd.DataFrame([dict(zip(keys, j, strict=True))]))["cost"].tolist()[:evaluations]
+        for j in jobs_
+    ]
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(workers) as pool:
+        folders = [Path(tmp) / str(k) for k in range(len(jobs_))]
+        rows = list(pool.map(replay_one, jobs_, recorded, folders))
+    table = pd.DataFrame(rows)
+    _append(table, out / "replays.csv")
+    bad = table[~table["equal"]]
+    if len(bad):
+        raise SystemExit(
+            f"this machine does not reproduce the recorded runs {bad[keys].values.tolist()} "
+            f"(largest cost difference {bad['max_difference'].max():.3g}); the suite's runs "
+            "must share one platform, so none was started"
+        )
+    return table
 
 
 def measure_instance(key: tuple) -> dict:
@@ -252,7 +323,7 @@ def run_one(job: tuple, out: Path, rungs: list[dict]) -> tuple[dict, pd.DataFram
         "success_runtime": success_runtime(results), "memo_hits": memo_hits(results),
         "simulated_seconds": float(results["wall_time"].sum()),
         "target_runtimes": json.dumps([None if math.isnan(v) else v for v in reached["runtime"]]),
-        "platform": f"{versions()['platform']} / {versions()['cpu']}",
+        "platform": platform_name(), "os": versions()["platform"],
     }  # fmt: skip
     keys = {"scenario": env_id, "instance": instance, "optimizer": optimizer, "index": index}
     cols = [c for c in ("evaluation", "cost", "success", "repeated", "is_mean") if c in results]
@@ -293,6 +364,9 @@ def run_plan(args) -> None:
         done = set(zip(d["scenario"], d["instance"], d["optimizer"], d["index"], strict=True))
     todo = [j for j in plan if j not in done][: args.max_runs]
     print(f"{len(done)} runs done, {len(todo)} to run now", flush=True)
+    if done and todo:
+        replay = replay_check(out, args.workers)
+        print(f"replayed {len(replay)} runs bit for bit on {replay['os'].iloc[0]}", flush=True)
     pending, running = set(todo), {}
     with ProcessPoolExecutor(args.workers) as pool:
         while pending or running:
@@ -377,6 +451,15 @@ def paired_tests(areas: pd.DataFrame) -> list[dict]:
     return out
 
 
+def replay_counts(out: Path) -> dict:
+    """The replays of ``replays.csv`` per operating system, and how many were bit for bit."""
+    path = out / "replays.csv"
+    if not path.is_file():
+        return {}
+    t = pd.read_csv(path)
+    return {os_: {"replays": len(g), "equal": int(g["equal"].sum())} for os_, g in t.groupby("os")}
+
+
 def summarize(out: Path) -> dict:
     """THE SUITE's measures from its committed files (``summary.json``, ``ecdf.png``)."""
     runs, targets = pd.read_csv(out / "runs.csv"), pd.read_csv(out / "targets.csv")
@@ -386,6 +469,8 @@ def summarize(out: Path) -> dict:
     summary = {
         "runs_finished": len(runs), "runs_planned": len(jobs()),
         "platforms": runs["platform"].value_counts().to_dict(),
+        "systems": runs["os"].value_counts().to_dict(),
+        "replays": replay_counts(out),
         "algorithms": {o: g["algorithm"].value_counts().to_dict()
                        for o, g in runs.groupby("optimizer")},
         "ipop_restarts": int(runs.loc[runs.optimizer == "cmaes-ipop", "restarts"].sum()),

@@ -90,6 +90,31 @@ def test_every_run_started_at_the_recommended_spread_on_one_platform(runs):
     assert runs["platform"].nunique() == 1
 
 
+def test_runs_on_a_later_boot_follow_a_bit_for_bit_replay(runs):
+    """Every operating system but the first run's was checked by replaying recorded runs."""
+    replays = pd.read_csv(RESULTS / "replays.csv")
+    assert replays["equal"].all() and (replays["max_difference"] == 0).all()
+    assert replays["platform"].eq(runs["platform"].iloc[0]).all()
+    later = set(runs["os"]) - {runs["os"].iloc[0]}
+    assert later <= set(replays["os"]), later - set(replays["os"])
+
+
+@pytest.mark.slow
+def test_the_replay_stops_the_suite_on_a_cost_that_differs(suite, runs, tmp_path):
+    """A recorded cost the replay does not give stops the invocation before any run."""
+    keys = ["scenario", "instance", "optimizer", "index"]
+    first = runs[runs["scenario"] == "MTOF-G1-Workspace-v3"].iloc[[0]]
+    own = pd.read_csv(RESULTS / "evaluations.csv").merge(first[keys])
+    own.loc[own.index[3], "cost"] += 1.0
+    first.to_csv(tmp_path / "runs.csv", index=False)
+    own.to_csv(tmp_path / "evaluations.csv", index=False)
+    with pytest.raises(SystemExit, match="does not reproduce the recorded runs"):
+        suite.replay_check(tmp_path, workers=1)
+    replay = pd.read_csv(tmp_path / "replays.csv")
+    assert replay["evaluations"].tolist() == [suite.POPSIZE + 2]
+    assert replay["max_difference"].iloc[0] == pytest.approx(1.0, abs=0.01)
+
+
 def test_the_runs_are_of_the_plan_and_within_its_budget(suite, runs):
     plan = set(suite.jobs())
     keys = list(zip(runs.scenario, runs.instance, runs.optimizer, runs["index"], strict=True))
