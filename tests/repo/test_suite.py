@@ -127,7 +127,8 @@ def test_the_runs_are_of_the_plan_and_within_its_budget(suite, runs):
 
 
 def test_the_committed_summary_is_that_of_the_committed_runs(suite, tmp_path):
-    for name in ("runs.csv", "targets.csv"):
-        (tmp_path / name).write_bytes((RESULTS / name).read_bytes())
+    for name in ("runs.csv", "targets.csv", "replays.csv"):
+        if (RESULTS / name).is_file():
+            (tmp_path / name).write_bytes((RESULTS / name).read_bytes())
     fresh = json.loads(json.dumps(suite.summarize(tmp_path)))
     assert fresh == json.loads((RESULTS / "summary.json").read_text())
