@@ -7,6 +7,13 @@ process pool is marked ``processes`` and one that runs a subprocess ``subprocess
 from its source at collection), so ``-m "not slow and not processes and not subprocess"`` cuts
 the run further.
 
+The README's test command (``-m "not slow"``, CI's) still runs one share of the slow tests:
+they are dealt, in node-id order, into :data:`SLOW_SHARES` shares, and the run takes share
+``c mod SLOW_SHARES``, ``c`` the checkout's commit count (``git rev-list --count HEAD``;
+``MTOF_SLOW_SHARE=k`` picks share k, ``MTOF_SLOW_SHARE=none`` none). Successive commits take
+successive shares, so every slow test runs in CI over any :data:`SLOW_SHARES` consecutive
+commits; the header names the share, and ``-m slow`` runs them all.
+
 The tests run on pytest-xdist's workers (``-n auto`` in pyproject.toml: one per core the process
 may use, at most :data:`MAX_WORKERS`, since each worker holds its own robot models); ``-n 0``
 runs them in one process.
@@ -17,6 +24,7 @@ from __future__ import annotations
 import inspect
 import os
 import signal
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +33,8 @@ from helpers import SHORT_SCENARIO, robot_or_skip, scenario_toml
 
 #: The most xdist workers ``-n auto`` starts.
 MAX_WORKERS = 4
+#: How many shares the slow tests are dealt into (one runs with ``-m "not slow"``).
+SLOW_SHARES = 16
 
 
 def pytest_xdist_auto_num_workers(config) -> int:
@@ -140,7 +150,46 @@ _MARKED_BY = {
 }  # fmt: skip
 
 
+def slow_share() -> int | None:
+    """The share of slow tests this run takes (module docstring); None: no share."""
+    chosen = os.environ.get("MTOF_SLOW_SHARE", "").strip()
+    if chosen == "none":
+        return None
+    if chosen:
+        if not chosen.isdigit() or int(chosen) >= SLOW_SHARES:
+            raise pytest.UsageError(
+                f"MTOF_SLOW_SHARE={chosen!r}: expected 'none' or a share 0 to {SLOW_SHARES - 1}"
+            )
+        return int(chosen)
+    try:
+        count = subprocess.run(
+            ["git", "rev-list", "--count", "HEAD"], cwd=Path(__file__).parent,
+            capture_output=True, text=True, timeout=30, check=True,
+        ).stdout  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None  # not a git checkout (or no git): no share
+    return int(count) % SLOW_SHARES
+
+
+def pytest_report_header(config) -> str:
+    share = slow_share()
+    which = "none" if share is None else f"share {share} of 0-{SLOW_SHARES - 1}"
+    return f"slow tests run with -m 'not slow': {which} (MTOF_SLOW_SHARE, tests/conftest.py)"
+
+
+def _unmark_slow_share(items) -> None:
+    """Drop the ``slow`` mark of this run's share of the slow tests (module docstring)."""
+    share = slow_share()
+    if share is None:
+        return
+    slow = sorted((i for i in items if i.get_closest_marker("slow")), key=lambda i: i.nodeid)
+    for item in slow[share::SLOW_SHARES]:
+        item.own_markers[:] = [m for m in item.own_markers if m.name != "slow"]
+        item.add_marker(pytest.mark.slow_share)
+
+
 def pytest_collection_modifyitems(config, items):
+    _unmark_slow_share(items)
     for item in items:
         function = getattr(item, "function", None)
         if function is None:
