@@ -59,7 +59,9 @@ until its first restart, which pycma's criteria do not reach within this budget,
 ``cmaes-ipop`` is scheduled after its block's ``cmaes`` (:func:`ready`) and mostly replays it.
 
 Resumable: a run with a row in the committed ``runs.csv`` is done; an unfinished one goes on
-from its checkpoint in ``runs/`` (not committed). Run the same command again to go on.
+from its checkpoint in ``runs/`` (not committed). Run the same command again to go on. SIGUSR1
+drains the suite: no run starts after it, the runs under way finish and are recorded, and the
+process exits, so a session that must end loses no run in progress.
 
     python benchmarks/suite.py [--workers 2] [--report-only] [--max-runs N]
 """
@@ -73,6 +75,7 @@ import json
 import math
 import os
 import pickle
+import signal
 import sys
 import zlib
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -368,12 +371,25 @@ def run_plan(args) -> None:
         replay = replay_check(out, args.workers)
         print(f"replayed {len(replay)} runs bit for bit on {replay['os'].iloc[0]}", flush=True)
     pending, running = set(todo), {}
+    draining: list[bool] = []
+    previous = signal.signal(signal.SIGUSR1, lambda *_: draining.append(True))
+    try:
+        _run_jobs(todo, pending, running, draining, args, rungs)
+    finally:
+        signal.signal(signal.SIGUSR1, previous)
+    if draining:
+        print(f"drained (SIGUSR1): {len(pending)} runs not started", flush=True)
+
+
+def _run_jobs(todo, pending, running, draining, args, rungs) -> None:
+    """Run the jobs two at a time (``args.workers``), recording each as it finishes."""
+    out, runs = args.out, args.out / "runs.csv"
     with ProcessPoolExecutor(args.workers) as pool:
-        while pending or running:
+        while (pending and not draining) or running:
             for job in [
                 j for j in todo if j in pending and ready(j, pending | set(running.values()))
             ]:
-                if len(running) >= args.workers:
+                if len(running) >= args.workers or draining:
                     break
                 pending.discard(job)
                 running[pool.submit(run_one, job, out, rungs[(job[0], job[1])])] = job

@@ -132,3 +132,31 @@ def test_the_committed_summary_is_that_of_the_committed_runs(suite, tmp_path):
             (tmp_path / name).write_bytes((RESULTS / name).read_bytes())
     fresh = json.loads(json.dumps(suite.summarize(tmp_path)))
     assert fresh == json.loads((RESULTS / "summary.json").read_text())
+
+
+def _signalling_run(job, out, rungs):
+    """A stand-in for ``run_one`` that asks its parent, the suite, to drain."""
+    import os
+    import signal
+
+    os.kill(os.getppid(), signal.SIGUSR1)
+    keys = dict(zip(["scenario", "instance", "optimizer", "index"], job, strict=True))
+    row = {**keys, "rollouts": 1, "memo_hits": 0, "best_cost": 1.0, "success_runtime": math.nan}
+    return row, pd.DataFrame({"evaluation": [1], "cost": [1.0]}).assign(**keys)
+
+
+def test_sigusr1_drains_the_suite(suite, tmp_path, monkeypatch, capsys):
+    """After SIGUSR1 no run starts; the one under way is recorded; the handler is restored."""
+    import argparse
+    import signal
+
+    plan = [("MTOF-Workspace-v3", 2, opt, 0) for opt in ("pibb", "cmaes", "random")]
+    ladders = pd.DataFrame({"scenario": ["MTOF-Workspace-v3"], "instance": [2], "ladder": ["[]"]})
+    monkeypatch.setattr(suite, "jobs", lambda: plan)
+    monkeypatch.setattr(suite, "targets_table", lambda *a: ladders)
+    monkeypatch.setattr(suite, "run_one", _signalling_run)
+    before = signal.getsignal(signal.SIGUSR1)
+    suite.run_plan(argparse.Namespace(out=tmp_path, workers=1, max_runs=None))
+    assert pd.read_csv(tmp_path / "runs.csv")["optimizer"].tolist() == ["pibb"]
+    assert "drained (SIGUSR1): 2 runs not started" in capsys.readouterr().out
+    assert signal.getsignal(signal.SIGUSR1) is before
