@@ -8,11 +8,11 @@ from its source at collection), so ``-m "not slow and not processes and not subp
 the run further.
 
 The README's test command (``-m "not slow"``, CI's) still runs one share of the slow tests:
-they are dealt, in node-id order, into :data:`SLOW_SHARES` shares, and the run takes share
-``c mod SLOW_SHARES``, ``c`` the checkout's commit count (``git rev-list --count HEAD``;
+they are dealt, in node-id order, into ``helpers.SLOW_SHARES`` (16) shares, and the run takes
+share ``c mod 16``, ``c`` the checkout's commit count (``git rev-list --count HEAD``;
 ``MTOF_SLOW_SHARE=k`` picks share k, ``MTOF_SLOW_SHARE=none`` none). Successive commits take
-successive shares, so every slow test runs in CI over any :data:`SLOW_SHARES` consecutive
-commits; the header names the share, and ``-m slow`` runs them all.
+successive shares, so every slow test runs in CI over any 16 consecutive commits; the header
+names the share, and ``-m slow`` runs them all.
 
 The tests run on pytest-xdist's workers (``-n auto`` in pyproject.toml: one per core the process
 may use, at most :data:`MAX_WORKERS`, since each worker holds its own robot models); ``-n 0``
@@ -29,12 +29,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import SHORT_SCENARIO, robot_or_skip, scenario_toml
+from helpers import SHORT_SCENARIO, SLOW_SHARES, robot_or_skip, scenario_toml
 
 #: The most xdist workers ``-n auto`` starts.
 MAX_WORKERS = 4
-#: How many shares the slow tests are dealt into (one runs with ``-m "not slow"``).
-SLOW_SHARES = 16
 
 
 def pytest_xdist_auto_num_workers(config) -> int:

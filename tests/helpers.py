@@ -23,6 +23,8 @@ from mtof_gym.sim.recording import Recording
 #: The repository's root (the tests live in ``tests/<layer>/``).
 REPO_ROOT = Path(__file__).resolve().parents[1]
 BENCH = REPO_ROOT / "benchmarks"
+#: How many shares the slow tests are dealt into; one runs with ``-m "not slow"`` (conftest.py).
+SLOW_SHARES = 16
 
 
 @functools.cache

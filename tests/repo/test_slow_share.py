@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from conftest import SLOW_SHARES
+from helpers import SLOW_SHARES
 
 ROOT = Path(__file__).resolve().parents[2]
 
