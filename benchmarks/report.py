@@ -654,19 +654,21 @@ def suite() -> str:
         + f" (operating systems, one per boot of the machine: {_systems(s)}"
         + f"); {s['simulated_hours']:.1f} simulated CPU hours, {s['memo_hits']} rollouts answered "
         "from a block's memo (the same action simulated by another optimiser of the block). "
-        "Targets per instance: 30 costs log-spaced from action 0's down to half the "
-        "compatibility threshold, the threshold itself, and the success rule.\n\n"
+        f"Targets per instance: the ladder's {s['rungs']} rungs (30 costs log-spaced from action "
+        "0's down to half the compatibility threshold, and the threshold itself; a run's rungs "
+        "reached are counted from the top) and the success rule.\n\n"
     )
     for name, group in s["groups"].items():
         rows = [
             f"**{name}**\n",
-            "| optimiser | runs | ECDF area | success: reached, ERT [95 %] | "
-            "compatibility: reached, ERT [95 %] |",
-            "|---|---|---|---|---|",
+            "| optimiser | runs | ECDF area | rungs reached (median, most) | "
+            "success: reached, ERT [95 %] | compatibility: reached, ERT [95 %] |",
+            "|---|---|---|---|---|---|",
         ]
         for opt, m in sorted(group["optimizers"].items(), key=lambda kv: -kv[1]["auc"]):
             rows.append(
-                f"| {opt} | {m['runs']} | {m['auc']:.3f} | {100 * m['success_fraction']:.0f} %, "
+                f"| {opt} | {m['runs']} | {m['auc']:.3f} | {m['rungs_reached'][0]:g}, "
+                f"{m['rungs_reached'][1]} of {s['rungs']} | {100 * m['success_fraction']:.0f} %, "
                 f"{_ert(m['ert_success'])} | {100 * m['compatibility_fraction']:.0f} %, "
                 f"{_ert(m['ert_compatibility'])} |"
             )

@@ -432,6 +432,9 @@ def optimiser_measures(pairs: pd.DataFrame) -> dict:
         "runs": len(runs), "pairs": len(pairs), "auc": auc(pairs["runtime"], BUDGET),
         "ecdf": dict(zip(GRID, map(float, ecdf(pairs["runtime"], GRID)), strict=True)),
     }  # fmt: skip
+    rungs = pairs[pairs["mark"] != "success"]
+    reached = rungs.groupby(["scenario", "instance", "index"])["runtime"].count()
+    out["rungs_reached"] = [float(reached.median()), int(reached.max())]
     for mark in MARKED:
         hit = pairs[pairs["mark"] == mark]
         out[f"{mark}_fraction"] = float(hit["runtime"].notna().mean())
@@ -483,7 +486,7 @@ def summarize(out: Path) -> dict:
     groups = [(s, pairs[pairs["scenario"] == s]) for s in SCENARIOS] + [("pooled", pairs)]
     groups = [(name, g) for name, g in groups if len(g)]
     summary = {
-        "runs_finished": len(runs), "runs_planned": len(jobs()),
+        "runs_finished": len(runs), "runs_planned": len(jobs()), "rungs": N_LOG + 1,
         "platforms": runs["platform"].value_counts().to_dict(),
         "systems": runs["os"].value_counts().to_dict(),
         "replays": replay_counts(out),
