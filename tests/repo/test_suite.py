@@ -160,3 +160,19 @@ def test_sigusr1_drains_the_suite(suite, tmp_path, monkeypatch, capsys):
     assert pd.read_csv(tmp_path / "runs.csv")["optimizer"].tolist() == ["pibb"]
     assert "drained (SIGUSR1): 2 runs not started" in capsys.readouterr().out
     assert signal.getsignal(signal.SIGUSR1) is before
+
+
+def test_an_optimisers_measures_count_the_rungs_its_runs_reached(suite):
+    """Two runs on a 3-rung ladder: one reaches every rung and succeeds, one the top rung only."""
+    nan = math.nan
+    rows = []
+    for index, runtimes, success in ((0, [1.0, 5.0, 9.0], 3.0), (1, [2.0, nan, nan], nan)):
+        keys = {"scenario": "S", "instance": 1, "optimizer": "o", "index": index, "rollouts": 10}
+        marks = [None, None, "compatibility"]
+        rows += [{**keys, "mark": m, "runtime": r} for m, r in zip(marks, runtimes, strict=True)]
+        rows.append({**keys, "mark": "success", "runtime": success})
+    m = suite.optimiser_measures(pd.DataFrame(rows))
+    assert m["runs"] == 2 and m["pairs"] == 8
+    assert m["rungs_reached"] == [2.0, 3]
+    assert m["success_fraction"] == 0.5 and m["compatibility_fraction"] == 0.5
+    assert m["ecdf"][1] == 1 / 8 and m["ecdf"][10] == 5 / 8
