@@ -2,14 +2,14 @@
 
 ::
 
-    mtof optimize MTOF-Configuration-v2            # until the success rule is met, or the budget
-    mtof evaluate MTOF-Configuration-v2 --params runs/MTOF-Configuration-v2-pibb-s0
-    mtof plot runs/MTOF-Configuration-v2-pibb-s0    # cost.png from results.csv
-    mtof render runs/MTOF-Configuration-v2-pibb-s0  # render.png (time-lapse), render.mp4
-    mtof diagnose MTOF-Configuration-v2             # which tasks interfere
-    mtof list [--json]                              # the scenarios
-    mtof robot iCubGazeboV2_5                       # a robot's model facts and palm reach
-    mtof restore runs/MTOF-Workspace-v2-pibb-s0     # undo the changes the cost does not need
+    mtof optimize MTOF-Configuration-v3           # until the success rule is met, or the budget
+    mtof evaluate MTOF-Configuration-v3 --params runs/MTOF-Configuration-v3-cmaes-s0
+    mtof plot runs/MTOF-Configuration-v3-cmaes-s0   # cost.png from results.csv
+    mtof render runs/MTOF-Configuration-v3-cmaes-s0 # render.png (time-lapse), render.mp4
+    mtof diagnose MTOF-Configuration-v3           # which tasks interfere
+    mtof list [--json]                            # the scenarios
+    mtof robot iCubGazeboV2_5                     # a robot's model facts and palm reach
+    mtof restore runs/MTOF-Workspace-v3-pibb-s0   # undo the changes the cost does not need
 
 A usage error (unknown id, option or value) prints one line naming the valid choices and exits
 with status 2; a failure while running (a bad scenario file, a run directory in use, workers that

@@ -11,8 +11,8 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
-from mtof_gym.cli.args import _one_line, _UsageError
-from mtof_gym.cli.parser import _parser
+from mtof_gym.cli.args import UsageError, one_line
+from mtof_gym.cli.parser import build_parser
 from mtof_gym.errors import MtofError
 from optimizers.errors import OptimizerError
 
@@ -31,7 +31,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``mtof`` command; returns the exit status: 0, 2 for a usage error (unknown id,
     option or value), 1 for a failure while running, 130 when interrupted (SIGINT), 143 when
     terminated (SIGTERM)."""
-    parser = _parser()
+    parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help / --version (0) or a usage error (2)
@@ -50,15 +50,15 @@ def _run(args: argparse.Namespace) -> int:
     """The command of ``args`` and its exit status (see :func:`main`)."""
     try:
         return int(args.func(args))
-    except _UsageError as exc:
-        print(f"mtof {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+    except UsageError as exc:
+        print(f"mtof {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 2
     # The package's errors are one tree; the optimiser package (its own) and the operating
     # system (a file that cannot be written) are the two others a command can meet.
     except (MtofError, OptimizerError, OSError) as exc:
         if os.environ.get("MTOF_DEBUG"):
             raise
-        print(f"mtof {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"mtof {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:
         how, status = ("terminated", 143) if isinstance(exc, _Terminated) else ("interrupted", 130)

@@ -14,7 +14,7 @@ from mtof_gym.errors import MtofError
 from mtof_gym.registration import ENV_ID_CHOICES, GENERIC_ID, GENERIC_IDS
 
 
-class _Parser(argparse.ArgumentParser):
+class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (argparse's usage is behind ``-h``) and
     whose help shows every default."""
 
@@ -26,11 +26,11 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
 
 
-class _UsageError(MtofError, ValueError):
+class UsageError(MtofError, ValueError):
     """A bad command-line value found after parsing (exit status 2)."""
 
 
-def _threshold(text: str) -> str | float:
+def parse_threshold(text: str) -> str | float:
     if text == "auto":
         return text
     try:
@@ -54,15 +54,15 @@ def _at_least(text: str, parse, noun: str, minimum: int):
     return value
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
     return _at_least(text, int, "an integer", 1)
 
 
-def _non_negative_int(text: str) -> int:
+def non_negative_int(text: str) -> int:
     return _at_least(text, int, "an integer", 0)
 
 
-def _non_negative_float(text: str) -> float:
+def non_negative_float(text: str) -> float:
     return _at_least(text, float, "a number", 0)
 
 
@@ -77,7 +77,7 @@ def _key_value(text: str) -> tuple[str, Any]:
     return key, value
 
 
-def _sigma(text: str) -> float | dict[str, float]:
+def parse_sigma(text: str) -> float | dict[str, float]:
     try:
         if "=" not in text:
             return float(text)
@@ -93,7 +93,7 @@ def _sigma(text: str) -> float | dict[str, float]:
         ) from None
 
 
-def _optimizer_name(text: str) -> str:
+def optimizer_name(text: str) -> str:
     try:
         optimizers.check_name(text)
     except optimizers.OptimizerError as exc:
@@ -101,14 +101,14 @@ def _optimizer_name(text: str) -> str:
     return text
 
 
-def _existing(text: str) -> str:
+def existing_path(text: str) -> str:
     """A path that exists (a run directory or file named on the command line)."""
     if not Path(text).expanduser().exists():
         raise argparse.ArgumentTypeError(f"{text}: no such file or directory")
     return text
 
 
-def _size(text: str) -> tuple[int, int]:
+def parse_size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError:
@@ -122,29 +122,31 @@ def _size(text: str) -> tuple[int, int]:
 # helpers
 
 
-def _env_kwargs(args: argparse.Namespace, base: dict[str, Any] | None = None) -> dict[str, Any]:
+def collect_env_kwargs(
+    args: argparse.Namespace, base: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Env options: ``base`` (e.g. a run's), then ``--scenario`` and ``--env KEY=VALUE``."""
     if args.id not in ENV_ID_CHOICES:
-        raise _UsageError(f"unknown env id {args.id!r}; valid ids: {', '.join(ENV_ID_CHOICES)}")
+        raise UsageError(f"unknown env id {args.id!r}; valid ids: {', '.join(ENV_ID_CHOICES)}")
     given: dict[str, Any] = dict(args.env or [])
     if args.scenario is not None:
         given["scenario"] = args.scenario
     if "scenario" in given:
         if args.id not in GENERIC_IDS:
-            raise _UsageError(
+            raise UsageError(
                 f"--scenario only applies to {GENERIC_ID} ({args.id} has its own scenario)"
             )
         path = Path(str(given["scenario"])).expanduser()
         if not path.is_file():
-            raise _UsageError(f"--scenario {given['scenario']}: no such scenario file")
+            raise UsageError(f"--scenario {given['scenario']}: no such scenario file")
         given["scenario"] = str(path.resolve())  # recorded in the checkpoint: any cwd resumes
     kwargs = {**(base or {}), **given}
     if args.id in GENERIC_IDS and "scenario" not in kwargs:
-        raise _UsageError(f"{args.id} needs --scenario FILE (a scenario TOML file)")
+        raise UsageError(f"{args.id} needs --scenario FILE (a scenario TOML file)")
     return kwargs
 
 
-def _add_env_options(parser: argparse.ArgumentParser) -> None:
+def add_env_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("id", metavar="ID", help=f"env id, one of: {', '.join(ENV_ID_CHOICES)}")
     parser.add_argument(
         "--scenario", metavar="FILE", help=f"scenario TOML file (with ID {GENERIC_ID})"
@@ -158,14 +160,14 @@ def _add_env_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _spec(env_id: str, kwargs: dict[str, Any]):
+def env_spec(env_id: str, kwargs: dict[str, Any]):
     from mtof_gym.run.evaluators import EnvSpec
     from mtof_gym.run.settings import check_env_id, check_env_kwargs
 
-    return EnvSpec(env_id, _as_usage(check_env_kwargs, kwargs, check=lambda: check_env_id(env_id)))
+    return EnvSpec(env_id, as_usage(check_env_kwargs, kwargs, check=lambda: check_env_id(env_id)))
 
 
-def _as_usage(fn, *args, check=None):
+def as_usage(fn, *args, check=None):
     """``fn(*args)`` with its errors of a bad option value turned into usage errors."""
     from mtof_gym.errors import OptimizationError
 
@@ -174,9 +176,9 @@ def _as_usage(fn, *args, check=None):
             check()
         return fn(*args)
     except OptimizationError as exc:
-        raise _UsageError(str(exc)) from None
+        raise UsageError(str(exc)) from None
 
 
-def _one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException) -> str:
     text = str(exc) or type(exc).__name__
     return " ".join(text.split())

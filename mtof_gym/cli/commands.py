@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from mtof_gym.cli.args import _as_usage, _env_kwargs, _one_line, _spec, _UsageError
+from mtof_gym.cli.args import UsageError, as_usage, collect_env_kwargs, env_spec, one_line
 from mtof_gym.defaults import DEFAULT_BUDGET
 from mtof_gym.errors import RenderUnavailable, VideoUnavailable
 from mtof_gym.registration import ENV_ID_CHOICES, GENERIC_ID, SCENARIO_IDS
@@ -43,15 +43,15 @@ def _task_names(record: dict[str, Any]) -> list[str]:
 # commands
 
 
-def _cmd_optimize(args: argparse.Namespace) -> int:
+def cmd_optimize(args: argparse.Namespace) -> int:
     from mtof_gym.run.optimize import run_optimization
     from mtof_gym.run.plotting import plot_results
     from mtof_gym.run.render import render_run
     from mtof_gym.run.settings import check_sigma
 
-    kwargs = _env_kwargs(args)
-    _spec(args.id, kwargs)
-    _as_usage(check_sigma, args.sigma)
+    kwargs = collect_env_kwargs(args)
+    env_spec(args.id, kwargs)
+    as_usage(check_sigma, args.sigma)
     out = Path(args.out) if args.out else None  # None: runs/<the scenario's own id>-...
     start = time.perf_counter()
     budget, updates = args.budget, args.updates
@@ -144,39 +144,39 @@ def _summary(args: argparse.Namespace, result, seconds: float) -> list[str]:
     return lines
 
 
-def _cmd_evaluate(args: argparse.Namespace) -> int:
+def cmd_evaluate(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from mtof_gym.run.evaluators import evaluate_action
     from mtof_gym.run.readers import load_params
 
     if args.id not in ENV_ID_CHOICES:  # before reading --params, for the clearer message
-        _env_kwargs(args)
+        collect_env_kwargs(args)
     columns: dict[str, np.ndarray | None] = {"before": None}
     title = f"{args.id}: the fitted tasks (action 0)"
     meta: dict[str, Any] = {}
     if (args.best or args.mean) and args.params is None:
         flag = "--best" if args.best else "--mean"
-        raise _UsageError(f"{flag} needs --params (the run whose parameters to evaluate)")
+        raise UsageError(f"{flag} needs --params (the run whose parameters to evaluate)")
     if args.params is not None:
         solution = "best" if args.best else ("mean" if args.mean else "result")
         action, meta = load_params(args.params, solution)
         if meta.get("env_id", args.id) != args.id:
-            raise _UsageError(f"{args.params} holds parameters of {meta['env_id']}, not {args.id}")
+            raise UsageError(f"{args.params} holds parameters of {meta['env_id']}, not {args.id}")
         columns["best" if args.best else "after"] = action
         update = f", update {meta['update']}" if "update" in meta else ""
         title += (
             f" vs {args.params}{update}"
             + {"best": " (its best sample)", "mean": " (its final mean)", "result": ""}[solution]
         )
-    kwargs = _env_kwargs(args, meta.get("env_kwargs"))
-    env = _spec(args.id, kwargs).make()
+    kwargs = collect_env_kwargs(args, meta.get("env_kwargs"))
+    env = env_spec(args.id, kwargs).make()
     try:
         dim = env.action_space.shape[0]
         records = {}
         for label, action in columns.items():
             if action is not None and action.shape != (dim,):
-                raise _UsageError(
+                raise UsageError(
                     f"{args.params}: {action.size} parameters, but {args.id} takes {dim}"
                 )
             records[label] = evaluate_action(env, np.zeros(dim) if action is None else action)
@@ -204,7 +204,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_list(args: argparse.Namespace) -> int:
+def cmd_list(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from mtof_gym.registration import LEGACY_IDS
@@ -241,7 +241,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_robot(args: argparse.Namespace) -> int:
+def cmd_robot(args: argparse.Namespace) -> int:
     from mtof_gym.robots.assets import assets
     from mtof_gym.robots.reach import measure_palm_reach
 
@@ -279,14 +279,14 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_plot(args: argparse.Namespace) -> int:
+def cmd_plot(args: argparse.Namespace) -> int:
     from mtof_gym.run.plotting import plot_results
 
     print(plot_results(args.dir, args.out))
     return 0
 
 
-def _cmd_render(args: argparse.Namespace) -> int:
+def cmd_render(args: argparse.Namespace) -> int:
     from mtof_gym.render import check_video_encoder
     from mtof_gym.run.render import render_run
 
@@ -295,7 +295,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         try:
             check_video_encoder()
         except VideoUnavailable as exc:  # the PNG all the same
-            print(f"video skipped: {_one_line(exc)}")
+            print(f"video skipped: {one_line(exc)}")
             video = False
     try:
         for path in render_run(args.dir, args.out, frames=args.frames, size=args.size, video=video):
@@ -331,7 +331,7 @@ def _restore(run, *, tolerance: float, backend: str, workers: int | None, trials
     print(f"restored params: {path}")
 
 
-def _cmd_restore(args: argparse.Namespace) -> int:
+def cmd_restore(args: argparse.Namespace) -> int:
     _restore(
         args.run,
         tolerance=args.tolerance,
@@ -342,7 +342,7 @@ def _cmd_restore(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_diagnose(args: argparse.Namespace) -> int:
+def cmd_diagnose(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from mtof_gym.run.backends import make_evaluator
@@ -350,7 +350,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     from mtof_gym.run.evaluators import available_cores
     from mtof_gym.run.instances import holding_check
 
-    spec = _spec(args.id, _env_kwargs(args))
+    spec = env_spec(args.id, collect_env_kwargs(args))
     env = spec.make()
     scenario = env.unwrapped.base_scenario
     names = [t.name for t in scenario.optimised_tasks]
