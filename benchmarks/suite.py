@@ -139,6 +139,17 @@ def platform_name() -> str:
     return f"{v['machine']} / {v['cpu']} / {libc} / Python {v['python']} / {packages}"
 
 
+def run_settings(job: tuple) -> dict:
+    """The settings of ``run_optimization`` a run of the plan has, whoever runs it (a run, its
+    replay): the optimiser, its popsize and seed, one serial env at the instance."""
+    env_id, instance, optimizer, index = job
+    return {
+        "env_id": env_id, "optimizer": optimizer, "updates": UPDATES, "popsize": POPSIZE,
+        "seed": run_seed(env_id, instance, index), "workers": 1, "backend": "serial",
+        "env_kwargs": {"instance": instance}, "progress": False, "stop_on_success": False,
+    }  # fmt: skip
+
+
 def replay_one(job: tuple, recorded: list[float], folder: Path) -> dict:
     """Re-simulate a finished run's first evaluations, without the memo, and compare them."""
     from mtof_gym.run.optimize import run_optimization
@@ -146,12 +157,7 @@ def replay_one(job: tuple, recorded: list[float], folder: Path) -> dict:
     from mtof_gym.run.readers import read_results
 
     env_id, instance, optimizer, index = job
-    run_optimization(
-        env_id, optimizer=optimizer, updates=UPDATES, popsize=POPSIZE,
-        seed=run_seed(env_id, instance, index), workers=1, backend="serial", out=folder,
-        resume=False, env_kwargs={"instance": instance}, progress=False,
-        stop_on_success=False, budget=len(recorded),
-    )  # fmt: skip
+    run_optimization(**run_settings(job), out=folder, resume=False, budget=len(recorded))
     costs = read_results(folder)["cost"].to_numpy()
     if len(costs) != len(recorded):
         raise RuntimeError(f"replaying {job} gave {len(costs)} evaluations, not {len(recorded)}")
@@ -310,11 +316,13 @@ def run_one(job: tuple, out: Path, rungs: list[dict]) -> tuple[dict, pd.DataFram
         return bool(done["success"].any()) and float(done["cost"].min()) <= lowest
 
     run_optimization(
-        env_id, optimizer=optimizer, updates=UPDATES, popsize=POPSIZE, seed=seed, workers=1,
-        backend="serial", out=path, resume=True, env_kwargs={"instance": instance},
-        progress=False, stop_on_success=False, budget=BUDGET, callback=met_every_target,
+        **run_settings(job),
+        out=path,
+        resume=True,
+        budget=BUDGET,
+        callback=met_every_target,
         episode=BlockMemo(block_dir(out, job)),
-    )  # fmt: skip
+    )
     results = read_results(path)
     reached = target_runtimes(results, [r["cost"] for r in rungs])
     algo = load_checkpoint(path)["optimizer"].get("algorithm", {})

@@ -21,6 +21,7 @@ runs them in one process.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import os
 import signal
@@ -148,8 +149,10 @@ _MARKED_BY = {
 }  # fmt: skip
 
 
+@functools.cache
 def slow_share() -> int | None:
-    """The share of slow tests this run takes (module docstring); None: no share."""
+    """The share of slow tests this run takes (module docstring); None: no share. Read once
+    per process (the header and the collection both ask)."""
     chosen = os.environ.get("MTOF_SLOW_SHARE", "").strip()
     if chosen == "none":
         return None

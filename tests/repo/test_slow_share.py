@@ -6,18 +6,15 @@ import os
 import re
 import subprocess
 import sys
-from pathlib import Path
 
-from helpers import SLOW_SHARES
-
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import REPO_ROOT, SLOW_SHARES
 
 
 def _collected(marks: str, share: str) -> tuple[subprocess.CompletedProcess, list[str]]:
     env = {**os.environ, "MTOF_SLOW_SHARE": share}
     done = subprocess.run(
         [sys.executable, "-m", "pytest", "--collect-only", "-q", "-n", "0", "-m", marks],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=300,
+        cwd=REPO_ROOT, env=env, capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     return done, [line for line in done.stdout.splitlines() if "::" in line]
 
