@@ -418,7 +418,7 @@ def test_no_deactivation_before_end_time(left_sim, min_jerk_references):
     assert k is not None
     assert rec.active[0, : k + 1].all() and not rec.active[0, k + 1 :].any()
     # At the end time's tick (t = 0.2 s up to round-off: tick times are k * dt - settle, so the
-    # exact tick may read 0.19999999999999998 and be taken one tick later).
+    # exact tick may read a hair below 0.2 and be taken one tick later).
     period = left_sim.config.control_period
     assert 0.2 - 1e-9 <= rec.t[k] <= 0.2 + period + 1e-9
     assert rec.t[k - 1] < 0.2 + 1e-9  # not deactivated before the end time
